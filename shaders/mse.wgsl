@@ -1,0 +1,60 @@
+// mse: loss partial sums and gradient of the squared error between Y and the ground truth G.
+//   part[wg] = sum over the workgroup's elements of (Y - G)^2   (f32, fixed tree order)
+//   dY = grad_scale * (Y - G)
+// The host adds the partials in order (f64) and divides as its loss convention says: mean
+// (grad_scale = 2/count) or Caffe's EuclideanLoss 1/(2N) sum (grad_scale = 1/N). No atomics: the
+// same inputs give the same bits.
+// Layout: Y, G and dY in the padded activation layout (PAD 3, pitch, rows), `planes` = N*C planes
+// of h x w; only interior elements are read and written (dY's border stays zero).
+// Grid: gx x gy x 1, workgroup 256; element i = (wid.y*gx + wid.x)*256 + local index.
+// Bindings: 0 uniform Params, 1 storage read Y, 2 storage read G, 3 storage read_write dY,
+// 4 storage read_write part (one f32 per workgroup).
+
+struct Params {
+    h: u32,
+    w: u32,
+    pitch: u32,
+    rows: u32,
+    count: u32,
+    gx: u32,
+    grad_scale: f32,
+    _pad0: u32,
+}
+
+const PAD: u32 = 3u;
+
+@group(0) @binding(0) var<uniform> P: Params;
+@group(0) @binding(1) var<storage, read> yv: array<f32>;
+@group(0) @binding(2) var<storage, read> gv: array<f32>;
+@group(0) @binding(3) var<storage, read_write> dy: array<f32>;
+@group(0) @binding(4) var<storage, read_write> part: array<f32>;
+
+var<workgroup> sums: array<f32, 256>;
+
+@compute @workgroup_size(256, 1, 1)
+fn main(@builtin(local_invocation_index) li: u32, @builtin(workgroup_id) wid: vec3<u32>) {
+    let wg = wid.y * P.gx + wid.x;
+    let i = wg * 256u + li;
+    var sq = 0.0;
+    if (i < P.count) {
+        let hw = P.h * P.w;
+        let plane = i / hw;
+        let r = i % hw;
+        let idx = (plane * P.rows + r / P.w + PAD) * P.pitch + r % P.w + PAD;
+        let d = yv[idx] - gv[idx];
+        dy[idx] = P.grad_scale * d;
+        sq = d * d;
+    }
+    sums[li] = sq;
+    workgroupBarrier();
+    // Every invocation reaches every barrier: no early return above.
+    for (var s = 128u; s > 0u; s = s / 2u) {
+        if (li < s) {
+            sums[li] += sums[li + s];
+        }
+        workgroupBarrier();
+    }
+    if (li == 0u) {
+        part[wg] = sums[0];
+    }
+}

@@ -1,0 +1,26 @@
+// relu_backward: dA <- dA * [A > 0] in place, where A is the ReLU's output (A > 0 exactly where its
+// input was > 0). Both buffers share the padded activation layout; the borders are zero in both,
+// so the whole buffer is processed flat, 4 floats per invocation.
+// Grid: gx x gy x 1 with workgroup 256; element i = gid.y * row + gid.x (row = gx*256), so more
+// than 65535 workgroups' worth of data fits one dispatch.
+// Bindings: 0 uniform Params, 1 storage read A (vec4), 2 storage read_write dA (vec4).
+
+struct Params {
+    count4: u32,
+    row: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> P: Params;
+@group(0) @binding(1) var<storage, read> act: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> grad: array<vec4<f32>>;
+
+@compute @workgroup_size(256, 1, 1)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.y * P.row + gid.x;
+    if (i >= P.count4) {
+        return;
+    }
+    grad[i] = select(vec4<f32>(0.0), grad[i], act[i] > vec4<f32>(0.0));
+}

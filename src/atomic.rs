@@ -1,0 +1,39 @@
+//! Atomic file output: write into a temporary file beside the destination, then rename, so a
+//! crash or a kill never leaves a partial file under the real name.
+
+use std::io::Write;
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+/// Writes what `fill` produces to `path` atomically. Without `overwrite`, an existing `path` is an
+/// error and is left untouched.
+pub fn write_with(path: &Path, overwrite: bool, fill: impl FnOnce(&mut std::io::BufWriter<&mut std::fs::File>) -> Result<()>) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, format!("output directory {} does not exist", dir.display()))));
+    }
+    if !overwrite && path.exists() {
+        return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)")));
+    }
+    let mut tmp = tempfile::Builder::new().prefix(".ten-").suffix(".tmp").tempfile_in(dir).map_err(|e| Error::io(path, e))?;
+    {
+        let mut w = std::io::BufWriter::new(tmp.as_file_mut());
+        fill(&mut w)?;
+        w.flush().map_err(|e| Error::io(path, e))?;
+    }
+    tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
+    if overwrite {
+        tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    } else {
+        tmp.persist_noclobber(path).map_err(|e| Error::io(path, e.error))?;
+    }
+    Ok(())
+}
+
+pub fn write_bytes(path: &Path, overwrite: bool, bytes: &[u8]) -> Result<()> {
+    write_with(path, overwrite, |w| w.write_all(bytes).map_err(|e| Error::io(path, e)))
+}

@@ -1,0 +1,102 @@
+//! `ten bench`: per-kernel timings of the forward pass beside an FMA-bound ceiling measured in the
+//! same run, and the whole forward (upload, bicubic, four convs, read back). Median of --runs
+//! after one warm-up; each timed item is its own submission, waited for.
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use ten::engine::Engine;
+use ten::kernels::bicubic::{bicubic, source_crop, Rect};
+use ten::kernels::conv2d::{conv2d, flops};
+use ten::kernels::fma_peak::fma_peak;
+use ten::model::TEN;
+use ten::network::{GpuNet, Workspace};
+use ten::{AdapterChoice, Plane, Result, Weights};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Output size WxH (the network runs at this size).
+    #[arg(long, default_value = "640x512")]
+    size: String,
+    /// Upscaling factor.
+    #[arg(long, default_value_t = 2)]
+    scale: u32,
+    /// Timed runs per item (the median is printed).
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+    /// Adapter (substring of its name or index).
+    #[arg(long)]
+    adapter: Option<String>,
+}
+
+pub fn parse_size(s: &str) -> Result<(usize, usize)> {
+    let bad = || ten::Error::Usage(format!("--size {s:?}: expected WxH, e.g. 640x512"));
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (usize, usize) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
+    if w == 0 || h == 0 {
+        return Err(bad());
+    }
+    Ok((w, h))
+}
+
+fn median(engine: &Engine, runs: usize, mut f: impl FnMut(&mut wgpu::CommandEncoder) -> Result<()>) -> Result<f64> {
+    engine.run("bench warm-up", &mut f)?;
+    let mut t = Vec::with_capacity(runs);
+    for _ in 0..runs.max(1) {
+        let t0 = Instant::now();
+        engine.run("bench", &mut f)?;
+        t.push(t0.elapsed().as_secs_f64());
+    }
+    t.sort_by(f64::total_cmp);
+    Ok(t[t.len() / 2])
+}
+
+pub fn run(a: Args) -> Result<ExitCode> {
+    let (w, h) = parse_size(&a.size)?;
+    let s = a.scale as usize;
+    let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() })?;
+    println!("adapter: {}", engine.describe());
+    let weights = Weights::he_init(a.scale, 1);
+    let net = GpuNet::new(&engine, &weights)?;
+    let (lw, lh) = (w.div_ceil(s), h.div_ceil(s));
+    let (w, h) = (lw * s, lh * s);
+    let ws = Workspace::new(&engine, w.max(h), s)?;
+    let lr = Plane::new(lw, lh, (0..lw * lh).map(|i| ((i * 7919) % 256) as f32 / 255.0).collect());
+    engine.write(ws.lowres(), 0, &lr.data);
+    let t = ws.tensors(w, h);
+    let out = engine.storage("fma", 512 * 256 * 4)?;
+    let mut peak_flops = 0.0;
+    let peak_t = median(&engine, a.runs, |enc| {
+        peak_flops = fma_peak(&engine, enc, 512, 2048, &out)?;
+        Ok(())
+    })?;
+    let ceiling = peak_flops / peak_t / 1e9;
+    println!("output {w}x{h} (input {lw}x{lh}, x{s}), median of {} runs", a.runs);
+    println!("{:<28} {:>10} {:>10} {:>10} {:>10}", "kernel", "ms", "GFLOP", "GFLOP/s", "% ceiling");
+    println!("{:<28} {:>10.2} {:>10.2} {:>10.1} {:>10}", "fma_peak (ceiling)", peak_t * 1e3, peak_flops / 1e9, ceiling, "100");
+    let crop = source_crop(Rect { x: 0, y: 0, w, h }, s, lw, lh);
+    let tb = median(&engine, a.runs, |enc| bicubic(&engine, enc, ws.lowres(), lw, lh, crop, s, 0, 0, &t[0]))?;
+    println!("{:<28} {:>10.2} {:>10} {:>10} {:>10}", "bicubic", tb * 1e3, "-", "-", "-");
+    let mut total = 0.0;
+    for (i, l) in TEN.iter().enumerate() {
+        let tl = median(&engine, a.runs, |enc| conv2d(&engine, enc, &t[i], &net.packed[i], l.k, l.relu, &t[i + 1]))?;
+        let f = flops(1, l.cin, l.cout, h, w, l.k);
+        total += f;
+        let name = format!("conv2d {} {}->{} {}x{}", l.name, l.cin, l.cout, l.k, l.k);
+        println!("{:<28} {:>10.2} {:>10.2} {:>10.1} {:>10.1}", name, tl * 1e3, f / 1e9, f / tl / 1e9, 100.0 * f / tl / 1e9 / ceiling);
+    }
+    let region = Rect { x: 0, y: 0, w, h };
+    let tf = {
+        ws.forward_region(&engine, &net, &lr, region)?;
+        let mut v = Vec::new();
+        for _ in 0..a.runs.max(1) {
+            let t0 = Instant::now();
+            ws.forward_region(&engine, &net, &lr, region)?;
+            v.push(t0.elapsed().as_secs_f64());
+        }
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!("{:<28} {:>10.2} {:>10.2} {:>10.1} {:>10.1}", "whole forward (+io)", tf * 1e3, total / 1e9, total / tf / 1e9, 100.0 * total / tf / 1e9 / ceiling);
+    Ok(ExitCode::SUCCESS)
+}

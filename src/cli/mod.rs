@@ -1,0 +1,40 @@
+//! Subcommands, one file each; each parses nothing itself and calls the library.
+
+mod bench;
+mod devices;
+mod enhance;
+mod init_weights;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use ten::Result;
+
+#[derive(Parser, Debug)]
+#[command(name = "ten", version, about = "TEN thermal image super-resolution on WGSL compute shaders (wgpu)")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub cmd: Cmd,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Cmd {
+    /// Upscale images by s: bicubic, then the network.
+    Enhance(enhance::Args),
+    /// Write a He-initialised (untrained) weights file.
+    InitWeights(init_weights::Args),
+    /// Time each kernel and the whole forward pass; print a table.
+    Bench(bench::Args),
+    /// List the GPU adapters wgpu can see.
+    Devices,
+}
+
+pub fn run(cli: Cli) -> Result<ExitCode> {
+    match cli.cmd {
+        Cmd::Enhance(a) => enhance::run(a),
+        Cmd::InitWeights(a) => init_weights::run(a),
+        Cmd::Bench(a) => bench::run(a),
+        Cmd::Devices => devices::run(),
+    }
+}

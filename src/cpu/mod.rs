@@ -1,0 +1,24 @@
+//! The CPU reference: plain, obviously correct loops for every GPU kernel, under the kernel's own
+//! name, on plain NCHW f32 (no padded layout), accumulating in f64 where sums are long. Tests hold
+//! the GPU kernels to these; `--device cpu` runs them.
+
+mod bicubic;
+mod conv2d;
+mod loss;
+mod optim;
+
+pub use bicubic::bicubic;
+pub use conv2d::{conv2d, conv2d_backward_input, conv2d_backward_weight, relu, relu_backward};
+pub use loss::mse;
+pub use optim::{adam, sgd};
+
+/// Shape of a conv call on the CPU: N x Cin x H x W -> N x Cout x H x W, kernel k.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ConvShape {
+    pub n: usize,
+    pub cin: usize,
+    pub cout: usize,
+    pub h: usize,
+    pub w: usize,
+    pub k: usize,
+}

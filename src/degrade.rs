@@ -1,0 +1,119 @@
+//! Degradations that make a low-resolution input from a ground-truth image (training and eval):
+//! `Bicubic` = antialiased bicubic downscale by s (Keys a = -0.5, support scaled by s, as PIL and
+//! MATLAB's imresize do), `Gaussian` = the paper's Gaussian blur (sigma = 0.5 s, see `sigma`)
+//! followed by decimation by s. Either way the ground truth is first cropped to a multiple of s.
+
+use crate::plane::Plane;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Degrade {
+    Bicubic,
+    Gaussian,
+}
+
+/// Gaussian sigma for scale s: 0.5 * s (0.5 px of blur per unit of scale: the classic
+/// anti-aliasing choice for decimation by s).
+pub fn sigma(s: usize) -> f64 {
+    0.5 * s as f64
+}
+
+/// Crops `hr` to a multiple of s and returns (ground truth, low-resolution input).
+pub fn degrade(hr: &Plane, s: usize, how: Degrade) -> (Plane, Plane) {
+    let (w, h) = (hr.w / s * s, hr.h / s * s);
+    let gt = hr.crop(0, 0, w, h);
+    let lr = match how {
+        Degrade::Bicubic => downscale_aa(&gt, s),
+        Degrade::Gaussian => decimate(&gaussian_blur(&gt, sigma(s)), s),
+    };
+    (gt, lr)
+}
+
+fn keys_half(x: f64) -> f64 {
+    let a = -0.5;
+    let x = x.abs();
+    if x < 1.0 {
+        ((a + 2.0) * x - (a + 3.0)) * x * x + 1.0
+    } else if x < 2.0 {
+        ((a * x - 5.0 * a) * x + 8.0 * a) * x - 4.0 * a
+    } else {
+        0.0
+    }
+}
+
+/// 1-D antialiased downscale of `n` samples by s: each output averages the input under the cubic
+/// stretched by s, weights normalised, taps clamped at the edges.
+fn down_1d(src: &[f64], s: usize) -> Vec<f64> {
+    let n = src.len() / s;
+    let sf = s as f64;
+    (0..n)
+        .map(|o| {
+            let c = (o as f64 + 0.5) * sf;
+            let lo = (c - 2.0 * sf).floor() as i64;
+            let hi = (c + 2.0 * sf).ceil() as i64;
+            let (mut acc, mut wsum) = (0.0, 0.0);
+            for i in lo..hi {
+                let wt = keys_half((i as f64 + 0.5 - c) / sf);
+                let idx = i.clamp(0, src.len() as i64 - 1) as usize;
+                acc += wt * src[idx];
+                wsum += wt;
+            }
+            acc / wsum
+        })
+        .collect()
+}
+
+pub fn downscale_aa(p: &Plane, s: usize) -> Plane {
+    let (ow, oh) = (p.w / s, p.h / s);
+    let mut rows = vec![0.0f64; ow * p.h];
+    for y in 0..p.h {
+        let r: Vec<f64> = p.data[y * p.w..(y + 1) * p.w].iter().map(|&v| v as f64).collect();
+        rows[y * ow..(y + 1) * ow].copy_from_slice(&down_1d(&r, s));
+    }
+    let mut out = vec![0.0f32; ow * oh];
+    for x in 0..ow {
+        let col: Vec<f64> = (0..p.h).map(|y| rows[y * ow + x]).collect();
+        for (y, v) in down_1d(&col, s).into_iter().enumerate() {
+            out[y * ow + x] = v as f32;
+        }
+    }
+    Plane::new(ow, oh, out)
+}
+
+/// Separable Gaussian blur, radius ceil(3 sigma), edges replicated.
+pub fn gaussian_blur(p: &Plane, sigma: f64) -> Plane {
+    let r = (3.0 * sigma).ceil() as i64;
+    let k: Vec<f64> = (-r..=r).map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp()).collect();
+    let ks: f64 = k.iter().sum();
+    let pass = |src: &[f64], w: usize, h: usize, horiz: bool| -> Vec<f64> {
+        let mut out = vec![0.0; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let mut a = 0.0;
+                for (j, kv) in k.iter().enumerate() {
+                    let d = j as i64 - r;
+                    let (sx, sy) = if horiz { ((x as i64 + d).clamp(0, w as i64 - 1) as usize, y) } else { (x, (y as i64 + d).clamp(0, h as i64 - 1) as usize) };
+                    a += kv * src[sy * w + sx];
+                }
+                out[y * w + x] = a / ks;
+            }
+        }
+        out
+    };
+    let src: Vec<f64> = p.data.iter().map(|&v| v as f64).collect();
+    let t = pass(&src, p.w, p.h, true);
+    let o = pass(&t, p.w, p.h, false);
+    Plane::new(p.w, p.h, o.into_iter().map(|v| v as f32).collect())
+}
+
+/// Keeps pixel (s*x + s/2, s*y + s/2): the centre sample of each s x s block, so the
+/// low-resolution grid lines up with bicubic's half-pixel centres.
+pub fn decimate(p: &Plane, s: usize) -> Plane {
+    let (ow, oh) = (p.w / s, p.h / s);
+    let mut d = Vec::with_capacity(ow * oh);
+    for y in 0..oh {
+        for x in 0..ow {
+            d.push(p.at(x * s + s / 2, y * s + s / 2));
+        }
+    }
+    Plane::new(ow, oh, d)
+}

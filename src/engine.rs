@@ -1,0 +1,321 @@
+//! `Engine`: the wgpu instance, adapter, device, queue and every compute pipeline, built once and
+//! passed to all kernels. Owns buffer creation, dispatch recording, checked submission and the one
+//! function that maps buffers back to the host.
+
+use std::sync::{Arc, Mutex};
+
+use wgpu::util::DeviceExt;
+
+use crate::error::{Error, Result};
+use crate::kernels::{self, Binding, KernelSpec};
+
+/// How to pick an adapter. `name` (substring of the adapter name, case-insensitive, or an index
+/// into `ten devices`) wins over `WGPU_ADAPTER_NAME`; `WGPU_BACKEND` limits the backends searched.
+#[derive(Clone, Debug, Default)]
+pub struct AdapterChoice {
+    pub name: Option<String>,
+}
+
+struct Pipeline {
+    spec: &'static KernelSpec,
+    layout: wgpu::BindGroupLayout,
+    pipeline: wgpu::ComputePipeline,
+}
+
+pub struct Engine {
+    pub instance: wgpu::Instance,
+    pub adapter: wgpu::Adapter,
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+    pipelines: Vec<Pipeline>,
+    lost: Arc<Mutex<Option<String>>>,
+}
+
+/// Storage buffers: shaders read and write them, the host uploads into and copies out of them.
+pub const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
+    .union(wgpu::BufferUsages::COPY_DST)
+    .union(wgpu::BufferUsages::COPY_SRC);
+
+pub fn instance() -> wgpu::Instance {
+    wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
+}
+
+/// Every adapter wgpu can see (the backends `WGPU_BACKEND` allows).
+pub fn list_adapters(instance: &wgpu::Instance) -> Vec<wgpu::Adapter> {
+    pollster::block_on(instance.enumerate_adapters(wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all())))
+}
+
+impl Engine {
+    pub fn new(choice: &AdapterChoice) -> Result<Engine> {
+        let instance = instance();
+        let adapter = pick_adapter(&instance, choice)?;
+        let info = adapter.get_info();
+        let al = adapter.limits();
+        // Large images need large bindings: ask for everything the adapter offers there.
+        let limits = wgpu::Limits {
+            max_storage_buffer_binding_size: al.max_storage_buffer_binding_size,
+            max_buffer_size: al.max_buffer_size,
+            max_storage_buffers_per_shader_stage: al.max_storage_buffers_per_shader_stage.min(8),
+            ..wgpu::Limits::downlevel_defaults()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("ten"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| Error::Device { adapter: info.name.clone(), reason: e.to_string() })?;
+
+        let lost = Arc::new(Mutex::new(None::<String>));
+        let l2 = lost.clone();
+        device.set_device_lost_callback(move |reason, msg| {
+            if let Ok(mut g) = l2.lock() {
+                *g = Some(format!("{reason:?}: {msg}"));
+            }
+        });
+        // Errors outside an error scope must not panic the process: record them; the next
+        // checked submission reports them.
+        let l3 = lost.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            if let Ok(mut g) = l3.lock() {
+                g.get_or_insert_with(|| format!("uncaptured: {e}"));
+            }
+        }));
+
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let pipelines = kernels::ALL.iter().map(|spec| build_pipeline(&device, spec)).collect();
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu { what: "building pipelines".into(), message: e.to_string() });
+        }
+        Ok(Engine { instance, adapter, device, queue, info, limits, pipelines, lost })
+    }
+
+    /// One line for logs: name, backend, driver.
+    pub fn describe(&self) -> String {
+        format!("{} ({:?}, {:?}, driver {} {})", self.info.name, self.info.backend, self.info.device_type, self.info.driver, self.info.driver_info)
+    }
+
+    /// Largest single storage binding, bytes.
+    pub fn max_binding(&self) -> u64 {
+        (self.limits.max_storage_buffer_binding_size as u64).min(self.limits.max_buffer_size)
+    }
+
+    pub fn storage(&self, label: &str, bytes: u64) -> Result<wgpu::Buffer> {
+        self.check_size(label, bytes)?;
+        Ok(self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: bytes.max(16).div_ceil(16) * 16,
+            usage: STORAGE,
+            mapped_at_creation: false,
+        }))
+    }
+
+    pub fn upload(&self, label: &str, data: &[f32]) -> Result<wgpu::Buffer> {
+        self.check_size(label, (data.len() * 4) as u64)?;
+        let mut v = data.to_vec();
+        // Keep every buffer a multiple of 16 bytes so vec4 views are whole.
+        v.resize(data.len().max(4).div_ceil(4) * 4, 0.0);
+        Ok(self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytemuck::cast_slice(&v),
+            usage: STORAGE,
+        }))
+    }
+
+    pub fn write(&self, buffer: &wgpu::Buffer, offset_floats: usize, data: &[f32]) {
+        self.queue.write_buffer(buffer, (offset_floats * 4) as u64, bytemuck::cast_slice(data));
+    }
+
+    fn check_size(&self, label: &str, bytes: u64) -> Result<()> {
+        if bytes > self.max_binding() {
+            return Err(Error::Memory(format!(
+                "{label} needs {} MiB, over the adapter's largest binding of {} MiB",
+                bytes >> 20,
+                self.max_binding() >> 20
+            )));
+        }
+        Ok(())
+    }
+
+    /// Records one dispatch of `spec` into `enc`: a uniform with `params`, a bind group over
+    /// `buffers` (bindings 1..), and `grid` workgroups.
+    pub fn dispatch<P: bytemuck::Pod>(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        spec: &'static KernelSpec,
+        params: &P,
+        buffers: &[&wgpu::Buffer],
+        grid: [u32; 3],
+    ) -> Result<()> {
+        let pl = self
+            .pipelines
+            .iter()
+            .find(|p| std::ptr::eq(p.spec, spec) || p.spec.name == spec.name)
+            .ok_or_else(|| Error::Shape(format!("kernel {} not built", spec.name)))?;
+        debug_assert_eq!(std::mem::size_of::<P>(), spec.params_size, "{} params", spec.name);
+        if buffers.len() + 1 != spec.bindings.len() {
+            return Err(Error::Shape(format!("{}: {} buffers for {} bindings", spec.name, buffers.len(), spec.bindings.len() - 1)));
+        }
+        let maxg = self.limits.max_compute_workgroups_per_dimension;
+        if grid.iter().any(|&g| g > maxg) {
+            return Err(Error::Shape(format!("{}: grid {grid:?} exceeds {maxg} workgroups per dimension", spec.name)));
+        }
+        if grid.contains(&0) {
+            return Ok(());
+        }
+        let ubuf = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(spec.name),
+            contents: bytemuck::bytes_of(params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() }];
+        for (i, b) in buffers.iter().enumerate() {
+            entries.push(wgpu::BindGroupEntry { binding: i as u32 + 1, resource: b.as_entire_binding() });
+        }
+        let bg = self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(spec.name), layout: &pl.layout, entries: &entries });
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(spec.name), timestamp_writes: None });
+        pass.set_pipeline(&pl.pipeline);
+        pass.set_bind_group(0, &bg, &[]);
+        pass.dispatch_workgroups(grid[0], grid[1], grid[2]);
+        Ok(())
+    }
+
+    pub fn encoder(&self) -> wgpu::CommandEncoder {
+        self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ten") })
+    }
+
+    /// Records with `f`, submits, waits, and turns any validation or out-of-memory error (or a
+    /// lost device) into an `Error` naming `what`. Work that fails here produced no result.
+    pub fn run<T>(&self, what: &str, f: impl FnOnce(&mut wgpu::CommandEncoder) -> Result<T>) -> Result<T> {
+        self.check_lost()?;
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let val = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let mut enc = self.encoder();
+        let out = f(&mut enc);
+        self.queue.submit([enc.finish()]);
+        let ev = pollster::block_on(val.pop());
+        let eo = pollster::block_on(oom.pop());
+        let out = out?;
+        if let Some(e) = ev.or(eo) {
+            return Err(Error::Gpu { what: what.into(), message: e.to_string() });
+        }
+        self.wait()?;
+        Ok(out)
+    }
+
+    pub fn wait(&self) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu { what: "waiting for the queue".into(), message: e.to_string() })?;
+        self.check_lost()
+    }
+
+    fn check_lost(&self) -> Result<()> {
+        if let Some(m) = self.lost.lock().ok().and_then(|g| g.clone()) {
+            return Err(Error::DeviceLost(m));
+        }
+        Ok(())
+    }
+
+    /// The one place buffers come back to the host: copies `len` floats from `offset` (floats)
+    /// into a staging buffer, maps it and returns them.
+    pub fn read(&self, buffer: &wgpu::Buffer, offset: usize, len: usize) -> Result<Vec<f32>> {
+        if len == 0 {
+            return Ok(Vec::new());
+        }
+        let bytes = (len * 4) as u64;
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: bytes.div_ceil(4) * 4,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        self.run("reading back", |enc| {
+            enc.copy_buffer_to_buffer(buffer, (offset * 4) as u64, &staging, 0, bytes);
+            Ok(())
+        })?;
+        let slice = staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait()?;
+        rx.recv()
+            .map_err(|_| Error::Gpu { what: "mapping".into(), message: "map callback never ran".into() })?
+            .map_err(|e| Error::Gpu { what: "mapping".into(), message: e.to_string() })?;
+        let data = {
+            let view = slice.get_mapped_range().map_err(|e| Error::Gpu { what: "mapping".into(), message: e.to_string() })?;
+            bytemuck::cast_slice::<u8, f32>(&view).to_vec()
+        };
+        staging.unmap();
+        Ok(data)
+    }
+}
+
+fn pick_adapter(instance: &wgpu::Instance, choice: &AdapterChoice) -> Result<wgpu::Adapter> {
+    let wanted = choice.name.clone().or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok()).filter(|s| !s.is_empty());
+    let all = list_adapters(instance);
+    if let Some(w) = wanted {
+        let names: Vec<String> = all.iter().map(|a| a.get_info().name).collect();
+        if let Ok(i) = w.parse::<usize>() {
+            return all.into_iter().nth(i).ok_or_else(|| Error::NoAdapter { detail: format!("no adapter number {i}; found {names:?}") });
+        }
+        let lw = w.to_lowercase();
+        return all
+            .into_iter()
+            .find(|a| a.get_info().name.to_lowercase().contains(&lw))
+            .ok_or_else(|| Error::NoAdapter { detail: format!("none named like {w:?}; found {names:?}") });
+    }
+    match pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::HighPerformance,
+        ..Default::default()
+    })) {
+        Ok(a) => Ok(a),
+        Err(e) => all.into_iter().next().ok_or_else(|| Error::NoAdapter { detail: e.to_string() }),
+    }
+}
+
+fn build_pipeline(device: &wgpu::Device, spec: &'static KernelSpec) -> Pipeline {
+    let entries: Vec<wgpu::BindGroupLayoutEntry> = spec
+        .bindings
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupLayoutEntry {
+            binding: i as u32,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: match b {
+                    Binding::Uniform => wgpu::BufferBindingType::Uniform,
+                    Binding::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                    Binding::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        })
+        .collect();
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(spec.name), entries: &entries });
+    let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(spec.name),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(spec.name),
+        source: wgpu::ShaderSource::Wgsl(spec.source.into()),
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(spec.name),
+        layout: Some(&pl),
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    Pipeline { spec, layout, pipeline }
+}

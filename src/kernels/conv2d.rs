@@ -1,0 +1,71 @@
+//! conv2d launcher: `shaders/conv2d.wgsl` (register-blocked conv + bias + optional ReLU).
+
+use bytemuck::{Pod, Zeroable};
+
+use super::{groups, Binding, KernelSpec};
+use crate::engine::Engine;
+use crate::error::{Error, Result};
+use crate::tensor::GpuTensor;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct Conv2dParams {
+    pub n: u32,
+    pub cin: u32,
+    pub cout: u32,
+    pub h: u32,
+    pub w: u32,
+    pub k: u32,
+    pub pitch: u32,
+    pub rows: u32,
+    pub relu: u32,
+    pub cobs: u32,
+    pub xblocks: u32,
+    pub _pad0: u32,
+}
+
+pub static SPEC: KernelSpec = KernelSpec {
+    name: "conv2d",
+    source: include_str!("../../shaders/conv2d.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<Conv2dParams>(),
+};
+
+/// Y = conv(X, W) + b (ReLU if `relu`), `packed` from `conv2d_pack` for (x.c -> y.c, k).
+/// Writes only Y's interior; its border must already be zero.
+pub fn conv2d(engine: &Engine, enc: &mut wgpu::CommandEncoder, x: &GpuTensor, packed: &wgpu::Buffer, k: usize, relu: bool, y: &GpuTensor) -> Result<()> {
+    let (xl, yl) = (x.layout, y.layout);
+    if k % 2 == 0 || k > 7 {
+        return Err(Error::Shape(format!("conv2d: kernel {k} must be odd and <= 7")));
+    }
+    if (xl.n, xl.h, xl.w) != (yl.n, yl.h, yl.w) || xl.c == 0 || yl.c == 0 {
+        return Err(Error::Shape(format!("conv2d: input {xl:?} and output {yl:?} differ")));
+    }
+    let cobs = yl.c.div_ceil(4);
+    let need = (cobs * xl.c * k * k + cobs) * 16;
+    if (packed.size() as usize) < need || (x.buffer.size() as usize) < xl.len() * 4 || (y.buffer.size() as usize) < yl.len() * 4 {
+        return Err(Error::Shape(format!("conv2d: a buffer is smaller than {xl:?} -> {yl:?}, k {k} needs")));
+    }
+    let xblocks = xl.w.div_ceil(8);
+    let p = Conv2dParams {
+        n: xl.n as u32,
+        cin: xl.c as u32,
+        cout: yl.c as u32,
+        h: xl.h as u32,
+        w: xl.w as u32,
+        k: k as u32,
+        pitch: xl.pitch() as u32,
+        rows: xl.rows() as u32,
+        relu: relu as u32,
+        cobs: cobs as u32,
+        xblocks: xblocks as u32,
+        _pad0: 0,
+    };
+    let grid = [groups(xblocks, 8), groups(xl.h, 8), (xl.n * cobs) as u32];
+    engine.dispatch(enc, &SPEC, &p, &[&x.buffer, packed, &y.buffer], grid)
+}
+
+/// FLOPs (2 per multiply-add) of one conv2d call.
+pub fn flops(n: usize, cin: usize, cout: usize, h: usize, w: usize, k: usize) -> f64 {
+    2.0 * (n * cin * cout * h * w * k * k) as f64
+}

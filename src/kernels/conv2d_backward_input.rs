@@ -1,0 +1,31 @@
+//! conv2d_backward_input: dL/dX of a conv layer, as conv2d over dY with the layer's weights
+//! flipped and transposed (`conv2d_pack` with flip, then `shaders/conv2d.wgsl`): the same
+//! register-blocked kernel serves the forward and this backward pass, so it has no shader of its
+//! own. dX[ci] = sum_co sum_ky,kx dY[co][y+p-ky][x+p-kx] W[co][ci][ky][kx].
+
+use super::conv2d::conv2d;
+use super::conv2d_pack::{conv2d_pack, packed_len, LayerSlot};
+use crate::engine::Engine;
+use crate::error::{Error, Result};
+use crate::tensor::GpuTensor;
+
+/// vec4s the `scratch` buffer needs for this layer.
+pub fn scratch_len(slot: LayerSlot) -> usize {
+    packed_len(slot.cout, slot.cin, slot.k)
+}
+
+pub fn conv2d_backward_input(
+    engine: &Engine,
+    enc: &mut wgpu::CommandEncoder,
+    dy: &GpuTensor,
+    params: &wgpu::Buffer,
+    slot: LayerSlot,
+    scratch: &wgpu::Buffer,
+    dx: &GpuTensor,
+) -> Result<()> {
+    if dy.layout.c != slot.cout || dx.layout.c != slot.cin {
+        return Err(Error::Shape(format!("conv2d_backward_input: dY {:?}, dX {:?} for {slot:?}", dy.layout, dx.layout)));
+    }
+    conv2d_pack(engine, enc, params, slot, true, scratch)?;
+    conv2d(engine, enc, dy, scratch, slot.k, false, dx)
+}

@@ -1,0 +1,118 @@
+//! conv2d_backward_weight launcher: `shaders/conv2d_backward_weight.wgsl` (per-chunk partial
+//! sums) then `shaders/conv2d_backward_weight_reduce.wgsl` (fixed-order sum into the flat
+//! gradient buffer at the layer's slot). Deterministic: no atomics.
+
+use bytemuck::{Pod, Zeroable};
+
+use super::conv2d_pack::LayerSlot;
+use super::{groups, Binding, KernelSpec};
+use crate::engine::Engine;
+use crate::error::{Error, Result};
+use crate::tensor::GpuTensor;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct Conv2dBackwardWeightParams {
+    pub n: u32,
+    pub cin: u32,
+    pub cout: u32,
+    pub h: u32,
+    pub w: u32,
+    pub k: u32,
+    pub pitch: u32,
+    pub rows: u32,
+    pub cobs: u32,
+    pub chunks: u32,
+    pub per_chunk: u32,
+    pub jcount: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct Conv2dBackwardWeightReduceParams {
+    pub cin: u32,
+    pub cout: u32,
+    pub k: u32,
+    pub chunks: u32,
+    pub cobs: u32,
+    pub jcount: u32,
+    pub g_off: u32,
+    pub total: u32,
+}
+
+pub static SPEC: KernelSpec = KernelSpec {
+    name: "conv2d_backward_weight",
+    source: include_str!("../../shaders/conv2d_backward_weight.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<Conv2dBackwardWeightParams>(),
+};
+
+pub static REDUCE_SPEC: KernelSpec = KernelSpec {
+    name: "conv2d_backward_weight_reduce",
+    source: include_str!("../../shaders/conv2d_backward_weight_reduce.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<Conv2dBackwardWeightReduceParams>(),
+};
+
+/// Number of image chunks for a layer: enough invocations to fill the device (about 8192),
+/// never more than the batch. Depends on shapes only, so the summation order is fixed.
+pub fn chunks(n: usize, slot: LayerSlot) -> usize {
+    let inv = slot.cout.div_ceil(4) * slot.cin * slot.k;
+    8192usize.div_ceil(inv).clamp(1, n.max(1))
+}
+
+/// vec4s of the partials buffer for a batch of `n`.
+pub fn partial_len(n: usize, slot: LayerSlot) -> usize {
+    let c = chunks(n, slot);
+    let cobs = slot.cout.div_ceil(4);
+    c * cobs * slot.cin * slot.k * 8 + c * cobs
+}
+
+/// Writes dL/dW and dL/db of the layer (input `x`, output gradient `dy`) into `grad` at the
+/// layer's slot. `part` must hold `partial_len` vec4s.
+pub fn conv2d_backward_weight(
+    engine: &Engine,
+    enc: &mut wgpu::CommandEncoder,
+    x: &GpuTensor,
+    dy: &GpuTensor,
+    slot: LayerSlot,
+    part: &wgpu::Buffer,
+    grad: &wgpu::Buffer,
+) -> Result<()> {
+    let (xl, dl) = (x.layout, dy.layout);
+    if xl.c != slot.cin || dl.c != slot.cout || (xl.n, xl.h, xl.w) != (dl.n, dl.h, dl.w) || slot.k % 2 == 0 || slot.k > 7 {
+        return Err(Error::Shape(format!("conv2d_backward_weight: X {xl:?}, dY {dl:?} for {slot:?}")));
+    }
+    let c = chunks(xl.n, slot);
+    if (part.size() as usize) < partial_len(xl.n, slot) * 16 || (grad.size() as usize) < (slot.offset + slot.len()) * 4 {
+        return Err(Error::Shape(format!("conv2d_backward_weight: buffers too small for {slot:?}")));
+    }
+    let cobs = slot.cout.div_ceil(4);
+    let jcount = slot.cin * slot.k;
+    let p = Conv2dBackwardWeightParams {
+        n: xl.n as u32,
+        cin: slot.cin as u32,
+        cout: slot.cout as u32,
+        h: xl.h as u32,
+        w: xl.w as u32,
+        k: slot.k as u32,
+        pitch: xl.pitch() as u32,
+        rows: xl.rows() as u32,
+        cobs: cobs as u32,
+        chunks: c as u32,
+        per_chunk: xl.n.div_ceil(c) as u32,
+        jcount: jcount as u32,
+    };
+    engine.dispatch(enc, &SPEC, &p, &[&x.buffer, &dy.buffer, part], [groups(cobs * jcount, 64), c as u32, 1])?;
+    let r = Conv2dBackwardWeightReduceParams {
+        cin: slot.cin as u32,
+        cout: slot.cout as u32,
+        k: slot.k as u32,
+        chunks: c as u32,
+        cobs: cobs as u32,
+        jcount: jcount as u32,
+        g_off: slot.offset as u32,
+        total: slot.len() as u32,
+    };
+    engine.dispatch(enc, &REDUCE_SPEC, &r, &[part, grad], [groups(slot.len(), 64), 1, 1])
+}

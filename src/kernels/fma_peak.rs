@@ -1,0 +1,30 @@
+//! fma_peak launcher: `shaders/fma_peak.wgsl`, the FMA-bound ceiling `ten bench` reports.
+
+use bytemuck::{Pod, Zeroable};
+
+use super::{Binding, KernelSpec};
+use crate::engine::Engine;
+use crate::error::Result;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct FmaPeakParams {
+    pub iters: u32,
+    pub seed: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+pub static SPEC: KernelSpec = KernelSpec {
+    name: "fma_peak",
+    source: include_str!("../../shaders/fma_peak.wgsl"),
+    bindings: &[Binding::Uniform, Binding::ReadWrite],
+    params_size: std::mem::size_of::<FmaPeakParams>(),
+};
+
+/// Records `groups` workgroups of 256 invocations x `iters` iterations; returns its FLOPs.
+pub fn fma_peak(engine: &Engine, enc: &mut wgpu::CommandEncoder, groups: u32, iters: u32, out: &wgpu::Buffer) -> Result<f64> {
+    let p = FmaPeakParams { iters, seed: 1.0, _pad0: 0, _pad1: 0 };
+    engine.dispatch(enc, &SPEC, &p, &[out], [groups, 1, 1])?;
+    Ok(groups as f64 * 256.0 * iters as f64 * 64.0)
+}

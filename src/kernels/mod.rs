@@ -1,0 +1,59 @@
+//! GPU kernels: for each shader in `shaders/`, its `#[repr(C)]` params struct (mirroring the
+//! shader's `struct Params` field by field), its binding table and its launcher, which checks
+//! shapes, fills the params and computes the grid. Launchers only record into an encoder.
+
+pub mod adam;
+pub mod bicubic;
+pub mod conv2d;
+pub mod conv2d_backward_input;
+pub mod conv2d_backward_weight;
+pub mod conv2d_pack;
+pub mod fma_peak;
+pub mod mse;
+pub mod relu_backward;
+pub mod sgd;
+
+/// One binding of a kernel's group 0, in binding order (0 is always the params uniform).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Binding {
+    Uniform,
+    Read,
+    ReadWrite,
+}
+
+/// Everything the engine needs to build a kernel's pipeline, and the contract tests check
+/// against the shader with naga.
+#[derive(Debug)]
+pub struct KernelSpec {
+    pub name: &'static str,
+    pub source: &'static str,
+    pub bindings: &'static [Binding],
+    pub params_size: usize,
+}
+
+/// Every kernel; the engine builds all of them once.
+pub static ALL: &[&KernelSpec] = &[
+    &conv2d::SPEC,
+    &conv2d_pack::SPEC,
+    &bicubic::SPEC,
+    &fma_peak::SPEC,
+    &conv2d_backward_weight::SPEC,
+    &conv2d_backward_weight::REDUCE_SPEC,
+    &relu_backward::SPEC,
+    &mse::SPEC,
+    &sgd::SPEC,
+    &adam::SPEC,
+];
+
+pub(crate) fn groups(n: usize, per: usize) -> u32 {
+    n.div_ceil(per) as u32
+}
+
+/// Splits a 1-D grid of `groups` workgroups into x * y with x <= 65535.
+pub(crate) fn fold(groups: u32) -> [u32; 3] {
+    if groups <= 65535 {
+        [groups, 1, 1]
+    } else {
+        [65535, groups.div_ceil(65535), 1]
+    }
+}

@@ -1,0 +1,58 @@
+//! mse launcher: `shaders/mse.wgsl`, squared-error partial sums and dL/dY.
+
+use bytemuck::{Pod, Zeroable};
+
+use super::{fold, groups, Binding, KernelSpec};
+use crate::engine::Engine;
+use crate::error::{Error, Result};
+use crate::tensor::GpuTensor;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct MseParams {
+    pub h: u32,
+    pub w: u32,
+    pub pitch: u32,
+    pub rows: u32,
+    pub count: u32,
+    pub gx: u32,
+    pub grad_scale: f32,
+    pub _pad0: u32,
+}
+
+pub static SPEC: KernelSpec = KernelSpec {
+    name: "mse",
+    source: include_str!("../../shaders/mse.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite, Binding::ReadWrite],
+    params_size: std::mem::size_of::<MseParams>(),
+};
+
+/// Number of partial sums (f32) `mse` writes for a tensor of `count` interior elements.
+pub fn partial_len(count: usize) -> usize {
+    let g = fold(groups(count, 256));
+    (g[0] * g[1]) as usize
+}
+
+/// dY = grad_scale * (Y - G); `part` receives the per-workgroup sums of (Y - G)^2.
+pub fn mse(engine: &Engine, enc: &mut wgpu::CommandEncoder, y: &GpuTensor, g: &GpuTensor, grad_scale: f32, dy: &GpuTensor, part: &wgpu::Buffer) -> Result<()> {
+    if y.layout != g.layout || y.layout != dy.layout {
+        return Err(Error::Shape(format!("mse: Y {:?}, G {:?}, dY {:?}", y.layout, g.layout, dy.layout)));
+    }
+    let l = y.layout;
+    let count = l.count();
+    let grid = fold(groups(count, 256));
+    if (part.size() as usize) < partial_len(count) * 4 {
+        return Err(Error::Shape("mse: partials buffer too small".into()));
+    }
+    let p = MseParams {
+        h: l.h as u32,
+        w: l.w as u32,
+        pitch: l.pitch() as u32,
+        rows: l.rows() as u32,
+        count: count as u32,
+        gx: grid[0],
+        grad_scale,
+        _pad0: 0,
+    };
+    engine.dispatch(enc, &SPEC, &p, &[&y.buffer, &g.buffer, &dy.buffer, part], grid)
+}

@@ -1,0 +1,34 @@
+//! relu_backward launcher: `shaders/relu_backward.wgsl`, dA <- dA * [A > 0] in place.
+
+use bytemuck::{Pod, Zeroable};
+
+use super::{fold, groups, Binding, KernelSpec};
+use crate::engine::Engine;
+use crate::error::{Error, Result};
+use crate::tensor::GpuTensor;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct ReluBackwardParams {
+    pub count4: u32,
+    pub row: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+pub static SPEC: KernelSpec = KernelSpec {
+    name: "relu_backward",
+    source: include_str!("../../shaders/relu_backward.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<ReluBackwardParams>(),
+};
+
+pub fn relu_backward(engine: &Engine, enc: &mut wgpu::CommandEncoder, act: &GpuTensor, grad: &GpuTensor) -> Result<()> {
+    if act.layout != grad.layout {
+        return Err(Error::Shape(format!("relu_backward: A {:?} vs dA {:?}", act.layout, grad.layout)));
+    }
+    let count4 = act.layout.len() / 4;
+    let grid = fold(groups(count4, 256));
+    let p = ReluBackwardParams { count4: count4 as u32, row: grid[0] * 256, _pad0: 0, _pad1: 0 };
+    engine.dispatch(enc, &SPEC, &p, &[&act.buffer, &grad.buffer], grid)
+}

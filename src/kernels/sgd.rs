@@ -1,0 +1,29 @@
+//! sgd launcher: `shaders/sgd.wgsl`, momentum SGD with coupled weight decay (Caffe's form).
+
+use bytemuck::{Pod, Zeroable};
+
+use super::{groups, Binding, KernelSpec};
+use crate::engine::Engine;
+use crate::error::Result;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct SgdParams {
+    pub count: u32,
+    pub lr: f32,
+    pub momentum: f32,
+    pub wd: f32,
+}
+
+pub static SPEC: KernelSpec = KernelSpec {
+    name: "sgd",
+    source: include_str!("../../shaders/sgd.wgsl"),
+    bindings: &[Binding::Uniform, Binding::ReadWrite, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<SgdParams>(),
+};
+
+#[allow(clippy::too_many_arguments)]
+pub fn sgd(engine: &Engine, enc: &mut wgpu::CommandEncoder, count: usize, lr: f32, momentum: f32, wd: f32, w: &wgpu::Buffer, g: &wgpu::Buffer, v: &wgpu::Buffer) -> Result<()> {
+    let p = SgdParams { count: count as u32, lr, momentum, wd };
+    engine.dispatch(enc, &SPEC, &p, &[w, g, v], [groups(count, 256), 1, 1])
+}

@@ -1,0 +1,195 @@
+//! The TEN network as a type: its layers, the flat parameter vector, He initialisation and the
+//! safetensors weights format (read with full validation, written atomically).
+//!
+//! Weights file: safetensors, f32 little-endian, tensors `c1.weight` [64,1,7,7], `c1.bias` [64],
+//! `c2.weight` [32,64,5,5], `c2.bias` [32], `c3.weight` [32,32,3,3], `c3.bias` [32],
+//! `c4.weight` [1,32,3,3], `c4.bias` [1]; metadata `format_version` = "1", `arch` = "ten",
+//! `scale` = "2" | "3" | "4" ...; free-form provenance keys (recipe, command, commit...).
+//! Checkpoints add optimizer tensors named `opt.*`, which `enhance` ignores.
+
+use std::collections::BTreeMap;
+use std::collections::HashMap;
+use std::path::Path;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::{Error, Result};
+use crate::kernels::conv2d_pack::LayerSlot;
+
+pub const FORMAT_VERSION: &str = "1";
+
+/// One conv layer of the architecture.
+#[derive(Clone, Copy, Debug)]
+pub struct LayerSpec {
+    pub name: &'static str,
+    pub cin: usize,
+    pub cout: usize,
+    pub k: usize,
+    pub relu: bool,
+}
+
+/// C1(64, 7x7) - ReLU - C2(32, 5x5) - ReLU - C3(32, 3x3) - ReLU - C4(1, 3x3).
+pub const TEN: [LayerSpec; 4] = [
+    LayerSpec { name: "c1", cin: 1, cout: 64, k: 7, relu: true },
+    LayerSpec { name: "c2", cin: 64, cout: 32, k: 5, relu: true },
+    LayerSpec { name: "c3", cin: 32, cout: 32, k: 3, relu: true },
+    LayerSpec { name: "c4", cin: 32, cout: 1, k: 3, relu: false },
+];
+
+/// Receptive radius of the network: 3 + 2 + 1 + 1. Tiles need this much halo.
+pub const RADIUS: usize = 7;
+
+/// Where each layer sits in the flat parameter vector: [w1, b1, w2, b2, w3, b3, w4, b4].
+pub fn slots() -> [LayerSlot; 4] {
+    let mut off = 0;
+    TEN.map(|l| {
+        let s = LayerSlot { cin: l.cin, cout: l.cout, k: l.k, offset: off };
+        off += s.len();
+        s
+    })
+}
+
+pub fn param_count() -> usize {
+    slots().iter().map(|s| s.len()).sum()
+}
+
+/// Multiply-adds per output pixel: 63,840.
+pub fn macs_per_pixel() -> usize {
+    TEN.iter().map(|l| l.cin * l.cout * l.k * l.k).sum()
+}
+
+/// A model: its scale, flat parameters and metadata.
+#[derive(Clone, Debug)]
+pub struct Weights {
+    pub scale: u32,
+    pub params: Vec<f32>,
+    pub meta: BTreeMap<String, String>,
+}
+
+/// Extra named f32 tensors saved beside the weights (optimizer state in checkpoints).
+pub type Extra = Vec<(String, Vec<f32>)>;
+
+impl Weights {
+    /// He (Kaiming normal, fan-in) weights, zero biases, from a ChaCha8 stream seeded by `seed`.
+    pub fn he_init(scale: u32, seed: u64) -> Weights {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut params = vec![0.0f32; param_count()];
+        for s in slots() {
+            let std = (2.0 / (s.cin * s.k * s.k) as f64).sqrt();
+            for v in &mut params[s.offset..s.offset + s.weights()] {
+                *v = (normal(&mut rng) * std) as f32;
+            }
+        }
+        let mut meta = BTreeMap::new();
+        meta.insert("init".into(), format!("he-normal seed {seed}"));
+        Weights { scale, params, meta }
+    }
+
+    pub fn layer(&self, i: usize) -> (&[f32], &[f32]) {
+        let s = slots()[i];
+        (&self.params[s.offset..s.offset + s.weights()], &self.params[s.offset + s.weights()..s.offset + s.len()])
+    }
+
+    pub fn to_bytes(&self, extra: &Extra) -> Result<Vec<u8>> {
+        let mut meta: HashMap<String, String> = self.meta.clone().into_iter().collect();
+        meta.insert("format_version".into(), FORMAT_VERSION.into());
+        meta.insert("arch".into(), "ten".into());
+        meta.insert("scale".into(), self.scale.to_string());
+        let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+        for (i, s) in slots().iter().enumerate() {
+            let (w, b) = self.layer(i);
+            owned.push((format!("{}.weight", TEN[i].name), vec![s.cout, s.cin, s.k, s.k], bytemuck::cast_slice(w).to_vec()));
+            owned.push((format!("{}.bias", TEN[i].name), vec![s.cout], bytemuck::cast_slice(b).to_vec()));
+        }
+        for (name, v) in extra {
+            owned.push((name.clone(), vec![v.len()], bytemuck::cast_slice(v).to_vec()));
+        }
+        let views: Vec<(String, safetensors::tensor::TensorView)> = owned
+            .iter()
+            .map(|(n, shape, data)| safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), data).map(|v| (n.clone(), v)))
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|e| Error::Shape(format!("safetensors: {e}")))?;
+        safetensors::serialize(views, Some(meta)).map_err(|e| Error::Shape(format!("safetensors: {e}")))
+    }
+
+    pub fn save(&self, path: &Path, overwrite: bool, extra: &Extra) -> Result<()> {
+        crate::atomic::write_bytes(path, overwrite, &self.to_bytes(extra)?)
+    }
+
+    pub fn load(path: &Path) -> Result<Weights> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Self::from_bytes(&bytes, path).map(|(w, _)| w)
+    }
+
+    /// Parses and validates a weights file: every tensor present with its exact shape, f32, finite;
+    /// known metadata; unknown tensors only under `opt.`. Returns the `opt.*` tensors too.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(Weights, Extra)> {
+        let bad = |r: String| Error::weights(path, r);
+        let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| bad(format!("not a valid safetensors file ({e})")))?;
+        let (_, md) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("bad header ({e})")))?;
+        let meta: BTreeMap<String, String> = md.metadata().clone().unwrap_or_default().into_iter().collect();
+        match meta.get("format_version").map(String::as_str) {
+            Some(FORMAT_VERSION) => {}
+            Some(v) => return Err(bad(format!("format_version {v}, this build reads {FORMAT_VERSION}"))),
+            None => return Err(bad("no format_version in the metadata (not a ten weights file)".into())),
+        }
+        let scale: u32 = meta
+            .get("scale")
+            .ok_or_else(|| bad("no scale in the metadata".into()))?
+            .parse()
+            .map_err(|_| bad(format!("scale {:?} is not a number", meta["scale"])))?;
+        if !(2..=8).contains(&scale) {
+            return Err(bad(format!("scale {scale} outside 2..8")));
+        }
+        let read = |name: &str, shape: &[usize]| -> Result<Vec<f32>> {
+            let t = st.tensor(name).map_err(|_| bad(format!("missing tensor {name}")))?;
+            if t.dtype() != safetensors::Dtype::F32 {
+                return Err(bad(format!("tensor {name} is {:?}, expected F32", t.dtype())));
+            }
+            if t.shape() != shape {
+                return Err(bad(format!("tensor {name} has shape {:?}, expected {shape:?}", t.shape())));
+            }
+            let v: Vec<f32> = t.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(bad(format!("tensor {name} holds a non-finite value ({}) at {i}", v[i])));
+            }
+            Ok(v)
+        };
+        let mut params = Vec::with_capacity(param_count());
+        let mut known = Vec::new();
+        for (i, s) in slots().iter().enumerate() {
+            let wn = format!("{}.weight", TEN[i].name);
+            let bn = format!("{}.bias", TEN[i].name);
+            params.extend(read(&wn, &[s.cout, s.cin, s.k, s.k])?);
+            params.extend(read(&bn, &[s.cout])?);
+            known.push(wn);
+            known.push(bn);
+        }
+        let mut extra = Vec::new();
+        for name in st.names() {
+            if known.iter().any(|k| k == name) {
+                continue;
+            }
+            if !name.starts_with("opt.") {
+                return Err(bad(format!("unexpected tensor {name} (this is not a TEN model)")));
+            }
+            let t = st.tensor(name).map_err(|e| bad(e.to_string()))?;
+            let shape = t.shape().to_vec();
+            extra.push((name.to_string(), read(name, &shape)?));
+        }
+        extra.sort_by(|a, b| a.0.cmp(&b.0));
+        let mut meta = meta;
+        for k in ["format_version", "arch", "scale"] {
+            meta.remove(k);
+        }
+        Ok((Weights { scale, params, meta }, extra))
+    }
+}
+
+/// Standard normal by Box-Muller from a reproducible stream.
+pub fn normal(rng: &mut impl rand::Rng) -> f64 {
+    let u1: f64 = rng.random::<f64>().max(1e-300);
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}

@@ -1,0 +1,140 @@
+//! The TEN forward pass on the GPU: weights uploaded and packed once (`GpuNet`), a workspace
+//! sized once for the largest tile and reused for every tile and frame, and the tiled
+//! `enhance` of a low-resolution plane (bicubic + C1..C4 in one submission per tile).
+
+use crate::engine::Engine;
+use crate::error::{Error, Result};
+use crate::kernels::bicubic::{bicubic, source_crop, Rect};
+use crate::kernels::conv2d::conv2d;
+use crate::kernels::conv2d_pack::{conv2d_pack, packed_len};
+use crate::model::{slots, Weights, TEN};
+use crate::plane::Plane;
+use crate::tensor::{GpuTensor, Layout};
+use crate::tiling::{max_region, plan};
+
+/// Model weights resident on the device, packed for conv2d.
+pub struct GpuNet {
+    pub scale: usize,
+    pub params: wgpu::Buffer,
+    pub packed: Vec<wgpu::Buffer>,
+}
+
+impl GpuNet {
+    pub fn new(engine: &Engine, w: &Weights) -> Result<GpuNet> {
+        let params = engine.upload("params", &w.params)?;
+        let packed = TEN
+            .iter()
+            .map(|l| engine.storage("packed", (packed_len(l.cin, l.cout, l.k) * 16) as u64))
+            .collect::<Result<Vec<_>>>()?;
+        Self::repack(engine, &params, &packed)?;
+        Ok(GpuNet { scale: w.scale as usize, params, packed })
+    }
+
+    /// Re-packs after the flat parameters changed (training).
+    pub fn repack(engine: &Engine, params: &wgpu::Buffer, packed: &[wgpu::Buffer]) -> Result<()> {
+        engine.run("packing weights", |enc| {
+            for (s, p) in slots().iter().zip(packed) {
+                conv2d_pack(engine, enc, params, *s, false, p)?;
+            }
+            Ok(())
+        })
+    }
+}
+
+/// Device buffers for one tile of up to `region` x `region` output pixels.
+pub struct Workspace {
+    pub region: usize,
+    lr: wgpu::Buffer,
+    acts: Vec<wgpu::Buffer>,
+}
+
+impl Workspace {
+    /// `region`: side of the largest tile region; `scale`: the model's scale.
+    pub fn new(engine: &Engine, region: usize, scale: usize) -> Result<Workspace> {
+        let chans = [1usize, 64, 32, 32, 1];
+        let acts = chans
+            .iter()
+            .map(|&c| engine.storage("activation", Layout::new(1, c, region, region).bytes()))
+            .collect::<Result<Vec<_>>>()?;
+        let lr_side = region / scale + 4;
+        let lr = engine.storage("lowres", (lr_side * lr_side * 4) as u64)?;
+        Ok(Workspace { region, lr, acts })
+    }
+
+    /// Workspace for the largest region that fits `budget` bytes of device memory.
+    pub fn for_budget(engine: &Engine, budget: u64, scale: usize) -> Result<Workspace> {
+        let r = max_region(budget, engine.max_binding());
+        Self::new(engine, r, scale)
+    }
+
+    /// The five activation tensors (input, C1..C3 outputs, output) viewing the shared buffers
+    /// with the layout of a w x h tile.
+    pub fn tensors(&self, w: usize, h: usize) -> Vec<GpuTensor> {
+        [1usize, 64, 32, 32, 1].iter().zip(&self.acts).map(|(&c, b)| GpuTensor { buffer: b.clone(), layout: Layout::new(1, c, h, w) }).collect()
+    }
+
+    pub fn lowres(&self) -> &wgpu::Buffer {
+        &self.lr
+    }
+
+    /// Runs bicubic + the network on `region` (output coordinates) of the image upscaled from
+    /// `lr`; returns the region's output, row-major.
+    pub fn forward_region(&self, engine: &Engine, net: &GpuNet, lr: &Plane, region: Rect) -> Result<Vec<f32>> {
+        let s = net.scale;
+        if region.w > self.region || region.h > self.region {
+            return Err(Error::Shape(format!("tile {region:?} larger than the workspace ({})", self.region)));
+        }
+        let crop = source_crop(region, s, lr.w, lr.h);
+        let data = lr.crop(crop.x, crop.y, crop.w, crop.h).data;
+        if (data.len() * 4) as u64 > self.lr.size() {
+            return Err(Error::Shape(format!("crop {crop:?} larger than the workspace")));
+        }
+        engine.write(&self.lr, 0, &data);
+        let lay = |c: usize| Layout::new(1, c, region.h, region.w);
+        let t = self.tensors(region.w, region.h);
+        engine.run("forward pass", |enc| {
+            // Borders must be zero for this tile's layout: clear, then write interiors only.
+            for b in &self.acts {
+                enc.clear_buffer(b, 0, None);
+            }
+            bicubic(engine, enc, &self.lr, lr.w, lr.h, crop, s, region.x, region.y, &t[0])?;
+            for (i, l) in TEN.iter().enumerate() {
+                conv2d(engine, enc, &t[i], &net.packed[i], l.k, l.relu, &t[i + 1])?;
+            }
+            Ok(())
+        })?;
+        let out = engine.read(&self.acts[4], 0, lay(1).len())?;
+        Ok(lay(1).unpad(&out))
+    }
+}
+
+/// Enhances `lr` by the model's scale on the GPU, tile by tile.
+pub fn enhance(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Result<Plane> {
+    let s = net.scale;
+    let (w, h) = (lr.w * s, lr.h * s);
+    let core = ws.region.saturating_sub(2 * crate::model::RADIUS).max(1);
+    let mut out = Plane::zeros(w, h);
+    for t in plan(w, h, core) {
+        let r = t.region;
+        let v = ws.forward_region(engine, net, lr, r)?;
+        for y in 0..t.core.h {
+            let sy = t.core.y + y - r.y;
+            let sx = t.core.x - r.x;
+            let dst = (t.core.y + y) * w + t.core.x;
+            out.data[dst..dst + t.core.w].copy_from_slice(&v[sy * r.w + sx..sy * r.w + sx + t.core.w]);
+        }
+    }
+    Ok(out)
+}
+
+/// The same network on the CPU reference (whole image, no tiling).
+pub fn enhance_cpu(w: &Weights, lr: &Plane) -> Plane {
+    let s = w.scale as usize;
+    let up = lr.upscale(s);
+    let mut x = up.data;
+    for (i, l) in TEN.iter().enumerate() {
+        let (wt, b) = w.layer(i);
+        x = crate::cpu::conv2d(&x, wt, b, crate::cpu::ConvShape { n: 1, cin: l.cin, cout: l.cout, h: up.h, w: up.w, k: l.k }, l.relu);
+    }
+    Plane::new(up.w, up.h, x)
+}

@@ -1,0 +1,60 @@
+//! `Runner`: enhances planes with one model on the GPU (tiled, workspace reused across frames)
+//! or on the CPU reference, chosen by `--device`.
+
+use crate::engine::{AdapterChoice, Engine};
+use crate::error::Result;
+use crate::model::Weights;
+use crate::network::{enhance, enhance_cpu, GpuNet, Workspace};
+use crate::plane::Plane;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Device {
+    /// The GPU if an adapter is found, else the CPU reference (with a warning).
+    Auto,
+    /// A GPU adapter (lavapipe counts); an error if none.
+    Gpu,
+    /// The plain CPU reference (slow, exact).
+    Cpu,
+}
+
+pub enum Runner {
+    Gpu { engine: Box<Engine>, net: GpuNet, ws: Workspace },
+    Cpu { weights: Weights },
+}
+
+impl Runner {
+    /// `budget`: device memory for one tile's activations, bytes.
+    pub fn new(device: Device, choice: &AdapterChoice, weights: Weights, budget: u64) -> Result<Runner> {
+        if device == Device::Cpu {
+            return Ok(Runner::Cpu { weights });
+        }
+        match Engine::new(choice) {
+            Ok(engine) => Self::on(Box::new(engine), weights, budget),
+            Err(e) if device == Device::Auto => {
+                eprintln!("warning: {e}; using the CPU reference");
+                Ok(Runner::Cpu { weights })
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    pub fn on(engine: Box<Engine>, weights: Weights, budget: u64) -> Result<Runner> {
+        let net = GpuNet::new(&engine, &weights)?;
+        let ws = Workspace::for_budget(&engine, budget, net.scale)?;
+        Ok(Runner::Gpu { engine, net, ws })
+    }
+
+    pub fn describe(&self) -> String {
+        match self {
+            Runner::Gpu { engine, ws, .. } => format!("{} (tiles up to {}x{})", engine.describe(), ws.region, ws.region),
+            Runner::Cpu { .. } => "CPU reference".into(),
+        }
+    }
+
+    pub fn enhance(&self, lr: &Plane) -> Result<Plane> {
+        match self {
+            Runner::Gpu { engine, net, ws } => enhance(engine, net, ws, lr),
+            Runner::Cpu { weights } => Ok(enhance_cpu(weights, lr)),
+        }
+    }
+}
