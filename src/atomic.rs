@@ -25,6 +25,12 @@ pub fn write_with(path: &Path, overwrite: bool, fill: impl FnOnce(&mut std::io::
         fill(&mut w)?;
         w.flush().map_err(|e| Error::io(path, e))?;
     }
+    // tempfile creates 0600 files; outputs are ordinary files (0644 before the umask).
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(|e| Error::io(path, e))?;
+    }
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
     if overwrite {
         tmp.persist(path).map_err(|e| Error::io(path, e.error))?;

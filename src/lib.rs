@@ -19,6 +19,7 @@ pub mod plane;
 pub mod runner;
 pub mod tensor;
 pub mod tiling;
+pub mod train;
 
 pub use engine::{AdapterChoice, Engine};
 pub use error::{Error, Result};

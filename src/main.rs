@@ -8,6 +8,12 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    // Mesa's Vulkan loader layers print "XDG_RUNTIME_DIR is invalid or not set" on headless
+    // machines; ten never opens a window, so any writable directory will do. Set before any
+    // thread exists.
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
+    }
     let args = cli::Cli::parse();
     match cli::run(args) {
         Ok(code) => code,

@@ -86,6 +86,32 @@ impl Weights {
         Weights { scale, params, meta }
     }
 
+    /// He initialisation, then an identity path through channel 0 of every layer (centre tap 1,
+    /// the rest of that filter 0) and the other inputs of C4 scaled by 0.01: the network starts
+    /// as (almost exactly) the bicubic upscale instead of noise. The architecture is unchanged;
+    /// only the starting point differs (`ten train --init-mode identity`).
+    pub fn identity_init(scale: u32, seed: u64) -> Weights {
+        let mut w = Self::he_init(scale, seed);
+        for (i, s) in slots().iter().enumerate() {
+            let kk = s.k * s.k;
+            let centre = (s.k / 2) * s.k + s.k / 2;
+            // Output channel 0 of this layer reads only input channel 0's centre tap.
+            for ci in 0..s.cin {
+                for t in 0..kk {
+                    w.params[s.offset + ci * kk + t] = if ci == 0 && t == centre { 1.0 } else { 0.0 };
+                }
+            }
+            w.params[s.offset + s.weights()] = 0.0;
+            if i == 3 {
+                for v in &mut w.params[s.offset + kk..s.offset + s.weights()] {
+                    *v *= 0.01;
+                }
+            }
+        }
+        w.meta.insert("init".into(), format!("identity + he-normal seed {seed}"));
+        w
+    }
+
     pub fn layer(&self, i: usize) -> (&[f32], &[f32]) {
         let s = slots()[i];
         (&self.params[s.offset..s.offset + s.weights()], &self.params[s.offset + s.weights()..s.offset + s.len()])

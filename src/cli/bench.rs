@@ -27,6 +27,12 @@ pub struct Args {
     /// Adapter (substring of its name or index).
     #[arg(long)]
     adapter: Option<String>,
+    /// Benchmark a training step instead (batch of 36x36 patches).
+    #[arg(long)]
+    train: bool,
+    /// Training batch size for --train.
+    #[arg(long, default_value_t = 128)]
+    batch: usize,
 }
 
 pub fn parse_size(s: &str) -> Result<(usize, usize)> {
@@ -56,6 +62,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let s = a.scale as usize;
     let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() })?;
     println!("adapter: {}", engine.describe());
+    if a.train {
+        return bench_train(&engine, &a);
+    }
     let weights = Weights::he_init(a.scale, 1);
     let net = GpuNet::new(&engine, &weights)?;
     let (lw, lh) = (w.div_ceil(s), h.div_ceil(s));
@@ -98,5 +107,37 @@ pub fn run(a: Args) -> Result<ExitCode> {
         v[v.len() / 2]
     };
     println!("{:<28} {:>10.2} {:>10.2} {:>10.1} {:>10.1}", "whole forward (+io)", tf * 1e3, total / 1e9, total / tf / 1e9, 100.0 * total / tf / 1e9 / ceiling);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn bench_train(engine: &Engine, a: &Args) -> Result<ExitCode> {
+    use ten::train::step::{Loss, Opt, Trainer};
+    let (n, p) = (a.batch, 36usize);
+    let w = Weights::he_init(a.scale, 1);
+    let tr = Trainer::new(engine, &w.params, n, p)?;
+    let x: Vec<f32> = (0..n * p * p).map(|i| ((i * 7919) % 256) as f32 / 255.0).collect();
+    let g: Vec<f32> = x.iter().map(|v| (v * 0.9 + 0.05).min(1.0)).collect();
+    let opt = Opt::Sgd { lr: 1e-4, momentum: 0.9, wd: 5e-4 };
+    tr.step(engine, &x, &g, Loss::Mean, opt)?;
+    let stages = tr.profile(engine, &x, &g, Loss::Mean, opt, a.runs)?;
+    let mut times = Vec::new();
+    for _ in 0..a.runs.max(1) {
+        let t0 = Instant::now();
+        tr.step(engine, &x, &g, Loss::Mean, opt)?;
+        times.push(t0.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    let whole = times[times.len() / 2];
+    println!("training step: batch {n} x 1 x {p} x {p}, median of {} runs", a.runs);
+    println!("{:<34} {:>10} {:>10} {:>10}", "stage", "ms", "GFLOP", "GFLOP/s");
+    let mut fl = 0.0;
+    for s in &stages {
+        fl += s.flops;
+        let r = if s.flops > 0.0 { format!("{:.1}", s.flops / s.seconds / 1e9) } else { "-".into() };
+        println!("{:<34} {:>10.1} {:>10.2} {:>10}", s.name, s.seconds * 1e3, s.flops / 1e9, r);
+    }
+    let fwd: f64 = stages[1..5].iter().map(|s| s.seconds).sum();
+    println!("{:<34} {:>10.1} {:>10.2} {:>10.1}", "whole step (one submission)", whole * 1e3, fl / 1e9, fl / whole / 1e9);
+    println!("patches/s: {:.1}; step / forward time: {:.2}", n as f64 / whole, whole / fwd);
     Ok(ExitCode::SUCCESS)
 }

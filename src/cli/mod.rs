@@ -4,6 +4,7 @@ mod bench;
 mod devices;
 mod enhance;
 mod init_weights;
+mod train;
 
 use std::process::ExitCode;
 
@@ -26,6 +27,8 @@ pub enum Cmd {
     InitWeights(init_weights::Args),
     /// Time each kernel and the whole forward pass; print a table.
     Bench(bench::Args),
+    /// Train a model on the GPU kernels.
+    Train(train::Args),
     /// List the GPU adapters wgpu can see.
     Devices,
 }
@@ -35,6 +38,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::Enhance(a) => enhance::run(a),
         Cmd::InitWeights(a) => init_weights::run(a),
         Cmd::Bench(a) => bench::run(a),
+        Cmd::Train(a) => train::run(a),
         Cmd::Devices => devices::run(),
     }
 }

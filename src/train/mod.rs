@@ -1,0 +1,283 @@
+//! Training TEN on the GPU kernels: recipe (presets, schedules), the loop, validation PSNR after
+//! every epoch, atomic checkpoints with optimizer state, and exact resume.
+
+pub mod data;
+pub mod reference;
+pub mod step;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::degrade::Degrade;
+use crate::engine::Engine;
+use crate::error::{Error, Result};
+use crate::kernels::adam::AdamStep;
+use crate::metrics::psnr;
+use crate::model::Weights;
+use crate::network::{enhance, GpuNet, Workspace};
+use data::{load_pairs, patches_per_epoch, producer, Pair, Sampling};
+use step::{Loss, Opt, Trainer};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OptKind {
+    Sgd,
+    Adam,
+}
+
+/// Learning-rate schedule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Schedule {
+    /// lr * gamma^(number of multiples of `every` epochs reached, counting only up to `until`).
+    Step { every: u64, gamma: f32, until: u64 },
+    /// Linear warm-up over `warmup` steps, then cosine from lr down to lr * floor at the end.
+    Cosine { floor: f32, warmup: u64 },
+}
+
+#[derive(Clone, Debug)]
+pub struct Config {
+    pub scale: u32,
+    pub data: PathBuf,
+    pub val: PathBuf,
+    pub out: PathBuf,
+    pub preset: String,
+    pub opt: OptKind,
+    pub lr: f32,
+    pub schedule: Schedule,
+    pub momentum: f32,
+    pub wd: f32,
+    pub epochs: u64,
+    pub batch: usize,
+    pub patch: usize,
+    pub sampling: Sampling,
+    pub degrade: Degrade,
+    pub loss: Loss,
+    pub seed: u64,
+    pub checkpoint_every: u64,
+    pub val_crop: usize,
+    pub init: Option<PathBuf>,
+    /// Start from `Weights::identity_init` instead of plain He.
+    pub identity_init: bool,
+    pub max_steps: Option<u64>,
+    pub resume: bool,
+    pub command: String,
+}
+
+impl Config {
+    pub fn lr_at(&self, step: u64, epoch: u64, total_steps: u64) -> f32 {
+        match self.schedule {
+            Schedule::Step { every, gamma, until } => {
+                let k = epoch.min(until) / every.max(1);
+                self.lr * gamma.powi(k as i32)
+            }
+            Schedule::Cosine { floor, warmup } => {
+                if step < warmup {
+                    return self.lr * (step + 1) as f32 / warmup as f32;
+                }
+                let t = ((step - warmup) as f64 / total_steps.saturating_sub(warmup).max(1) as f64).min(1.0);
+                let c = 0.5 * (1.0 + (std::f64::consts::PI * t).cos());
+                self.lr * (floor + (1.0 - floor) * c as f32)
+            }
+        }
+    }
+
+    /// A one-line description of the recipe, stored in every checkpoint.
+    pub fn recipe(&self) -> String {
+        format!(
+            "preset {} init {} opt {:?} lr {} schedule {:?} momentum {} wd {} epochs {} batch {} patch {} sampling {:?} degrade {:?} loss {:?} seed {}",
+            self.preset, if self.identity_init { "identity+he" } else { "he" }, self.opt, self.lr, self.schedule, self.momentum, self.wd, self.epochs, self.batch, self.patch, self.sampling, self.degrade, self.loss, self.seed
+        )
+    }
+}
+
+/// Where the loop stands; saved in checkpoints.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Progress {
+    pub step: u64,
+    pub epoch: u64,
+    /// Next batch of `epoch` to train on.
+    pub next_batch: u64,
+    pub best_gain: f64,
+}
+
+pub fn last_path(out: &Path) -> PathBuf {
+    out.join("last.safetensors")
+}
+pub fn best_path(out: &Path) -> PathBuf {
+    out.join("best.safetensors")
+}
+
+/// FNV-1a 64 over the names, sizes and bytes of the files of `dir`, sorted: a manifest hash.
+pub fn manifest_hash(dir: &Path) -> Result<String> {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |b: &[u8]| {
+        for &x in b {
+            h ^= x as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for f in data::image_files(dir)? {
+        let bytes = std::fs::read(&f).map_err(|e| Error::io(&f, e))?;
+        eat(f.file_name().unwrap_or_default().as_encoded_bytes());
+        eat(&(bytes.len() as u64).to_le_bytes());
+        eat(&bytes);
+    }
+    Ok(format!("fnv1a64:{h:016x}"))
+}
+
+fn git_commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Validation: mean PSNR of bicubic and of the model over `val` (border s excluded).
+pub fn validate(engine: &Engine, w: &Weights, val: &[Pair], ws: &Workspace) -> Result<(f64, f64)> {
+    let net = GpuNet::new(engine, w)?;
+    let s = w.scale as usize;
+    let (mut pb, mut pm) = (0.0, 0.0);
+    for p in val {
+        let out = enhance(engine, &net, ws, &p.low)?;
+        pb += psnr(&p.input, &p.gt, s);
+        pm += psnr(&out, &p.gt, s);
+    }
+    Ok((pb / val.len() as f64, pm / val.len() as f64))
+}
+
+pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
+    let s = cfg.scale as usize;
+    std::fs::create_dir_all(&cfg.out).map_err(|e| Error::io(&cfg.out, e))?;
+    let t_load = Instant::now();
+    let pairs = Arc::new(load_pairs(&cfg.data, s, cfg.degrade, 0)?);
+    let val = load_pairs(&cfg.val, s, cfg.degrade, cfg.val_crop)?;
+    let ppe = patches_per_epoch(&pairs, cfg.patch, cfg.sampling);
+    let steps_per_epoch = (ppe / cfg.batch) as u64;
+    if steps_per_epoch == 0 {
+        return Err(Error::Usage(format!("{ppe} patches per epoch is less than one batch of {}", cfg.batch)));
+    }
+    let total_steps = steps_per_epoch * cfg.epochs;
+    let manifest = manifest_hash(&cfg.data)?;
+    eprintln!(
+        "train: {} images ({}), {} val, {ppe} patches/epoch = {steps_per_epoch} steps, {} epochs; loaded in {:.1}s",
+        pairs.len(),
+        manifest,
+        val.len(),
+        cfg.epochs,
+        t_load.elapsed().as_secs_f64()
+    );
+
+    let (mut weights, mut prog, opt_state) = if cfg.resume && last_path(&cfg.out).exists() {
+        let path = last_path(&cfg.out);
+        let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+        let (w, extra) = Weights::from_bytes(&bytes, &path)?;
+        if w.scale != cfg.scale {
+            return Err(Error::weights(&path, format!("checkpoint is x{}, --scale is {}", w.scale, cfg.scale)));
+        }
+        let g = |k: &str| -> Result<u64> { w.meta.get(k).and_then(|v| v.parse().ok()).ok_or_else(|| Error::weights(&path, format!("checkpoint lacks {k}"))) };
+        let prog = Progress { step: g("step")?, epoch: g("epoch")?, next_batch: g("next_batch")?, best_gain: w.meta.get("best_val_gain_db").and_then(|v| v.parse().ok()).unwrap_or(f64::NEG_INFINITY) };
+        let find = |n: &str| extra.iter().find(|(k, _)| k == n).map(|(_, v)| v.clone());
+        let st = (find("opt.m"), find("opt.v"));
+        eprintln!("train: resuming {} at step {}, epoch {}, batch {}", path.display(), prog.step, prog.epoch, prog.next_batch);
+        (w, prog, Some(st))
+    } else {
+        let w = match &cfg.init {
+            Some(p) => {
+                let mut w = Weights::load(p)?;
+                w.meta.insert("init".into(), format!("from {}", p.display()));
+                w.scale = cfg.scale;
+                w
+            }
+            None if cfg.identity_init => Weights::identity_init(cfg.scale, cfg.seed),
+            None => Weights::he_init(cfg.scale, cfg.seed),
+        };
+        (w, Progress { best_gain: f64::NEG_INFINITY, ..Default::default() }, None)
+    };
+    let trainer = Trainer::new(engine, &weights.params, cfg.batch, cfg.patch)?;
+    if let Some((Some(m), Some(v))) = opt_state {
+        trainer.set_opt_state(engine, &m, &v);
+    }
+    let vmax = val.iter().map(|p| p.gt.w.max(p.gt.h)).max().unwrap_or(16) + 2 * crate::model::RADIUS;
+    let ws = Workspace::new(engine, vmax.min(crate::tiling::max_region(512 << 20, engine.max_binding())), s)?;
+    let init_meta = weights.meta.get("init").cloned().unwrap_or_default();
+    let commit = git_commit();
+
+    let save = |w: &mut Weights, prog: &Progress, extra_meta: &[(&str, String)]| -> Result<()> {
+        w.meta.insert("step".into(), prog.step.to_string());
+        w.meta.insert("epoch".into(), prog.epoch.to_string());
+        w.meta.insert("next_batch".into(), prog.next_batch.to_string());
+        w.meta.insert("best_val_gain_db".into(), format!("{:.4}", prog.best_gain));
+        w.meta.insert("recipe".into(), cfg.recipe());
+        w.meta.insert("command".into(), cfg.command.clone());
+        w.meta.insert("data_manifest".into(), manifest.clone());
+        w.meta.insert("commit".into(), commit.clone());
+        w.meta.insert("init".into(), init_meta.clone());
+        for (k, v) in extra_meta {
+            w.meta.insert((*k).into(), v.clone());
+        }
+        Ok(())
+    };
+
+    let mut log = std::fs::OpenOptions::new().create(true).append(true).open(cfg.out.join("log.jsonl")).map_err(|e| Error::io(cfg.out.join("log.jsonl"), e))?;
+    let rx = producer(pairs.clone(), cfg.patch, cfg.batch, cfg.sampling, cfg.seed, prog.epoch, prog.next_batch);
+    let t0 = Instant::now();
+    let (mut loss_sum, mut loss_n) = (0.0f64, 0u64);
+    let mut t_epoch = Instant::now();
+    while prog.epoch < cfg.epochs && cfg.max_steps.is_none_or(|m| prog.step < m) {
+        let b = rx.recv().map_err(|_| Error::Usage("data producer stopped".into()))?;
+        debug_assert_eq!((b.epoch, b.index), (prog.epoch, prog.next_batch));
+        let lr = cfg.lr_at(prog.step, prog.epoch, total_steps);
+        let opt = match cfg.opt {
+            OptKind::Sgd => Opt::Sgd { lr, momentum: cfg.momentum, wd: cfg.wd },
+            OptKind::Adam => Opt::Adam(AdamStep { lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, wd: cfg.wd, t: prog.step + 1 }),
+        };
+        let loss = trainer.step(engine, &b.input, &b.gt, cfg.loss, opt)?;
+        if !loss.is_finite() {
+            return Err(Error::Usage(format!("training diverged at step {} (loss {loss}); lower --lr", prog.step)));
+        }
+        loss_sum += loss;
+        loss_n += 1;
+        prog.step += 1;
+        prog.next_batch += 1;
+        let epoch_end = prog.next_batch == steps_per_epoch;
+        if prog.step % 20 == 0 {
+            eprintln!("step {} epoch {} lr {:.2e} loss {:.6} ({:.2} s/step)", prog.step, prog.epoch, lr, loss_sum / loss_n as f64, t0.elapsed().as_secs_f64() / (prog.step as f64).max(1.0));
+        }
+        if epoch_end {
+            prog.epoch += 1;
+            prog.next_batch = 0;
+        }
+        let ckpt = cfg.checkpoint_every > 0 && prog.step % cfg.checkpoint_every == 0;
+        if epoch_end || ckpt || cfg.max_steps == Some(prog.step) {
+            weights.params = trainer.read_params(engine)?;
+            let (m, v) = trainer.read_opt_state(engine)?;
+            let extra = vec![("opt.m".to_string(), m), ("opt.v".to_string(), v)];
+            if epoch_end {
+                let (pb, pm) = validate(engine, &weights, &val, &ws)?;
+                let gain = pm - pb;
+                let line = serde_json::json!({
+                    "epoch": prog.epoch, "step": prog.step, "lr": lr,
+                    "train_loss": loss_sum / loss_n.max(1) as f64,
+                    "val_psnr_bicubic": pb, "val_psnr_model": pm, "val_gain_db": gain,
+                    "seconds": t_epoch.elapsed().as_secs_f64(),
+                });
+                writeln!(log, "{line}").map_err(|e| Error::io(cfg.out.join("log.jsonl"), e))?;
+                println!("{line}");
+                (loss_sum, loss_n) = (0.0, 0);
+                t_epoch = Instant::now();
+                if gain > prog.best_gain {
+                    prog.best_gain = gain;
+                    save(&mut weights, &prog, &[("val_psnr_bicubic", format!("{pb:.4}")), ("val_psnr_model", format!("{pm:.4}"))])?;
+                    weights.save(&best_path(&cfg.out), true, &Vec::new())?;
+                }
+            }
+            save(&mut weights, &prog, &[])?;
+            weights.save(&last_path(&cfg.out), true, &extra)?;
+        }
+    }
+    Ok(prog)
+}

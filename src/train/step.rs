@@ -1,0 +1,210 @@
+//! `Trainer`: one training step on the GPU kernels (forward, MSE, backward, optimizer) for a
+//! batch of N x 1 x P x P patches, all activations resident, recorded into one submission. The
+//! same stages can run one submission each, timed (`ten bench --train`).
+
+use crate::engine::Engine;
+use crate::error::{Error, Result};
+use crate::kernels::adam::{adam, AdamStep};
+use crate::kernels::conv2d::{conv2d, flops};
+use crate::kernels::conv2d_backward_input::{conv2d_backward_input, scratch_len};
+use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight, partial_len};
+use crate::kernels::conv2d_pack::{conv2d_pack, packed_len};
+use crate::kernels::mse::{self, mse};
+use crate::kernels::relu_backward::relu_backward;
+use crate::kernels::sgd::sgd;
+use crate::model::{param_count, slots, TEN};
+use crate::tensor::{GpuTensor, Layout};
+
+/// The optimizer of a step.
+#[derive(Clone, Copy, Debug)]
+pub enum Opt {
+    Sgd { lr: f32, momentum: f32, wd: f32 },
+    Adam(AdamStep),
+}
+
+/// Loss convention: `Mean` = mean over all pixels of (Y-G)^2 (gradient 2(Y-G)/count);
+/// `Caffe` = Caffe's EuclideanLoss, the paper's eq. (4) averaged over the batch:
+/// 1/(2N) sum ||Y-G||^2 (gradient (Y-G)/N). The reported loss is always the per-pixel MSE.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Loss {
+    Mean,
+    Caffe,
+}
+
+pub struct Trainer {
+    pub batch: usize,
+    pub patch: usize,
+    pub params: wgpu::Buffer,
+    grad: wgpu::Buffer,
+    /// Momentum (SGD) or first moment (Adam).
+    pub m: wgpu::Buffer,
+    /// Second moment (Adam).
+    pub v: wgpu::Buffer,
+    packed: Vec<wgpu::Buffer>,
+    scratch: wgpu::Buffer,
+    part: wgpu::Buffer,
+    loss_part: wgpu::Buffer,
+    /// x, a1, a2, a3, y (forward), then gt, dy, da3, da2, da1.
+    acts: Vec<GpuTensor>,
+    grads: Vec<GpuTensor>,
+    gt: GpuTensor,
+}
+
+/// One timed stage of `Trainer::profile`.
+pub struct StageTime {
+    pub name: String,
+    pub seconds: f64,
+    pub flops: f64,
+}
+
+impl Trainer {
+    pub fn new(engine: &Engine, params: &[f32], batch: usize, patch: usize) -> Result<Trainer> {
+        if params.len() != param_count() {
+            return Err(Error::Shape(format!("trainer: {} parameters, TEN has {}", params.len(), param_count())));
+        }
+        let lay = |c| Layout::new(batch, c, patch, patch);
+        let t = |c: usize| -> Result<GpuTensor> { Ok(GpuTensor { buffer: engine.storage("train act", lay(c).bytes())?, layout: lay(c) }) };
+        let acts = vec![t(1)?, t(64)?, t(32)?, t(32)?, t(1)?];
+        // Gradients w.r.t. y (1), a3 (32), a2 (32), a1 (64).
+        let grads = vec![t(1)?, t(32)?, t(32)?, t(64)?];
+        let gt = t(1)?;
+        let zeros = vec![0.0f32; param_count()];
+        let ss = slots();
+        let scratch_v = ss.iter().map(|s| scratch_len(*s)).max().unwrap_or(0);
+        let part_v = ss.iter().map(|s| partial_len(batch, *s)).max().unwrap_or(0);
+        Ok(Trainer {
+            batch,
+            patch,
+            params: engine.upload("params", params)?,
+            grad: engine.upload("grad", &zeros)?,
+            m: engine.upload("opt m", &zeros)?,
+            v: engine.upload("opt v", &zeros)?,
+            packed: TEN.iter().map(|l| engine.storage("packed", (packed_len(l.cin, l.cout, l.k) * 16) as u64)).collect::<Result<_>>()?,
+            scratch: engine.storage("scratch", (scratch_v * 16) as u64)?,
+            part: engine.storage("wgrad partials", (part_v * 16) as u64)?,
+            loss_part: engine.storage("loss partials", (mse::partial_len(lay(1).count()) * 4) as u64)?,
+            acts,
+            grads,
+            gt,
+        })
+    }
+
+    pub fn set_opt_state(&self, engine: &Engine, m: &[f32], v: &[f32]) {
+        engine.write(&self.m, 0, m);
+        engine.write(&self.v, 0, v);
+    }
+
+    fn upload_batch(&self, engine: &Engine, input: &[f32], gt: &[f32]) -> Result<()> {
+        let l = self.acts[0].layout;
+        if input.len() != l.count() || gt.len() != l.count() {
+            return Err(Error::Shape(format!("batch of {} / {} values for {l:?}", input.len(), gt.len())));
+        }
+        engine.write(&self.acts[0].buffer, 0, &l.pad(input));
+        engine.write(&self.gt.buffer, 0, &l.pad(gt));
+        Ok(())
+    }
+
+    fn grad_scale(&self, loss: Loss) -> f32 {
+        match loss {
+            Loss::Mean => 2.0 / self.acts[0].layout.count() as f32,
+            Loss::Caffe => 1.0 / self.batch as f32,
+        }
+    }
+
+    /// Records stage `i` of the step; returns its name and FLOPs. Stages: 0 pack, 1-4 forward
+    /// convs, 5 loss, 6-9 backward of C4..C1, 10 optimizer.
+    fn stage(&self, engine: &Engine, enc: &mut wgpu::CommandEncoder, i: usize, loss: Loss, opt: Opt) -> Result<(String, f64)> {
+        let ss = slots();
+        let (n, p) = (self.batch, self.patch);
+        Ok(match i {
+            0 => {
+                for (s, b) in ss.iter().zip(&self.packed) {
+                    conv2d_pack(engine, enc, &self.params, *s, false, b)?;
+                }
+                ("pack weights".into(), 0.0)
+            }
+            1..=4 => {
+                let l = TEN[i - 1];
+                conv2d(engine, enc, &self.acts[i - 1], &self.packed[i - 1], l.k, l.relu, &self.acts[i])?;
+                (format!("forward {} {}->{} {}x{}", l.name, l.cin, l.cout, l.k, l.k), flops(n, l.cin, l.cout, p, p, l.k))
+            }
+            5 => {
+                mse(engine, enc, &self.acts[4], &self.gt, self.grad_scale(loss), &self.grads[0], &self.loss_part)?;
+                ("mse".into(), 0.0)
+            }
+            6..=9 => {
+                // Layer li = 3, 2, 1, 0: weight gradient from its input and output gradient, then
+                // (except for C1, whose input needs none) the input gradient through the ReLU.
+                let li = 9 - i;
+                let l = TEN[li];
+                let dy = &self.grads[3 - li];
+                conv2d_backward_weight(engine, enc, &self.acts[li], dy, ss[li], &self.part, &self.grad)?;
+                let mut f = flops(n, l.cin, l.cout, p, p, l.k);
+                if li > 0 {
+                    let dx = &self.grads[4 - li];
+                    conv2d_backward_input(engine, enc, dy, &self.params, ss[li], &self.scratch, dx)?;
+                    relu_backward(engine, enc, &self.acts[li], dx)?;
+                    f *= 2.0;
+                }
+                (format!("backward {} (dW{})", l.name, if li > 0 { ", dX" } else { "" }), f)
+            }
+            10 => {
+                let c = param_count();
+                match opt {
+                    Opt::Sgd { lr, momentum, wd } => sgd(engine, enc, c, lr, momentum, wd, &self.params, &self.grad, &self.m)?,
+                    Opt::Adam(a) => adam(engine, enc, c, a, &self.params, &self.grad, &self.m, &self.v)?,
+                }
+                ("optimizer".into(), 0.0)
+            }
+            _ => return Err(Error::Shape(format!("no training stage {i}"))),
+        })
+    }
+
+    /// One step on (input, gt) plain N x 1 x P x P; returns the batch's per-pixel MSE (before the
+    /// update).
+    pub fn step(&self, engine: &Engine, input: &[f32], gt: &[f32], loss: Loss, opt: Opt) -> Result<f64> {
+        self.upload_batch(engine, input, gt)?;
+        engine.run("training step", |enc| {
+            for i in 0..=10 {
+                self.stage(engine, enc, i, loss, opt)?;
+            }
+            Ok(())
+        })?;
+        self.loss(engine)
+    }
+
+    /// The same step, one submission per stage, timed (median of `runs`).
+    pub fn profile(&self, engine: &Engine, input: &[f32], gt: &[f32], loss: Loss, opt: Opt, runs: usize) -> Result<Vec<StageTime>> {
+        self.upload_batch(engine, input, gt)?;
+        let mut out = Vec::new();
+        for i in 0..=10 {
+            let mut ts = Vec::new();
+            let mut meta = (String::new(), 0.0);
+            for _ in 0..runs.max(1) {
+                let t0 = std::time::Instant::now();
+                meta = engine.run("profiled stage", |enc| self.stage(engine, enc, i, loss, opt))?;
+                ts.push(t0.elapsed().as_secs_f64());
+            }
+            ts.sort_by(f64::total_cmp);
+            out.push(StageTime { name: meta.0, seconds: ts[ts.len() / 2], flops: meta.1 });
+        }
+        Ok(out)
+    }
+
+    fn loss(&self, engine: &Engine) -> Result<f64> {
+        let n = mse::partial_len(self.acts[0].layout.count());
+        let v = engine.read(&self.loss_part, 0, n)?;
+        Ok(v.iter().map(|&x| x as f64).sum::<f64>() / self.acts[0].layout.count() as f64)
+    }
+
+    pub fn read_params(&self, engine: &Engine) -> Result<Vec<f32>> {
+        engine.read(&self.params, 0, param_count())
+    }
+    pub fn read_opt_state(&self, engine: &Engine) -> Result<(Vec<f32>, Vec<f32>)> {
+        Ok((engine.read(&self.m, 0, param_count())?, engine.read(&self.v, 0, param_count())?))
+    }
+    /// The last step's gradient (tests).
+    pub fn read_grad(&self, engine: &Engine) -> Result<Vec<f32>> {
+        engine.read(&self.grad, 0, param_count())
+    }
+}

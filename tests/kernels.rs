@@ -1,0 +1,262 @@
+//! Each GPU kernel against its CPU reference (`<name>_matches_cpu_*`) on seeded random data with
+//! odd shapes: 13x7, 1 and 127 channels, kernels 1/3/5/7, sizes that are not multiples of the
+//! workgroup or of the 8-pixel register block, borders included.
+
+mod common;
+
+use common::{assert_close, engine, rand_vec, read, tensor, zeros};
+use ten::cpu::{self, ConvShape};
+use ten::kernels::bicubic::{bicubic, source_crop, Rect};
+use ten::kernels::conv2d::conv2d;
+use ten::kernels::conv2d_backward_input::{conv2d_backward_input, scratch_len};
+use ten::kernels::conv2d_backward_weight::{conv2d_backward_weight, partial_len};
+use ten::kernels::conv2d_pack::{conv2d_pack, packed_len, LayerSlot};
+use ten::kernels::{adam, mse, relu_backward, sgd};
+use ten::tensor::Layout;
+
+/// f32 accumulation on the GPU vs f64 on the CPU: rounding grows like sqrt(terms) (values are
+/// O(1)), so the tolerance is 2e-6 * sqrt(terms) absolute plus 1e-5 relative. An indexing error
+/// is O(0.1) or larger.
+fn tol(terms: usize) -> f32 {
+    2e-6 * (terms as f32).sqrt() + 1e-6
+}
+
+/// Flat parameter buffer holding one layer at `offset` (sentinels before it), as training has.
+fn layer_params(seed: u64, s: ConvShape, offset: usize) -> (LayerSlot, Vec<f32>, Vec<f32>, Vec<f32>) {
+    let slot = LayerSlot { cin: s.cin, cout: s.cout, k: s.k, offset };
+    let w = rand_vec(seed, slot.weights(), -0.5, 0.5);
+    let b = rand_vec(seed + 1, s.cout, -0.5, 0.5);
+    let mut flat = vec![9.0f32; offset];
+    flat.extend(&w);
+    flat.extend(&b);
+    (slot, flat, w, b)
+}
+
+fn check_conv2d(s: ConvShape, relu: bool, seed: u64) {
+    let e = engine();
+    let (slot, flat, w, b) = layer_params(seed, s, 3);
+    let x = rand_vec(seed + 2, s.n * s.cin * s.h * s.w, -1.0, 1.0);
+    let expected = cpu::conv2d(&x, &w, &b, s, relu);
+    let xt = tensor(Layout::new(s.n, s.cin, s.h, s.w), &x);
+    let yt = zeros(Layout::new(s.n, s.cout, s.h, s.w));
+    let params = e.upload("params", &flat).unwrap();
+    let packed = e.storage("packed", (packed_len(s.cin, s.cout, s.k) * 16) as u64).unwrap();
+    e.run("test", |enc| {
+        conv2d_pack(e, enc, &params, slot, false, &packed)?;
+        conv2d(e, enc, &xt, &packed, s.k, relu, &yt)
+    })
+    .unwrap();
+    assert_close(&format!("conv2d {s:?} relu {relu}"), &expected, &read(&yt), tol(s.cin * s.k * s.k), 1e-5);
+}
+
+fn sh(n: usize, cin: usize, cout: usize, h: usize, w: usize, k: usize) -> ConvShape {
+    ConvShape { n, cin, cout, h, w, k }
+}
+
+#[test]
+fn conv2d_matches_cpu_k1_single_channel_13x7() {
+    check_conv2d(sh(1, 1, 1, 7, 13, 1), false, 1);
+}
+
+#[test]
+fn conv2d_matches_cpu_k3_odd_channels_relu() {
+    check_conv2d(sh(2, 3, 5, 7, 13, 3), true, 2);
+}
+
+#[test]
+fn conv2d_matches_cpu_127_input_channels_k5() {
+    check_conv2d(sh(1, 127, 6, 9, 11, 5), false, 3);
+}
+
+#[test]
+fn conv2d_matches_cpu_127_output_channels_k7() {
+    check_conv2d(sh(1, 4, 127, 5, 17, 7), true, 4);
+}
+
+#[test]
+fn conv2d_matches_cpu_ten_layers_beyond_one_workgroup() {
+    // 70 px = 9 register blocks (> 8 per workgroup), 19 rows (> 8): partial workgroups both ways.
+    check_conv2d(sh(2, 1, 64, 19, 70, 7), true, 5);
+    check_conv2d(sh(1, 64, 32, 19, 70, 5), true, 6);
+    check_conv2d(sh(1, 32, 32, 19, 70, 3), true, 7);
+    check_conv2d(sh(1, 32, 1, 19, 70, 3), false, 8);
+}
+
+fn check_bicubic(w: usize, h: usize, s: usize, planes: usize, seed: u64) {
+    let e = engine();
+    let src = rand_vec(seed, planes * w * h, 0.0, 1.0);
+    let expected = cpu::bicubic(&src, planes, w, h, s);
+    let out = zeros(Layout::new(1, planes, h * s, w * s));
+    let buf = e.upload("src", &src).unwrap();
+    e.run("test", |enc| bicubic(e, enc, &buf, w, h, Rect { x: 0, y: 0, w, h }, s, 0, 0, &out)).unwrap();
+    // Sums of 16 weighted O(1) taps in f32 against f64: 1e-5 absolute.
+    assert_close(&format!("bicubic {w}x{h} x{s} planes {planes}"), &expected, &read(&out), 1e-5, 0.0);
+}
+
+#[test]
+fn bicubic_matches_cpu_13x7_scales_2_3_4() {
+    for s in [2, 3, 4] {
+        check_bicubic(13, 7, s, 1, 10 + s as u64);
+    }
+    check_bicubic(1, 1, 3, 2, 20);
+    check_bicubic(37, 5, 2, 3, 21);
+}
+
+#[test]
+fn bicubic_matches_cpu_on_a_tile_of_a_crop() {
+    // A 20x11 tile at (9, 5) of the x3 upscale of a 17x9 image, from the crop it needs.
+    let e = engine();
+    let (w, h, s) = (17usize, 9usize, 3usize);
+    let src = rand_vec(30, w * h, 0.0, 1.0);
+    let full = cpu::bicubic(&src, 1, w, h, s);
+    let tile = Rect { x: 9, y: 5, w: 20, h: 11 };
+    let crop = source_crop(tile, s, w, h);
+    let mut cd = Vec::new();
+    for y in crop.y..crop.y + crop.h {
+        cd.extend_from_slice(&src[y * w + crop.x..y * w + crop.x + crop.w]);
+    }
+    let buf = e.upload("src", &cd).unwrap();
+    let out = zeros(Layout::new(1, 1, tile.h, tile.w));
+    e.run("test", |enc| bicubic(e, enc, &buf, w, h, crop, s, tile.x, tile.y, &out)).unwrap();
+    let mut expected = Vec::new();
+    for y in tile.y..tile.y + tile.h {
+        expected.extend_from_slice(&full[y * w * s + tile.x..y * w * s + tile.x + tile.w]);
+    }
+    assert_close("bicubic tile", &expected, &read(&out), 1e-5, 0.0);
+}
+
+#[test]
+fn bicubic_matches_opencv_golden_values() {
+    let text = include_str!("data/bicubic_golden.json");
+    let v: serde_json::Value = serde_json::from_str(text).unwrap();
+    let e = engine();
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 9);
+    for c in cases {
+        let (w, h, s) = (c["w"].as_u64().unwrap() as usize, c["h"].as_u64().unwrap() as usize, c["scale"].as_u64().unwrap() as usize);
+        let f = |k: &str| c[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<f32>>();
+        let (src, dst) = (f("src"), f("dst"));
+        // OpenCV computes in f32 with its own tap order: 2e-6 on [0, 1] data.
+        assert_close(&format!("cpu::bicubic vs OpenCV {w}x{h} x{s}"), &dst, &cpu::bicubic(&src, 1, w, h, s), 2e-6, 0.0);
+        let buf = e.upload("src", &src).unwrap();
+        let out = zeros(Layout::new(1, 1, h * s, w * s));
+        e.run("test", |enc| bicubic(e, enc, &buf, w, h, Rect { x: 0, y: 0, w, h }, s, 0, 0, &out)).unwrap();
+        assert_close(&format!("bicubic GPU vs OpenCV {w}x{h} x{s}"), &dst, &read(&out), 2e-6, 0.0);
+    }
+}
+
+fn check_backward_input(s: ConvShape, seed: u64) {
+    let e = engine();
+    let (slot, flat, w, _) = layer_params(seed, s, 7);
+    let dy = rand_vec(seed + 2, s.n * s.cout * s.h * s.w, -1.0, 1.0);
+    let expected = cpu::conv2d_backward_input(&dy, &w, s);
+    let dyt = tensor(Layout::new(s.n, s.cout, s.h, s.w), &dy);
+    let dxt = zeros(Layout::new(s.n, s.cin, s.h, s.w));
+    let params = e.upload("params", &flat).unwrap();
+    let scratch = e.storage("scratch", (scratch_len(slot) * 16) as u64).unwrap();
+    e.run("test", |enc| conv2d_backward_input(e, enc, &dyt, &params, slot, &scratch, &dxt)).unwrap();
+    assert_close(&format!("conv2d_backward_input {s:?}"), &expected, &read(&dxt), tol(s.cout * s.k * s.k), 1e-5);
+}
+
+#[test]
+fn conv2d_backward_input_matches_cpu_odd_shapes() {
+    check_backward_input(sh(2, 3, 5, 7, 13, 3), 40);
+    check_backward_input(sh(1, 127, 2, 9, 11, 5), 41);
+    check_backward_input(sh(1, 5, 127, 6, 10, 7), 42);
+    check_backward_input(sh(3, 1, 1, 13, 7, 1), 43);
+    check_backward_input(sh(2, 64, 32, 12, 36, 5), 44);
+}
+
+fn check_backward_weight(s: ConvShape, seed: u64) {
+    let e = engine();
+    let slot = LayerSlot { cin: s.cin, cout: s.cout, k: s.k, offset: 5 };
+    let x = rand_vec(seed, s.n * s.cin * s.h * s.w, -1.0, 1.0);
+    let dy = rand_vec(seed + 1, s.n * s.cout * s.h * s.w, -1.0, 1.0);
+    let (dw, db) = cpu::conv2d_backward_weight(&x, &dy, s);
+    let xt = tensor(Layout::new(s.n, s.cin, s.h, s.w), &x);
+    let dyt = tensor(Layout::new(s.n, s.cout, s.h, s.w), &dy);
+    let part = e.storage("part", (partial_len(s.n, slot) * 16) as u64).unwrap();
+    let sentinel = vec![7.0f32; slot.offset + slot.len() + 3];
+    let grad = e.upload("grad", &sentinel).unwrap();
+    e.run("test", |enc| conv2d_backward_weight(e, enc, &xt, &dyt, slot, &part, &grad)).unwrap();
+    let g = e.read(&grad, 0, sentinel.len()).unwrap();
+    let terms = s.n * s.h * s.w;
+    assert_close(&format!("conv2d_backward_weight dW {s:?}"), &dw, &g[5..5 + slot.weights()], tol(terms), 1e-5);
+    assert_close(&format!("conv2d_backward_weight db {s:?}"), &db, &g[5 + slot.weights()..5 + slot.len()], tol(terms), 1e-5);
+    assert_close("conv2d_backward_weight leaves the rest of the buffer", &[7.0; 8], &[&g[..5], &g[5 + slot.len()..]].concat(), 0.0, 0.0);
+}
+
+#[test]
+fn conv2d_backward_weight_matches_cpu_odd_shapes() {
+    check_backward_weight(sh(2, 3, 5, 7, 13, 3), 50);
+    check_backward_weight(sh(1, 127, 2, 9, 11, 5), 51);
+    check_backward_weight(sh(3, 1, 127, 6, 10, 7), 52);
+    check_backward_weight(sh(5, 2, 1, 13, 7, 1), 53);
+    check_backward_weight(sh(4, 32, 1, 12, 36, 3), 54);
+}
+
+#[test]
+fn relu_backward_matches_cpu() {
+    let e = engine();
+    let l = Layout::new(2, 3, 7, 13);
+    let mut a = rand_vec(60, l.count(), -1.0, 1.0);
+    cpu::relu(&mut a);
+    let g = rand_vec(61, l.count(), -1.0, 1.0);
+    let expected = cpu::relu_backward(&g, &a);
+    let (at, gt) = (tensor(l, &a), tensor(l, &g));
+    e.run("test", |enc| relu_backward::relu_backward(e, enc, &at, &gt)).unwrap();
+    assert_close("relu_backward", &expected, &read(&gt), 0.0, 0.0);
+}
+
+#[test]
+fn mse_matches_cpu() {
+    let e = engine();
+    let l = Layout::new(3, 1, 13, 7 + 30);
+    let y = rand_vec(70, l.count(), 0.0, 1.0);
+    let g = rand_vec(71, l.count(), 0.0, 1.0);
+    let scale = 2.0 / l.count() as f32;
+    let (sum, grad) = cpu::mse(&y, &g, scale);
+    let (yt, gt, dt) = (tensor(l, &y), tensor(l, &g), zeros(l));
+    let n = mse::partial_len(l.count());
+    let part = e.storage("part", (n * 4) as u64).unwrap();
+    e.run("test", |enc| mse::mse(e, enc, &yt, &gt, scale, &dt, &part)).unwrap();
+    let gsum: f64 = e.read(&part, 0, n).unwrap().iter().map(|&v| v as f64).sum();
+    assert!((gsum - sum).abs() <= 1e-5 * sum, "mse sum: expected {sum}, actual {gsum}");
+    assert_close("mse gradient", &grad, &read(&dt), 1e-9, 1e-6);
+}
+
+#[test]
+fn sgd_matches_cpu_over_steps() {
+    let e = engine();
+    let n = 1000;
+    let mut w = rand_vec(80, n, -1.0, 1.0);
+    let mut v = vec![0.0; n];
+    let (wb, vb) = (e.upload("w", &w).unwrap(), e.upload("v", &v).unwrap());
+    for step in 0..3 {
+        let g = rand_vec(81 + step, n, -1.0, 1.0);
+        cpu::sgd(&mut w, &g, &mut v, 0.01, 0.9, 0.0005);
+        let gb = e.upload("g", &g).unwrap();
+        e.run("test", |enc| sgd::sgd(e, enc, n, 0.01, 0.9, 0.0005, &wb, &gb, &vb)).unwrap();
+    }
+    assert_close("sgd w", &w, &e.read(&wb, 0, n).unwrap(), 1e-6, 1e-6);
+    assert_close("sgd v", &v, &e.read(&vb, 0, n).unwrap(), 1e-6, 1e-6);
+}
+
+#[test]
+fn adam_matches_cpu_over_steps() {
+    let e = engine();
+    let n = 777;
+    let mut w = rand_vec(90, n, -1.0, 1.0);
+    let (mut m, mut v) = (vec![0.0; n], vec![0.0; n]);
+    let (wb, mb, vb) = (e.upload("w", &w).unwrap(), e.upload("m", &m).unwrap(), e.upload("v", &v).unwrap());
+    for t in 1..=3u64 {
+        let g = rand_vec(91 + t, n, -1.0, 1.0);
+        cpu::adam(&mut w, &g, &mut m, &mut v, 1e-3, 0.9, 0.999, 1e-8, 1e-4, t);
+        let gb = e.upload("g", &g).unwrap();
+        let step = adam::AdamStep { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, wd: 1e-4, t };
+        e.run("test", |enc| adam::adam(e, enc, n, step, &wb, &gb, &mb, &vb)).unwrap();
+    }
+    assert_close("adam w", &w, &e.read(&wb, 0, n).unwrap(), 1e-6, 1e-5);
+    assert_close("adam m", &m, &e.read(&mb, 0, n).unwrap(), 1e-7, 1e-5);
+    assert_close("adam v", &v, &e.read(&vb, 0, n).unwrap(), 1e-8, 1e-5);
+}

@@ -1,0 +1,44 @@
+//! Every shader parses and validates with naga, and its `struct Params` size and bindings match
+//! the Rust launcher's `#[repr(C)]` struct and binding table.
+
+use ten::kernels::{Binding, ALL};
+
+#[test]
+fn shaders_parse_validate_and_match_their_launchers() {
+    for spec in ALL {
+        let module = naga::front::wgsl::parse_str(spec.source).unwrap_or_else(|e| panic!("{}: {}", spec.name, e.emit_to_string(spec.source)));
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{}: validation: {e:?}", spec.name));
+        let params = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some("Params"))
+            .unwrap_or_else(|| panic!("{}: no struct Params", spec.name));
+        let size = match &params.1.inner {
+            naga::TypeInner::Struct { span, .. } => *span as usize,
+            other => panic!("{}: Params is {other:?}", spec.name),
+        };
+        assert_eq!(size, spec.params_size, "{}: WGSL Params is {size} bytes, Rust params {}", spec.name, spec.params_size);
+        assert_eq!(size % 16, 0, "{}: Params must be padded to 16 bytes", spec.name);
+        let mut seen = vec![None; spec.bindings.len()];
+        for (_, g) in module.global_variables.iter() {
+            let Some(rb) = &g.binding else { continue };
+            assert_eq!(rb.group, 0, "{}: {:?} not in group 0", spec.name, g.name);
+            let i = rb.binding as usize;
+            assert!(i < spec.bindings.len(), "{}: binding {i} ({:?}) not in the launcher's table", spec.name, g.name);
+            let kind = match g.space {
+                naga::AddressSpace::Uniform => Binding::Uniform,
+                naga::AddressSpace::Storage { access } if access.contains(naga::StorageAccess::STORE) => Binding::ReadWrite,
+                naga::AddressSpace::Storage { .. } => Binding::Read,
+                other => panic!("{}: {:?} in {other:?}", spec.name, g.name),
+            };
+            assert_eq!(kind, spec.bindings[i], "{}: binding {i} ({:?})", spec.name, g.name);
+            seen[i] = Some(kind);
+        }
+        assert!(seen.iter().all(Option::is_some), "{}: launcher declares bindings the shader lacks: {seen:?}", spec.name);
+        assert!(spec.source.starts_with("// "), "{}: shader must open with its header comment", spec.name);
+        let entry = module.entry_points.iter().find(|e| e.name == "main");
+        assert!(entry.is_some(), "{}: no entry point main", spec.name);
+    }
+}
