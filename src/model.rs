@@ -87,7 +87,8 @@ impl Weights {
     }
 
     /// He initialisation, then an identity path through channel 0 of every layer (centre tap 1,
-    /// the rest of that filter 0) and the other inputs of C4 scaled by 0.01: the network starts
+    /// the rest of that filter 0; C1 adds 1 and C4 subtracts it again, so bicubic overshoot down
+    /// to -1 survives the ReLUs) and the other inputs of C4 scaled by 0.01: the network starts
     /// as (almost exactly) the bicubic upscale instead of noise. The architecture is unchanged;
     /// only the starting point differs (`ten train --init-mode identity`).
     pub fn identity_init(scale: u32, seed: u64) -> Weights {
@@ -101,7 +102,11 @@ impl Weights {
                     w.params[s.offset + ci * kk + t] = if ci == 0 && t == centre { 1.0 } else { 0.0 };
                 }
             }
-            w.params[s.offset + s.weights()] = 0.0;
+            w.params[s.offset + s.weights()] = match i {
+                0 => 1.0,
+                3 => -1.0,
+                _ => 0.0,
+            };
             if i == 3 {
                 for v in &mut w.params[s.offset + kk..s.offset + s.weights()] {
                     *v *= 0.01;
