@@ -1,0 +1,159 @@
+//! The real `ten` binary: init-weights, enhance (single file, 16-bit, colour, directories, CPU vs
+//! GPU), bad inputs with one-line errors and no output, and bench's table.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn ten(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ten")).args(args).output().expect("run ten")
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn gray_png(path: &Path, w: u32, h: u32) {
+    image::GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 7 + y * 13) % 256) as u8])).save(path).unwrap();
+}
+
+fn weights(dir: &Path, scale: u32) -> PathBuf {
+    let p = dir.join(format!("w{scale}.safetensors"));
+    let o = ten(&["init-weights", "--scale", &scale.to_string(), "--seed", "7", "-o", s(&p)]);
+    assert!(o.status.success(), "init-weights: {}", stderr(&o));
+    p
+}
+
+#[test]
+fn enhance_turns_320x256_gray_into_640x512() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("in.png");
+    gray_png(&input, 320, 256);
+    let out = d.path().join("out.png");
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--scale", "2", "--weights", s(&w)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&out).unwrap();
+    assert_eq!((img.width(), img.height()), (640, 512));
+    assert!(matches!(img, image::DynamicImage::ImageLuma8(_)));
+}
+
+#[test]
+fn sixteen_bit_stays_sixteen_bit_and_colour_stays_colour() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 3);
+    let g16 = d.path().join("g16.png");
+    image::ImageBuffer::<image::Luma<u16>, _>::from_fn(21, 13, |x, y| image::Luma([7000 + (x * 31 + y * 17) as u16])).save(&g16).unwrap();
+    let rgb = d.path().join("rgb.jpg");
+    image::RgbImage::from_fn(17, 9, |x, y| image::Rgb([(x * 9) as u8, (y * 20) as u8, 128])).save(&rgb).unwrap();
+    let outdir = d.path().join("out");
+    let o = ten(&["enhance", s(&g16), s(&rgb), "-o", s(&outdir), "--scale", "3", "--weights", s(&w)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let a = image::open(outdir.join("g16.png")).unwrap();
+    assert!(matches!(a, image::DynamicImage::ImageLuma16(_)), "16-bit gray in, {:?} out", a.color());
+    assert_eq!((a.width(), a.height()), (63, 39));
+    let b = image::open(outdir.join("rgb.jpg")).unwrap();
+    assert_eq!((b.width(), b.height(), b.color().has_color()), (51, 27, true));
+}
+
+#[test]
+fn cpu_reference_and_gpu_give_the_same_image() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("in.png");
+    gray_png(&input, 19, 11);
+    let (a, b) = (d.path().join("gpu.png"), d.path().join("cpu.png"));
+    for (out, dev) in [(&a, "gpu"), (&b, "cpu")] {
+        let o = ten(&["enhance", s(&input), "-o", s(out), "--weights", s(&w), "--device", dev]);
+        assert!(o.status.success(), "{dev}: {}", stderr(&o));
+    }
+    let (ia, ib) = (image::open(&a).unwrap().to_luma8(), image::open(&b).unwrap().to_luma8());
+    // Float differences of ~1e-5 may flip an 8-bit rounding: at most 1 level.
+    let worst = ia.pixels().zip(ib.pixels()).map(|(p, q)| (p.0[0] as i32 - q.0[0] as i32).abs()).max().unwrap();
+    assert!(worst <= 1, "GPU and CPU outputs differ by {worst} levels");
+}
+
+#[test]
+fn missing_or_mismatched_weights_are_clear_errors_without_output() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("in.png");
+    gray_png(&input, 8, 8);
+    let out = d.path().join("out.png");
+    let o = ten(&["enhance", s(&input), "-o", s(&out)]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no --weights given"), "{}", stderr(&o));
+    let w3 = weights(d.path(), 3);
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--scale", "2", "--weights", s(&w3)]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("model is for x3, but --scale is 2"), "{}", stderr(&o));
+    let junk = d.path().join("junk.safetensors");
+    std::fs::write(&junk, b"definitely not weights").unwrap();
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&junk)]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("junk.safetensors"), "{}", stderr(&o));
+    assert!(!out.exists(), "an output was written despite the error");
+}
+
+#[test]
+fn a_batch_goes_on_past_bad_files_and_reports_them() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let indir = d.path().join("in");
+    std::fs::create_dir(&indir).unwrap();
+    gray_png(&indir.join("a.png"), 12, 10);
+    std::fs::write(indir.join("b.png"), b"this is text, not a PNG").unwrap();
+    std::fs::write(indir.join("c.png"), b"").unwrap();
+    gray_png(&indir.join("d.png"), 9, 9);
+    let outdir = d.path().join("out");
+    let o = ten(&["enhance", s(&indir), "-o", s(&outdir), "--weights", s(&w)]);
+    assert!(!o.status.success(), "a failed file must fail the run");
+    let e = stderr(&o);
+    assert!(e.contains("summary: 2 done, 2 failed"), "{e}");
+    assert!(e.contains("b.png") && e.contains("c.png"), "{e}");
+    assert!(outdir.join("a.png").exists() && outdir.join("d.png").exists());
+    assert!(!outdir.join("b.png").exists() && !outdir.join("c.png").exists());
+    let leftovers: Vec<_> = std::fs::read_dir(&outdir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().starts_with(".ten-")).collect();
+    assert!(leftovers.is_empty(), "temporary files left behind");
+}
+
+#[test]
+fn existing_outputs_are_kept_unless_overwrite() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("in.png");
+    gray_png(&input, 8, 6);
+    let out = d.path().join("out.png");
+    std::fs::write(&out, b"precious").unwrap();
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w)]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--overwrite"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&out).unwrap(), b"precious");
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w), "--overwrite"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(image::open(&out).unwrap().width(), 16);
+}
+
+#[test]
+fn output_in_a_missing_directory_fails_cleanly() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("in.png");
+    gray_png(&input, 8, 6);
+    let out = d.path().join("nope").join("out.png");
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w)]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
+}
+
+#[test]
+fn bench_prints_the_per_layer_table() {
+    let o = ten(&["bench", "--size", "48x40", "--runs", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t = String::from_utf8_lossy(&o.stdout);
+    for row in ["fma_peak (ceiling)", "bicubic", "conv2d c1 1->64 7x7", "conv2d c2 64->32 5x5", "conv2d c3 32->32 3x3", "conv2d c4 32->1 3x3", "whole forward"] {
+        assert!(t.contains(row), "bench table lacks {row}:\n{t}");
+    }
+}

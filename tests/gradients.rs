@@ -1,0 +1,128 @@
+//! The CPU backward passes against central finite differences (losses summed in f64), then the
+//! whole network's gradient from the reference training step against finite differences.
+
+mod common;
+
+use common::rand_vec;
+use ten::cpu::{self, ConvShape};
+use ten::model::{param_count, slots, Weights};
+use ten::train::reference;
+use ten::train::step::{Loss, Opt};
+
+/// <r, y> in f64.
+fn dot(r: &[f32], y: &[f32]) -> f64 {
+    r.iter().zip(y).map(|(a, b)| *a as f64 * *b as f64).sum()
+}
+
+fn check(what: &str, analytic: &[f32], fd: impl Fn(usize) -> f64, atol: f64, rtol: f64) {
+    for (i, &a) in analytic.iter().enumerate() {
+        let f = fd(i);
+        assert!((f - a as f64).abs() <= atol + rtol * f.abs(), "{what}: first mismatch at {i}: finite difference {f}, analytic {a}");
+    }
+}
+
+const S: ConvShape = ConvShape { n: 2, cin: 3, cout: 4, h: 5, w: 7, k: 3 };
+
+#[test]
+fn conv2d_backward_input_matches_finite_differences() {
+    for s in [S, ConvShape { k: 5, ..S }, ConvShape { k: 1, n: 1, ..S }] {
+        let x = rand_vec(1, s.n * s.cin * s.h * s.w, -1.0, 1.0);
+        let w = rand_vec(2, s.cout * s.cin * s.k * s.k, -0.5, 0.5);
+        let b = rand_vec(3, s.cout, -0.5, 0.5);
+        let r = rand_vec(4, s.n * s.cout * s.h * s.w, -1.0, 1.0);
+        let loss = |x: &[f32]| dot(&r, &cpu::conv2d(x, &w, &b, s, false));
+        let dx = cpu::conv2d_backward_input(&r, &w, s);
+        // The loss is linear in x: a large step is exact up to f32 rounding of O(1) sums.
+        let eps = 0.25f32;
+        check(&format!("dX {s:?}"), &dx, |i| {
+            let (mut p, mut m) = (x.clone(), x.clone());
+            p[i] += eps;
+            m[i] -= eps;
+            (loss(&p) - loss(&m)) / (2.0 * eps as f64)
+        }, 1e-4, 1e-4);
+    }
+}
+
+#[test]
+fn conv2d_backward_weight_matches_finite_differences() {
+    for s in [S, ConvShape { k: 7, h: 8, w: 9, ..S }] {
+        let x = rand_vec(5, s.n * s.cin * s.h * s.w, -1.0, 1.0);
+        let w = rand_vec(6, s.cout * s.cin * s.k * s.k, -0.5, 0.5);
+        let b = rand_vec(7, s.cout, -0.5, 0.5);
+        let r = rand_vec(8, s.n * s.cout * s.h * s.w, -1.0, 1.0);
+        let (dw, db) = cpu::conv2d_backward_weight(&x, &r, s);
+        let eps = 0.25f32;
+        check(&format!("dW {s:?}"), &dw, |i| {
+            let (mut p, mut m) = (w.clone(), w.clone());
+            p[i] += eps;
+            m[i] -= eps;
+            (dot(&r, &cpu::conv2d(&x, &p, &b, s, false)) - dot(&r, &cpu::conv2d(&x, &m, &b, s, false))) / (2.0 * eps as f64)
+        }, 1e-4, 1e-4);
+        check(&format!("db {s:?}"), &db, |i| {
+            let (mut p, mut m) = (b.clone(), b.clone());
+            p[i] += eps;
+            m[i] -= eps;
+            (dot(&r, &cpu::conv2d(&x, &w, &p, s, false)) - dot(&r, &cpu::conv2d(&x, &w, &m, s, false))) / (2.0 * eps as f64)
+        }, 1e-4, 1e-4);
+    }
+}
+
+#[test]
+fn mse_and_relu_backward_match_finite_differences() {
+    let y = rand_vec(9, 50, 0.0, 1.0);
+    let g = rand_vec(10, 50, 0.0, 1.0);
+    let scale = 2.0 / 50.0;
+    let (_, grad) = cpu::mse(&y, &g, scale);
+    let eps = 1e-2f32;
+    let l = |y: &[f32]| cpu::mse(y, &g, scale).0 / 50.0;
+    check("mse", &grad, |i| {
+        let (mut p, mut m) = (y.clone(), y.clone());
+        p[i] += eps;
+        m[i] -= eps;
+        (l(&p) - l(&m)) / (2.0 * eps as f64)
+    }, 1e-6, 1e-4);
+    // relu: inputs kept away from the kink by more than eps.
+    let x: Vec<f32> = rand_vec(11, 40, -1.0, 1.0).into_iter().map(|v| if v.abs() < 0.05 { v + 0.1 } else { v }).collect();
+    let r = rand_vec(12, 40, -1.0, 1.0);
+    let mut a = x.clone();
+    cpu::relu(&mut a);
+    let d = cpu::relu_backward(&r, &a);
+    check("relu", &d, |i| {
+        let (mut p, mut m) = (x.clone(), x.clone());
+        p[i] += eps;
+        m[i] -= eps;
+        cpu::relu(&mut p);
+        cpu::relu(&mut m);
+        (dot(&r, &p) - dot(&r, &m)) / (2.0 * eps as f64)
+    }, 1e-6, 1e-4);
+}
+
+#[test]
+fn network_gradient_matches_finite_differences() {
+    let (n, p) = (2usize, 9usize);
+    let w = Weights::he_init(2, 13);
+    let x = rand_vec(14, n * p * p, 0.0, 1.0);
+    let g = rand_vec(15, n * p * p, 0.0, 1.0);
+    let opt = Opt::Sgd { lr: 0.0, momentum: 0.0, wd: 0.0 };
+    let loss = |params: &[f32]| {
+        let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
+        reference::step(params, &mut m, &mut v, &x, &g, n, p, Loss::Mean, opt).0
+    };
+    let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
+    let (_, grad, _) = reference::step(&w.params, &mut m, &mut v, &x, &g, n, p, Loss::Mean, opt);
+    let gmax = grad.iter().fold(0.0f32, |a, b| a.max(b.abs())) as f64;
+    // 8 parameters of every layer, weights and biases, spread over each slot.
+    for s in slots() {
+        for j in 0..8 {
+            let i = s.offset + (j * 7919) % s.len();
+            let eps = 1e-3f32;
+            let (mut a, mut b) = (w.params.clone(), w.params.clone());
+            a[i] += eps;
+            b[i] -= eps;
+            let fd = (loss(&a) - loss(&b)) / (2.0 * eps as f64);
+            let an = grad[i] as f64;
+            // f32 forward: the loss carries ~1e-7 relative rounding, i.e. ~1e-5 noise in fd.
+            assert!((fd - an).abs() <= 2e-3 * gmax + 2e-2 * an.abs(), "network dL/dp[{i}] (slot {s:?}): finite difference {fd}, analytic {an}");
+        }
+    }
+}

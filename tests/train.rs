@@ -1,0 +1,148 @@
+//! Training on the GPU kernels: one full step equals the CPU reference step; a short run on small
+//! images lowers the loss and beats bicubic on held-out images; a stopped and resumed run
+//! reproduces the uninterrupted one bit for bit.
+
+mod common;
+
+use std::path::Path;
+
+use common::{assert_close, engine, rand_vec};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use ten::degrade::Degrade;
+use ten::kernels::adam::AdamStep;
+use ten::model::{param_count, Weights};
+use ten::train::data::Sampling;
+use ten::train::step::{Loss, Opt, Trainer};
+use ten::train::{self, reference, Config, OptKind, Schedule};
+
+#[test]
+fn gpu_training_step_matches_cpu_reference_step() {
+    let e = engine();
+    let (n, p) = (3usize, 13usize);
+    let w = Weights::he_init(2, 21);
+    let x = rand_vec(22, n * p * p, 0.0, 1.0);
+    let g = rand_vec(23, n * p * p, 0.0, 1.0);
+    let cases = [
+        (Loss::Caffe, Opt::Sgd { lr: 1e-3, momentum: 0.9, wd: 5e-4 }),
+        (Loss::Mean, Opt::Adam(AdamStep { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, wd: 0.0, t: 1 })),
+    ];
+    for (loss, opt) in cases {
+        let tr = Trainer::new(e, &w.params, n, p).unwrap();
+        let gl = tr.step(e, &x, &g, loss, opt).unwrap();
+        let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
+        let (cl, cg, cw) = reference::step(&w.params, &mut m, &mut v, &x, &g, n, p, loss, opt);
+        assert!((gl - cl).abs() <= 1e-5 * cl, "{loss:?}: loss GPU {gl} vs CPU {cl}");
+        let gg = tr.read_grad(e).unwrap();
+        let gmax = cg.iter().fold(0.0f32, |a, b| a.max(b.abs()));
+        // Gradients are sums over 507 pixels through four f32 layers: 1e-4 of the largest
+        // gradient absolute plus 1e-3 relative.
+        assert_close(&format!("{loss:?} gradient"), &cg, &gg, 1e-4 * gmax, 1e-3);
+        // Adam's first step moves each weight by ~lr whatever the gradient size, so near-zero
+        // gradients may differ in sign between f32 paths: compare to 1e-5 absolute.
+        assert_close(&format!("{loss:?} updated params"), &cw, &tr.read_params(e).unwrap(), 2e-5, 1e-5);
+    }
+}
+
+/// Procedural gray images with edges, stripes, discs and gradients: content bicubic blurs.
+fn write_images(dir: &Path, count: usize, seed: u64, size: usize) {
+    std::fs::create_dir_all(dir).unwrap();
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    for i in 0..count {
+        let mut img = vec![0.5f32; size * size];
+        for _ in 0..6 {
+            let kind = r.random_range(0..3);
+            let (cx, cy) = (r.random_range(0.0..size as f32), r.random_range(0.0..size as f32));
+            let rad = r.random_range(6.0..size as f32 / 2.0);
+            let val = r.random_range(0.0..1.0f32);
+            let freq = r.random_range(0.2..0.9f32);
+            for y in 0..size {
+                for x in 0..size {
+                    let (dx, dy) = (x as f32 - cx, y as f32 - cy);
+                    let inside = match kind {
+                        0 => dx.abs() < rad && dy.abs() < rad * 0.6,
+                        1 => dx * dx + dy * dy < rad * rad,
+                        _ => dx.abs() < rad && (x as f32 * freq).sin() > 0.0,
+                    };
+                    if inside {
+                        img[y * size + x] = val;
+                    }
+                }
+            }
+        }
+        let buf = image::GrayImage::from_fn(size as u32, size as u32, |x, y| image::Luma([(img[y as usize * size + x as usize] * 255.0) as u8]));
+        buf.save(dir.join(format!("img{i:02}.png"))).unwrap();
+    }
+}
+
+fn config(root: &Path, out: &str, epochs: u64, max_steps: Option<u64>, resume: bool) -> Config {
+    Config {
+        scale: 2,
+        data: root.join("train"),
+        val: root.join("val"),
+        out: root.join(out),
+        preset: "test".into(),
+        opt: OptKind::Adam,
+        lr: 1e-3,
+        schedule: Schedule::Cosine { floor: 0.1, warmup: 10 },
+        momentum: 0.9,
+        wd: 0.0,
+        epochs,
+        batch: 16,
+        patch: 24,
+        sampling: Sampling::Random { per_epoch: 16 * 25, augment: true },
+        degrade: Degrade::Bicubic,
+        loss: Loss::Mean,
+        seed: 3,
+        checkpoint_every: 0,
+        val_crop: 0,
+        init: None,
+        identity_init: true,
+        max_steps,
+        resume,
+        command: "test".into(),
+    }
+}
+
+fn log_lines(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("log.jsonl")).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+#[test]
+fn short_training_run_lowers_loss_and_beats_bicubic() {
+    let root = tempfile::tempdir().unwrap();
+    write_images(&root.path().join("train"), 6, 1, 96);
+    write_images(&root.path().join("val"), 2, 2, 96);
+    let cfg = config(root.path(), "run", 8, None, false);
+    let p = train::run(engine(), &cfg).unwrap();
+    assert_eq!(p.step, 200);
+    let log = log_lines(&cfg.out);
+    assert_eq!(log.len(), 8);
+    let first = log[0]["train_loss"].as_f64().unwrap();
+    let last = log[7]["train_loss"].as_f64().unwrap();
+    assert!(last < 0.8 * first, "train loss {first} -> {last}");
+    let gain = log[7]["val_gain_db"].as_f64().unwrap();
+    assert!(gain > 0.3, "validation gain over bicubic after 200 steps: {gain} dB");
+    assert!(train::best_path(&cfg.out).exists());
+}
+
+#[test]
+fn resumed_run_reproduces_the_uninterrupted_run() {
+    let root = tempfile::tempdir().unwrap();
+    write_images(&root.path().join("train"), 3, 4, 64);
+    write_images(&root.path().join("val"), 1, 5, 64);
+    // 25 steps per epoch; stop mid-epoch 1 at step 37, resume to step 60.
+    let whole = config(root.path(), "whole", 3, Some(60), false);
+    train::run(engine(), &whole).unwrap();
+    let part = config(root.path(), "part", 3, Some(37), false);
+    train::run(engine(), &part).unwrap();
+    let rest = config(root.path(), "part", 3, Some(60), true);
+    let p = train::run(engine(), &rest).unwrap();
+    assert_eq!(p.step, 60);
+    let a = std::fs::read(train::last_path(&whole.out)).unwrap();
+    let b = std::fs::read(train::last_path(&rest.out)).unwrap();
+    let (wa, ea) = Weights::from_bytes(&a, Path::new("whole")).unwrap();
+    let (wb, eb) = Weights::from_bytes(&b, Path::new("part")).unwrap();
+    assert!(wa.params == wb.params, "resumed weights differ from the uninterrupted run");
+    assert!(ea == eb, "resumed optimizer state differs");
+}
