@@ -8,13 +8,20 @@ use crate::error::{Error, Result};
 
 /// Writes what `fill` produces to `path` atomically. Without `overwrite`, an existing `path` is an
 /// error and is left untouched.
-pub fn write_with(path: &Path, overwrite: bool, fill: impl FnOnce(&mut std::io::BufWriter<&mut std::fs::File>) -> Result<()>) -> Result<()> {
+pub fn write_with(
+    path: &Path,
+    overwrite: bool,
+    fill: impl FnOnce(&mut std::io::BufWriter<&mut std::fs::File>) -> Result<()>,
+) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
     if !dir.is_dir() {
-        return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, format!("output directory {} does not exist", dir.display()))));
+        return Err(Error::io(
+            path,
+            std::io::Error::new(std::io::ErrorKind::NotFound, format!("output directory {} does not exist", dir.display())),
+        ));
     }
     if !overwrite && path.exists() {
         return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)")));

@@ -91,7 +91,11 @@ pub fn gaussian_blur(p: &Plane, sigma: f64) -> Plane {
                 let mut a = 0.0;
                 for (j, kv) in k.iter().enumerate() {
                     let d = j as i64 - r;
-                    let (sx, sy) = if horiz { ((x as i64 + d).clamp(0, w as i64 - 1) as usize, y) } else { (x, (y as i64 + d).clamp(0, h as i64 - 1) as usize) };
+                    let (sx, sy) = if horiz {
+                        ((x as i64 + d).clamp(0, w as i64 - 1) as usize, y)
+                    } else {
+                        (x, (y as i64 + d).clamp(0, h as i64 - 1) as usize)
+                    };
                     a += kv * src[sy * w + sx];
                 }
                 out[y * w + x] = a / ks;

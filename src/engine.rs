@@ -34,9 +34,7 @@ pub struct Engine {
 }
 
 /// Storage buffers: shaders read and write them, the host uploads into and copies out of them.
-pub const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
-    .union(wgpu::BufferUsages::COPY_DST)
-    .union(wgpu::BufferUsages::COPY_SRC);
+pub const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE.union(wgpu::BufferUsages::COPY_DST).union(wgpu::BufferUsages::COPY_SRC);
 
 pub fn instance() -> wgpu::Instance {
     wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
@@ -96,7 +94,10 @@ impl Engine {
 
     /// One line for logs: name, backend, driver.
     pub fn describe(&self) -> String {
-        format!("{} ({:?}, {:?}, driver {} {})", self.info.name, self.info.backend, self.info.device_type, self.info.driver, self.info.driver_info)
+        format!(
+            "{} ({:?}, {:?}, driver {} {})",
+            self.info.name, self.info.backend, self.info.device_type, self.info.driver, self.info.driver_info
+        )
     }
 
     /// Largest single storage binding, bytes.
@@ -176,7 +177,8 @@ impl Engine {
         for (i, b) in buffers.iter().enumerate() {
             entries.push(wgpu::BindGroupEntry { binding: i as u32 + 1, resource: b.as_entire_binding() });
         }
-        let bg = self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(spec.name), layout: &pl.layout, entries: &entries });
+        let bg =
+            self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(spec.name), layout: &pl.layout, entries: &entries });
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(spec.name), timestamp_writes: None });
         pass.set_pipeline(&pl.pipeline);
         pass.set_bind_group(0, &bg, &[]);
@@ -270,10 +272,12 @@ fn pick_adapter(instance: &wgpu::Instance, choice: &AdapterChoice) -> Result<wgp
             .find(|a| a.get_info().name.to_lowercase().contains(&lw))
             .ok_or_else(|| Error::NoAdapter { detail: format!("none named like {w:?}; found {names:?}") });
     }
-    match pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-        power_preference: wgpu::PowerPreference::HighPerformance,
-        ..Default::default()
-    })) {
+    match pollster::block_on(
+        instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        }),
+    ) {
         Ok(a) => Ok(a),
         Err(e) => all.into_iter().next().ok_or_else(|| Error::NoAdapter { detail: e.to_string() }),
     }

@@ -64,9 +64,14 @@ pub fn load(path: &Path, limits: LoadLimits, range: Range) -> Result<Frame> {
         return Err(err(format!("image is {w}x{h}")));
     }
     if (w as u64) * (h as u64) > limits.max_pixels {
-        return Err(err(format!("image is {w}x{h} = {} pixels, over the limit of {} (raise it with --max-pixels)", w as u64 * h as u64, limits.max_pixels)));
+        return Err(err(format!(
+            "image is {w}x{h} = {} pixels, over the limit of {} (raise it with --max-pixels)",
+            w as u64 * h as u64,
+            limits.max_pixels
+        )));
     }
-    let mut reader = image::ImageReader::open(path).map_err(|e| Error::io(path, e))?.with_guessed_format().map_err(|e| Error::io(path, e))?;
+    let mut reader =
+        image::ImageReader::open(path).map_err(|e| Error::io(path, e))?.with_guessed_format().map_err(|e| Error::io(path, e))?;
     let mut lim = image::Limits::default();
     lim.max_image_width = Some(w);
     lim.max_image_height = Some(h);
@@ -79,7 +84,9 @@ pub fn load(path: &Path, limits: LoadLimits, range: Range) -> Result<Frame> {
 pub fn from_dynamic(img: DynamicImage, range: Range) -> Frame {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let depth = match img {
-        DynamicImage::ImageLuma16(_) | DynamicImage::ImageLumaA16(_) | DynamicImage::ImageRgb16(_) | DynamicImage::ImageRgba16(_) => Depth::U16,
+        DynamicImage::ImageLuma16(_) | DynamicImage::ImageLumaA16(_) | DynamicImage::ImageRgb16(_) | DynamicImage::ImageRgba16(_) => {
+            Depth::U16
+        }
         DynamicImage::ImageRgb32F(_) | DynamicImage::ImageRgba32F(_) => Depth::U16,
         _ => Depth::U8,
     };
@@ -157,7 +164,9 @@ pub fn to_dynamic(f: &Frame) -> DynamicImage {
     let alpha = f.alpha.is_some();
     match (f.depth, gray, alpha) {
         (Depth::U8, true, false) => DynamicImage::ImageLuma8(ImageBuffer::from_fn(w, h, |x, yy| Luma([q8(rgb[(yy * w + x) as usize][0])]))),
-        (Depth::U16, true, false) => DynamicImage::ImageLuma16(ImageBuffer::from_fn(w, h, |x, yy| Luma([q16(rgb[(yy * w + x) as usize][0])]))),
+        (Depth::U16, true, false) => {
+            DynamicImage::ImageLuma16(ImageBuffer::from_fn(w, h, |x, yy| Luma([q16(rgb[(yy * w + x) as usize][0])])))
+        }
         (Depth::U8, _, false) => DynamicImage::ImageRgb8(ImageBuffer::from_fn(w, h, |x, yy| {
             let p = rgb[(yy * w + x) as usize];
             Rgb([q8(p[0]), q8(p[1]), q8(p[2])])

@@ -138,7 +138,9 @@ impl Weights {
         }
         let views: Vec<(String, safetensors::tensor::TensorView)> = owned
             .iter()
-            .map(|(n, shape, data)| safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), data).map(|v| (n.clone(), v)))
+            .map(|(n, shape, data)| {
+                safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), data).map(|v| (n.clone(), v))
+            })
             .collect::<std::result::Result<_, _>>()
             .map_err(|e| Error::Shape(format!("safetensors: {e}")))?;
         safetensors::serialize(views, Some(meta)).map_err(|e| Error::Shape(format!("safetensors: {e}")))

@@ -22,10 +22,8 @@ pub struct GpuNet {
 impl GpuNet {
     pub fn new(engine: &Engine, w: &Weights) -> Result<GpuNet> {
         let params = engine.upload("params", &w.params)?;
-        let packed = TEN
-            .iter()
-            .map(|l| engine.storage("packed", (packed_len(l.cin, l.cout, l.k) * 16) as u64))
-            .collect::<Result<Vec<_>>>()?;
+        let packed =
+            TEN.iter().map(|l| engine.storage("packed", (packed_len(l.cin, l.cout, l.k) * 16) as u64)).collect::<Result<Vec<_>>>()?;
         Self::repack(engine, &params, &packed)?;
         Ok(GpuNet { scale: w.scale as usize, params, packed })
     }
@@ -52,10 +50,8 @@ impl Workspace {
     /// `region`: side of the largest tile region; `scale`: the model's scale.
     pub fn new(engine: &Engine, region: usize, scale: usize) -> Result<Workspace> {
         let chans = [1usize, 64, 32, 32, 1];
-        let acts = chans
-            .iter()
-            .map(|&c| engine.storage("activation", Layout::new(1, c, region, region).bytes()))
-            .collect::<Result<Vec<_>>>()?;
+        let acts =
+            chans.iter().map(|&c| engine.storage("activation", Layout::new(1, c, region, region).bytes())).collect::<Result<Vec<_>>>()?;
         let lr_side = region / scale + 4;
         let lr = engine.storage("lowres", (lr_side * lr_side * 4) as u64)?;
         Ok(Workspace { region, lr, acts })
@@ -70,7 +66,11 @@ impl Workspace {
     /// The five activation tensors (input, C1..C3 outputs, output) viewing the shared buffers
     /// with the layout of a w x h tile.
     pub fn tensors(&self, w: usize, h: usize) -> Vec<GpuTensor> {
-        [1usize, 64, 32, 32, 1].iter().zip(&self.acts).map(|(&c, b)| GpuTensor { buffer: b.clone(), layout: Layout::new(1, c, h, w) }).collect()
+        [1usize, 64, 32, 32, 1]
+            .iter()
+            .zip(&self.acts)
+            .map(|(&c, b)| GpuTensor { buffer: b.clone(), layout: Layout::new(1, c, h, w) })
+            .collect()
     }
 
     pub fn lowres(&self) -> &wgpu::Buffer {

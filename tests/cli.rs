@@ -115,7 +115,11 @@ fn a_batch_goes_on_past_bad_files_and_reports_them() {
     assert!(e.contains("b.png") && e.contains("c.png"), "{e}");
     assert!(outdir.join("a.png").exists() && outdir.join("d.png").exists());
     assert!(!outdir.join("b.png").exists() && !outdir.join("c.png").exists());
-    let leftovers: Vec<_> = std::fs::read_dir(&outdir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().starts_with(".ten-")).collect();
+    let leftovers: Vec<_> = std::fs::read_dir(&outdir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(".ten-"))
+        .collect();
     assert!(leftovers.is_empty(), "temporary files left behind");
 }
 
@@ -153,7 +157,39 @@ fn bench_prints_the_per_layer_table() {
     let o = ten(&["bench", "--size", "48x40", "--runs", "1"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let t = String::from_utf8_lossy(&o.stdout);
-    for row in ["fma_peak (ceiling)", "bicubic", "conv2d c1 1->64 7x7", "conv2d c2 64->32 5x5", "conv2d c3 32->32 3x3", "conv2d c4 32->1 3x3", "whole forward"] {
+    for row in [
+        "fma_peak (ceiling)",
+        "bicubic",
+        "conv2d c1 1->64 7x7",
+        "conv2d c2 64->32 5x5",
+        "conv2d c3 32->32 3x3",
+        "conv2d c4 32->1 3x3",
+        "whole forward",
+    ] {
         assert!(t.contains(row), "bench table lacks {row}:\n{t}");
     }
+}
+
+#[test]
+fn no_adapter_names_the_fix_and_auto_falls_back_to_cpu() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("in.png");
+    gray_png(&input, 6, 5);
+    let out = d.path().join("out.png");
+    let run = |dev: &str| {
+        Command::new(env!("CARGO_BIN_EXE_ten"))
+            .env("VK_ICD_FILENAMES", "/nonexistent.json")
+            .args(["enhance", s(&input), "-o", s(&out), "--weights", s(&w), "--device", dev])
+            .output()
+            .unwrap()
+    };
+    let o = run("gpu");
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("apt-get install mesa-vulkan-drivers") && stderr(&o).contains("--device cpu"), "{}", stderr(&o));
+    assert!(!out.exists());
+    let o = run("auto");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("using the CPU reference"), "{}", stderr(&o));
+    assert_eq!(image::open(&out).unwrap().width(), 12);
 }

@@ -34,12 +34,18 @@ fn conv2d_backward_input_matches_finite_differences() {
         let dx = cpu::conv2d_backward_input(&r, &w, s);
         // The loss is linear in x: a large step is exact up to f32 rounding of O(1) sums.
         let eps = 0.25f32;
-        check(&format!("dX {s:?}"), &dx, |i| {
-            let (mut p, mut m) = (x.clone(), x.clone());
-            p[i] += eps;
-            m[i] -= eps;
-            (loss(&p) - loss(&m)) / (2.0 * eps as f64)
-        }, 1e-4, 1e-4);
+        check(
+            &format!("dX {s:?}"),
+            &dx,
+            |i| {
+                let (mut p, mut m) = (x.clone(), x.clone());
+                p[i] += eps;
+                m[i] -= eps;
+                (loss(&p) - loss(&m)) / (2.0 * eps as f64)
+            },
+            1e-4,
+            1e-4,
+        );
     }
 }
 
@@ -52,18 +58,30 @@ fn conv2d_backward_weight_matches_finite_differences() {
         let r = rand_vec(8, s.n * s.cout * s.h * s.w, -1.0, 1.0);
         let (dw, db) = cpu::conv2d_backward_weight(&x, &r, s);
         let eps = 0.25f32;
-        check(&format!("dW {s:?}"), &dw, |i| {
-            let (mut p, mut m) = (w.clone(), w.clone());
-            p[i] += eps;
-            m[i] -= eps;
-            (dot(&r, &cpu::conv2d(&x, &p, &b, s, false)) - dot(&r, &cpu::conv2d(&x, &m, &b, s, false))) / (2.0 * eps as f64)
-        }, 1e-4, 1e-4);
-        check(&format!("db {s:?}"), &db, |i| {
-            let (mut p, mut m) = (b.clone(), b.clone());
-            p[i] += eps;
-            m[i] -= eps;
-            (dot(&r, &cpu::conv2d(&x, &w, &p, s, false)) - dot(&r, &cpu::conv2d(&x, &w, &m, s, false))) / (2.0 * eps as f64)
-        }, 1e-4, 1e-4);
+        check(
+            &format!("dW {s:?}"),
+            &dw,
+            |i| {
+                let (mut p, mut m) = (w.clone(), w.clone());
+                p[i] += eps;
+                m[i] -= eps;
+                (dot(&r, &cpu::conv2d(&x, &p, &b, s, false)) - dot(&r, &cpu::conv2d(&x, &m, &b, s, false))) / (2.0 * eps as f64)
+            },
+            1e-4,
+            1e-4,
+        );
+        check(
+            &format!("db {s:?}"),
+            &db,
+            |i| {
+                let (mut p, mut m) = (b.clone(), b.clone());
+                p[i] += eps;
+                m[i] -= eps;
+                (dot(&r, &cpu::conv2d(&x, &w, &p, s, false)) - dot(&r, &cpu::conv2d(&x, &w, &m, s, false))) / (2.0 * eps as f64)
+            },
+            1e-4,
+            1e-4,
+        );
     }
 }
 
@@ -75,26 +93,38 @@ fn mse_and_relu_backward_match_finite_differences() {
     let (_, grad) = cpu::mse(&y, &g, scale);
     let eps = 1e-2f32;
     let l = |y: &[f32]| cpu::mse(y, &g, scale).0 / 50.0;
-    check("mse", &grad, |i| {
-        let (mut p, mut m) = (y.clone(), y.clone());
-        p[i] += eps;
-        m[i] -= eps;
-        (l(&p) - l(&m)) / (2.0 * eps as f64)
-    }, 1e-6, 1e-4);
+    check(
+        "mse",
+        &grad,
+        |i| {
+            let (mut p, mut m) = (y.clone(), y.clone());
+            p[i] += eps;
+            m[i] -= eps;
+            (l(&p) - l(&m)) / (2.0 * eps as f64)
+        },
+        1e-6,
+        1e-4,
+    );
     // relu: inputs kept away from the kink by more than eps.
     let x: Vec<f32> = rand_vec(11, 40, -1.0, 1.0).into_iter().map(|v| if v.abs() < 0.05 { v + 0.1 } else { v }).collect();
     let r = rand_vec(12, 40, -1.0, 1.0);
     let mut a = x.clone();
     cpu::relu(&mut a);
     let d = cpu::relu_backward(&r, &a);
-    check("relu", &d, |i| {
-        let (mut p, mut m) = (x.clone(), x.clone());
-        p[i] += eps;
-        m[i] -= eps;
-        cpu::relu(&mut p);
-        cpu::relu(&mut m);
-        (dot(&r, &p) - dot(&r, &m)) / (2.0 * eps as f64)
-    }, 1e-6, 1e-4);
+    check(
+        "relu",
+        &d,
+        |i| {
+            let (mut p, mut m) = (x.clone(), x.clone());
+            p[i] += eps;
+            m[i] -= eps;
+            cpu::relu(&mut p);
+            cpu::relu(&mut m);
+            (dot(&r, &p) - dot(&r, &m)) / (2.0 * eps as f64)
+        },
+        1e-6,
+        1e-4,
+    );
 }
 
 #[test]
@@ -122,7 +152,10 @@ fn network_gradient_matches_finite_differences() {
             let fd = (loss(&a) - loss(&b)) / (2.0 * eps as f64);
             let an = grad[i] as f64;
             // f32 forward: the loss carries ~1e-7 relative rounding, i.e. ~1e-5 noise in fd.
-            assert!((fd - an).abs() <= 2e-3 * gmax + 2e-2 * an.abs(), "network dL/dp[{i}] (slot {s:?}): finite difference {fd}, analytic {an}");
+            assert!(
+                (fd - an).abs() <= 2e-3 * gmax + 2e-2 * an.abs(),
+                "network dL/dp[{i}] (slot {s:?}): finite difference {fd}, analytic {an}"
+            );
         }
     }
 }

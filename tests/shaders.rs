@@ -6,7 +6,8 @@ use ten::kernels::{Binding, ALL};
 #[test]
 fn shaders_parse_validate_and_match_their_launchers() {
     for spec in ALL {
-        let module = naga::front::wgsl::parse_str(spec.source).unwrap_or_else(|e| panic!("{}: {}", spec.name, e.emit_to_string(spec.source)));
+        let module =
+            naga::front::wgsl::parse_str(spec.source).unwrap_or_else(|e| panic!("{}: {}", spec.name, e.emit_to_string(spec.source)));
         naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
             .validate(&module)
             .unwrap_or_else(|e| panic!("{}: validation: {e:?}", spec.name));

@@ -70,7 +70,8 @@ fn write_images(dir: &Path, count: usize, seed: u64, size: usize) {
                 }
             }
         }
-        let buf = image::GrayImage::from_fn(size as u32, size as u32, |x, y| image::Luma([(img[y as usize * size + x as usize] * 255.0) as u8]));
+        let buf =
+            image::GrayImage::from_fn(size as u32, size as u32, |x, y| image::Luma([(img[y as usize * size + x as usize] * 255.0) as u8]));
         buf.save(dir.join(format!("img{i:02}.png"))).unwrap();
     }
 }
@@ -145,4 +146,18 @@ fn resumed_run_reproduces_the_uninterrupted_run() {
     let (wb, eb) = Weights::from_bytes(&b, Path::new("part")).unwrap();
     assert!(wa.params == wb.params, "resumed weights differ from the uninterrupted run");
     assert!(ea == eb, "resumed optimizer state differs");
+}
+
+#[test]
+fn paper_preset_is_the_papers_recipe() {
+    use ten::train::Preset;
+    let c = Config::preset(Preset::Paper, 2, "d".into(), "v".into(), "o".into());
+    assert_eq!((c.opt, c.momentum, c.wd, c.batch, c.epochs, c.patch), (OptKind::Sgd, 0.9, 5e-4, 128, 100, 36));
+    assert_eq!(c.sampling, Sampling::Grid { stride: 6 });
+    assert_eq!((c.loss, c.degrade, c.identity_init), (Loss::Caffe, Degrade::Gaussian, false));
+    // lr 1e-3, divided by 10 every 30 epochs until epoch 60.
+    for (epoch, lr) in [(0, 1e-3), (29, 1e-3), (30, 1e-4), (59, 1e-4), (60, 1e-5), (99, 1e-5)] {
+        let got = c.lr_at(0, epoch, 1);
+        assert!((got - lr).abs() <= 1e-9 + 1e-5 * lr, "epoch {epoch}: lr {got}, expected {lr}");
+    }
 }

@@ -106,7 +106,14 @@ pub fn run(a: Args) -> Result<ExitCode> {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    println!("{:<28} {:>10.2} {:>10.2} {:>10.1} {:>10.1}", "whole forward (+io)", tf * 1e3, total / 1e9, total / tf / 1e9, 100.0 * total / tf / 1e9 / ceiling);
+    println!(
+        "{:<28} {:>10.2} {:>10.2} {:>10.1} {:>10.1}",
+        "whole forward (+io)",
+        tf * 1e3,
+        total / 1e9,
+        total / tf / 1e9,
+        100.0 * total / tf / 1e9 / ceiling
+    );
     Ok(ExitCode::SUCCESS)
 }
 

@@ -74,9 +74,11 @@ pub fn collect_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
 }
 
 pub fn load_weights(path: &Option<PathBuf>, scale: u32) -> Result<Weights> {
-    let path = path
-        .as_ref()
-        .ok_or_else(|| Error::Usage(format!("no --weights given and no model for x{scale} is shipped yet; write one with `ten init-weights` or `ten train`")))?;
+    let path = path.as_ref().ok_or_else(|| {
+        Error::Usage(format!(
+            "no --weights given and no model for x{scale} is shipped yet; write one with `ten init-weights` or `ten train`"
+        ))
+    })?;
     let w = Weights::load(path)?;
     if w.scale != scale {
         return Err(Error::weights(path, format!("model is for x{}, but --scale is {scale}", w.scale)));
@@ -105,7 +107,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
         };
         let r = (|| -> Result<()> {
             if out.exists() && !a.overwrite {
-                return Err(Error::io(&out, std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)")));
+                return Err(Error::io(
+                    &out,
+                    std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)"),
+                ));
             }
             if out.canonicalize().ok().is_some_and(|o| f.canonicalize().ok() == Some(o)) {
                 return Err(Error::Usage(format!("{}: output would overwrite the input", out.display())));

@@ -7,20 +7,8 @@ use std::process::ExitCode;
 use ten::degrade::Degrade;
 use ten::train::data::Sampling;
 use ten::train::step::Loss;
-use ten::train::{self, Config, OptKind, Schedule};
+use ten::train::{self, Config, OptKind, Preset};
 use ten::{AdapterChoice, Engine, Result};
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Preset {
-    /// The paper: SGD lr 1e-3 (momentum 0.9, coupled weight decay 5e-4), lr / 10 at epochs 30
-    /// and 60, 100 epochs, batch 128, every 36x36 patch on a stride-6 grid, Gaussian degradation,
-    /// Caffe's EuclideanLoss.
-    Paper,
-    /// Faster: identity initialisation, Adam lr 5e-4 (100 warm-up steps, then cosine to 1%),
-    /// batch 64, 6400 random 36x36 patches per epoch with flips/transposes, 40 epochs, bicubic
-    /// degradation, mean squared error.
-    Fast,
-}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum InitMode {
@@ -93,39 +81,32 @@ pub struct Args {
 }
 
 pub fn config(a: &Args) -> Config {
-    let paper = a.preset == Preset::Paper;
-    let sampling = match (a.grid_stride, a.patches_per_epoch) {
-        (Some(stride), _) => Sampling::Grid { stride },
-        (None, Some(per_epoch)) => Sampling::Random { per_epoch, augment: !paper },
-        (None, None) if paper => Sampling::Grid { stride: 6 },
-        (None, None) => Sampling::Random { per_epoch: 6400, augment: true },
-    };
-    Config {
-        scale: a.scale,
-        data: a.data.clone(),
-        val: a.val.clone(),
-        out: a.out.clone(),
-        preset: format!("{:?}", a.preset).to_lowercase(),
-        opt: a.optimizer.unwrap_or(if paper { OptKind::Sgd } else { OptKind::Adam }),
-        lr: a.lr.unwrap_or(if paper { 1e-3 } else { 5e-4 }),
-        schedule: if paper { Schedule::Step { every: 30, gamma: 0.1, until: 60 } } else { Schedule::Cosine { floor: 0.01, warmup: 100 } },
-        momentum: 0.9,
-        wd: a.weight_decay.unwrap_or(if paper { 5e-4 } else { 0.0 }),
-        epochs: a.epochs.unwrap_or(if paper { 100 } else { 40 }),
-        batch: a.batch.unwrap_or(if paper { 128 } else { 64 }),
-        patch: a.patch,
-        sampling,
-        degrade: a.degrade.unwrap_or(if paper { Degrade::Gaussian } else { Degrade::Bicubic }),
-        loss: a.loss.unwrap_or(if paper { Loss::Caffe } else { Loss::Mean }),
-        seed: a.seed,
-        checkpoint_every: a.checkpoint_every,
-        val_crop: a.val_crop,
-        init: a.init.clone(),
-        identity_init: a.init_mode.unwrap_or(if paper { InitMode::He } else { InitMode::Identity }) == InitMode::Identity,
-        max_steps: a.max_steps,
-        resume: a.resume,
-        command: std::env::args().collect::<Vec<_>>().join(" "),
+    let mut c = Config::preset(a.preset, a.scale, a.data.clone(), a.val.clone(), a.out.clone());
+    let augment = a.preset != Preset::Paper;
+    match (a.grid_stride, a.patches_per_epoch) {
+        (Some(stride), _) => c.sampling = Sampling::Grid { stride },
+        (None, Some(per_epoch)) => c.sampling = Sampling::Random { per_epoch, augment },
+        (None, None) => {}
     }
+    c.opt = a.optimizer.unwrap_or(c.opt);
+    c.lr = a.lr.unwrap_or(c.lr);
+    c.wd = a.weight_decay.unwrap_or(c.wd);
+    c.epochs = a.epochs.unwrap_or(c.epochs);
+    c.batch = a.batch.unwrap_or(c.batch);
+    c.degrade = a.degrade.unwrap_or(c.degrade);
+    c.loss = a.loss.unwrap_or(c.loss);
+    if let Some(m) = a.init_mode {
+        c.identity_init = m == InitMode::Identity;
+    }
+    c.patch = a.patch;
+    c.seed = a.seed;
+    c.checkpoint_every = a.checkpoint_every;
+    c.val_crop = a.val_crop;
+    c.init = a.init.clone();
+    c.max_steps = a.max_steps;
+    c.resume = a.resume;
+    c.command = std::env::args().collect::<Vec<_>>().join(" ");
+    c
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {

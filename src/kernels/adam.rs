@@ -53,6 +53,15 @@ impl AdamStep {
 }
 
 #[allow(clippy::too_many_arguments)]
-pub fn adam(engine: &Engine, enc: &mut wgpu::CommandEncoder, count: usize, step: AdamStep, w: &wgpu::Buffer, g: &wgpu::Buffer, m: &wgpu::Buffer, v: &wgpu::Buffer) -> Result<()> {
+pub fn adam(
+    engine: &Engine,
+    enc: &mut wgpu::CommandEncoder,
+    count: usize,
+    step: AdamStep,
+    w: &wgpu::Buffer,
+    g: &wgpu::Buffer,
+    m: &wgpu::Buffer,
+    v: &wgpu::Buffer,
+) -> Result<()> {
     engine.dispatch(enc, &SPEC, &step.params(count), &[w, g, m, v], [groups(count, 256), 1, 1])
 }

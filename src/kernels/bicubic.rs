@@ -64,7 +64,18 @@ pub fn source_crop(dst: Rect, s: usize, src_w: usize, src_h: usize) -> Rect {
 /// Upscales `src` (planes of `crop`, a crop of the full src_w x src_h image) by `s` into the tile
 /// `out` (n*c planes) whose top-left pixel is (dst_x0, dst_y0) of the full upscaled image.
 #[allow(clippy::too_many_arguments)]
-pub fn bicubic(engine: &Engine, enc: &mut wgpu::CommandEncoder, src: &wgpu::Buffer, src_w: usize, src_h: usize, crop: Rect, s: usize, dst_x0: usize, dst_y0: usize, out: &GpuTensor) -> Result<()> {
+pub fn bicubic(
+    engine: &Engine,
+    enc: &mut wgpu::CommandEncoder,
+    src: &wgpu::Buffer,
+    src_w: usize,
+    src_h: usize,
+    crop: Rect,
+    s: usize,
+    dst_x0: usize,
+    dst_y0: usize,
+    out: &GpuTensor,
+) -> Result<()> {
     let l = out.layout;
     let planes = l.n * l.c;
     if s == 0 || crop.w == 0 || crop.h == 0 || (src.size() as usize) < planes * crop.w * crop.h * 4 {

@@ -33,7 +33,15 @@ pub static SPEC: KernelSpec = KernelSpec {
 
 /// Y = conv(X, W) + b (ReLU if `relu`), `packed` from `conv2d_pack` for (x.c -> y.c, k).
 /// Writes only Y's interior; its border must already be zero.
-pub fn conv2d(engine: &Engine, enc: &mut wgpu::CommandEncoder, x: &GpuTensor, packed: &wgpu::Buffer, k: usize, relu: bool, y: &GpuTensor) -> Result<()> {
+pub fn conv2d(
+    engine: &Engine,
+    enc: &mut wgpu::CommandEncoder,
+    x: &GpuTensor,
+    packed: &wgpu::Buffer,
+    k: usize,
+    relu: bool,
+    y: &GpuTensor,
+) -> Result<()> {
     let (xl, yl) = (x.layout, y.layout);
     if k % 2 == 0 || k > 7 {
         return Err(Error::Shape(format!("conv2d: kernel {k} must be odd and <= 7")));

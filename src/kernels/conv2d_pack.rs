@@ -55,7 +55,14 @@ pub fn packed_len(cin: usize, cout: usize, k: usize) -> usize {
     cobs * cin * k * k + cobs
 }
 
-pub fn conv2d_pack(engine: &Engine, enc: &mut wgpu::CommandEncoder, params: &wgpu::Buffer, slot: LayerSlot, flip: bool, dst: &wgpu::Buffer) -> Result<()> {
+pub fn conv2d_pack(
+    engine: &Engine,
+    enc: &mut wgpu::CommandEncoder,
+    params: &wgpu::Buffer,
+    slot: LayerSlot,
+    flip: bool,
+    dst: &wgpu::Buffer,
+) -> Result<()> {
     let total = if flip { packed_len(slot.cout, slot.cin, slot.k) } else { packed_len(slot.cin, slot.cout, slot.k) };
     if (dst.size() as usize) < total * 16 || (params.size() as usize) < (slot.offset + slot.len()) * 4 {
         return Err(Error::Shape(format!("conv2d_pack: buffers too small for {slot:?}")));

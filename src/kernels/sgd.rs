@@ -23,7 +23,17 @@ pub static SPEC: KernelSpec = KernelSpec {
 };
 
 #[allow(clippy::too_many_arguments)]
-pub fn sgd(engine: &Engine, enc: &mut wgpu::CommandEncoder, count: usize, lr: f32, momentum: f32, wd: f32, w: &wgpu::Buffer, g: &wgpu::Buffer, v: &wgpu::Buffer) -> Result<()> {
+pub fn sgd(
+    engine: &Engine,
+    enc: &mut wgpu::CommandEncoder,
+    count: usize,
+    lr: f32,
+    momentum: f32,
+    wd: f32,
+    w: &wgpu::Buffer,
+    g: &wgpu::Buffer,
+    v: &wgpu::Buffer,
+) -> Result<()> {
     let p = SgdParams { count: count as u32, lr, momentum, wd };
     engine.dispatch(enc, &SPEC, &p, &[w, g, v], [groups(count, 256), 1, 1])
 }

@@ -28,7 +28,11 @@ pub fn image_files(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
     let mut v: Vec<_> = std::fs::read_dir(dir)
         .map_err(|e| Error::io(dir, e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().and_then(|e| e.to_str()).is_some_and(|e| ["png", "jpg", "jpeg", "tif", "tiff"].contains(&e.to_ascii_lowercase().as_str())))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| ["png", "jpg", "jpeg", "tif", "tiff"].contains(&e.to_ascii_lowercase().as_str()))
+        })
         .collect();
     v.sort();
     if v.is_empty() {
@@ -142,7 +146,15 @@ pub struct Batch {
 
 /// Starts a thread producing the batches of epochs `epoch..`, beginning at batch `first` of the
 /// first epoch (resume). An epoch's last partial batch is dropped. Ends when the receiver goes.
-pub fn producer(pairs: std::sync::Arc<Vec<Pair>>, patch: usize, batch: usize, sampling: Sampling, seed: u64, epoch: u64, first: u64) -> Receiver<Batch> {
+pub fn producer(
+    pairs: std::sync::Arc<Vec<Pair>>,
+    patch: usize,
+    batch: usize,
+    sampling: Sampling,
+    seed: u64,
+    epoch: u64,
+    first: u64,
+) -> Receiver<Batch> {
     let (tx, rx) = sync_channel(3);
     std::thread::spawn(move || {
         let mut e = epoch;

@@ -91,6 +91,56 @@ impl Config {
     }
 }
 
+/// Training recipes; `ten train --preset`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Preset {
+    /// The paper: He init, SGD lr 1e-3 (momentum 0.9, coupled weight decay 5e-4), lr / 10 at
+    /// epochs 30 and 60, 100 epochs, batch 128, every 36x36 patch on a stride-6 grid, Gaussian
+    /// degradation, Caffe's EuclideanLoss.
+    Paper,
+    /// Faster: identity initialisation, Adam lr 5e-4 (100 warm-up steps, then cosine to 1%),
+    /// batch 64, 6400 random 36x36 patches per epoch with flips/transposes, 40 epochs, bicubic
+    /// degradation, mean squared error.
+    Fast,
+}
+
+impl Config {
+    /// The preset's full recipe; callers override fields afterwards.
+    pub fn preset(p: Preset, scale: u32, data: PathBuf, val: PathBuf, out: PathBuf) -> Config {
+        let paper = p == Preset::Paper;
+        Config {
+            scale,
+            data,
+            val,
+            out,
+            preset: format!("{p:?}").to_lowercase(),
+            opt: if paper { OptKind::Sgd } else { OptKind::Adam },
+            lr: if paper { 1e-3 } else { 5e-4 },
+            schedule: if paper {
+                Schedule::Step { every: 30, gamma: 0.1, until: 60 }
+            } else {
+                Schedule::Cosine { floor: 0.01, warmup: 100 }
+            },
+            momentum: 0.9,
+            wd: if paper { 5e-4 } else { 0.0 },
+            epochs: if paper { 100 } else { 40 },
+            batch: if paper { 128 } else { 64 },
+            patch: 36,
+            sampling: if paper { Sampling::Grid { stride: 6 } } else { Sampling::Random { per_epoch: 6400, augment: true } },
+            degrade: if paper { Degrade::Gaussian } else { Degrade::Bicubic },
+            loss: if paper { Loss::Caffe } else { Loss::Mean },
+            seed: 1,
+            checkpoint_every: 50,
+            val_crop: 256,
+            init: None,
+            identity_init: !paper,
+            max_steps: None,
+            resume: false,
+            command: String::new(),
+        }
+    }
+}
+
 /// Where the loop stands; saved in checkpoints.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Progress {
@@ -178,8 +228,15 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
         if w.scale != cfg.scale {
             return Err(Error::weights(&path, format!("checkpoint is x{}, --scale is {}", w.scale, cfg.scale)));
         }
-        let g = |k: &str| -> Result<u64> { w.meta.get(k).and_then(|v| v.parse().ok()).ok_or_else(|| Error::weights(&path, format!("checkpoint lacks {k}"))) };
-        let prog = Progress { step: g("step")?, epoch: g("epoch")?, next_batch: g("next_batch")?, best_gain: w.meta.get("best_val_gain_db").and_then(|v| v.parse().ok()).unwrap_or(f64::NEG_INFINITY) };
+        let g = |k: &str| -> Result<u64> {
+            w.meta.get(k).and_then(|v| v.parse().ok()).ok_or_else(|| Error::weights(&path, format!("checkpoint lacks {k}")))
+        };
+        let prog = Progress {
+            step: g("step")?,
+            epoch: g("epoch")?,
+            next_batch: g("next_batch")?,
+            best_gain: w.meta.get("best_val_gain_db").and_then(|v| v.parse().ok()).unwrap_or(f64::NEG_INFINITY),
+        };
         let find = |n: &str| extra.iter().find(|(k, _)| k == n).map(|(_, v)| v.clone());
         let st = (find("opt.m"), find("opt.v"));
         eprintln!("train: resuming {} at step {}, epoch {}, batch {}", path.display(), prog.step, prog.epoch, prog.next_batch);
@@ -222,9 +279,24 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
         Ok(())
     };
 
-    let mut log = std::fs::OpenOptions::new().create(true).append(true).open(cfg.out.join("log.jsonl")).map_err(|e| Error::io(cfg.out.join("log.jsonl"), e))?;
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(cfg.out.join("log.jsonl"))
+        .map_err(|e| Error::io(cfg.out.join("log.jsonl"), e))?;
     let rx = producer(pairs.clone(), cfg.patch, cfg.batch, cfg.sampling, cfg.seed, prog.epoch, prog.next_batch);
     let t0 = Instant::now();
+    let step0 = prog.step;
+    // A progress bar on a terminal, plain lines every 20 steps otherwise.
+    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+        let b = indicatif::ProgressBar::new(cfg.max_steps.unwrap_or(total_steps).min(total_steps));
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps {per_sec} eta {eta} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b.set_position(prog.step);
+        b
+    });
     let (mut loss_sum, mut loss_n) = (0.0f64, 0u64);
     let mut t_epoch = Instant::now();
     while prog.epoch < cfg.epochs && cfg.max_steps.is_none_or(|m| prog.step < m) {
@@ -244,8 +316,16 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
         prog.step += 1;
         prog.next_batch += 1;
         let epoch_end = prog.next_batch == steps_per_epoch;
-        if prog.step % 20 == 0 {
-            eprintln!("step {} epoch {} lr {:.2e} loss {:.6} ({:.2} s/step)", prog.step, prog.epoch, lr, loss_sum / loss_n as f64, t0.elapsed().as_secs_f64() / (prog.step as f64).max(1.0));
+        let sps = t0.elapsed().as_secs_f64() / (prog.step - step0) as f64;
+        match &bar {
+            Some(b) => {
+                b.set_position(prog.step);
+                b.set_message(format!("epoch {} lr {lr:.2e} loss {:.6}", prog.epoch, loss_sum / loss_n as f64));
+            }
+            None if prog.step % 20 == 0 => {
+                eprintln!("step {} epoch {} lr {:.2e} loss {:.6} ({sps:.2} s/step)", prog.step, prog.epoch, lr, loss_sum / loss_n as f64);
+            }
+            None => {}
         }
         if epoch_end {
             prog.epoch += 1;
@@ -266,7 +346,10 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
                     "seconds": t_epoch.elapsed().as_secs_f64(),
                 });
                 writeln!(log, "{line}").map_err(|e| Error::io(cfg.out.join("log.jsonl"), e))?;
-                println!("{line}");
+                match &bar {
+                    Some(b) => b.println(line.to_string()),
+                    None => println!("{line}"),
+                }
                 (loss_sum, loss_n) = (0.0, 0);
                 t_epoch = Instant::now();
                 if gain > prog.best_gain {

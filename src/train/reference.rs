@@ -6,7 +6,17 @@ use crate::cpu::{self, ConvShape};
 use crate::model::{slots, TEN};
 
 /// Returns (per-pixel MSE before the update, gradient, updated params); `m`, `v` are updated.
-pub fn step(params: &[f32], m: &mut [f32], v: &mut [f32], input: &[f32], gt: &[f32], n: usize, p: usize, loss: Loss, opt: Opt) -> (f64, Vec<f32>, Vec<f32>) {
+pub fn step(
+    params: &[f32],
+    m: &mut [f32],
+    v: &mut [f32],
+    input: &[f32],
+    gt: &[f32],
+    n: usize,
+    p: usize,
+    loss: Loss,
+    opt: Opt,
+) -> (f64, Vec<f32>, Vec<f32>) {
     let ss = slots();
     let shape = |i: usize| ConvShape { n, cin: TEN[i].cin, cout: TEN[i].cout, h: p, w: p, k: TEN[i].k };
     let lw = |i: usize| {
