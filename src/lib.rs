@@ -10,6 +10,7 @@ pub mod cpu;
 pub mod degrade;
 pub mod engine;
 pub mod error;
+pub mod eval;
 pub mod imageio;
 pub mod kernels;
 pub mod metrics;

@@ -3,6 +3,7 @@
 mod bench;
 mod devices;
 mod enhance;
+mod eval;
 mod init_weights;
 mod train;
 
@@ -23,6 +24,8 @@ pub struct Cli {
 pub enum Cmd {
     /// Upscale images by s: bicubic, then the network.
     Enhance(enhance::Args),
+    /// PSNR/SSIM of bicubic and TEN against ground truth.
+    Eval(eval::Args),
     /// Write a He-initialised (untrained) weights file.
     InitWeights(init_weights::Args),
     /// Time each kernel and the whole forward pass; print a table.
@@ -36,6 +39,7 @@ pub enum Cmd {
 pub fn run(cli: Cli) -> Result<ExitCode> {
     match cli.cmd {
         Cmd::Enhance(a) => enhance::run(a),
+        Cmd::Eval(a) => eval::run(a),
         Cmd::InitWeights(a) => init_weights::run(a),
         Cmd::Bench(a) => bench::run(a),
         Cmd::Train(a) => train::run(a),

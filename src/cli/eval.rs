@@ -1,0 +1,67 @@
+//! `ten eval`: PSNR and SSIM of bicubic and TEN against ground truth, per image and mean.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use ten::degrade::Degrade;
+use ten::eval::{evaluate, mean};
+use ten::{AdapterChoice, Device, Result, Runner};
+
+/// Metrics: gray (BT.601 luma of colour images), values rounded to 8 bits, an s-pixel border
+/// excluded. PSNR with peak 255. SSIM of Wang et al. with an 11x11 Gaussian window (sigma 1.5),
+/// K1 0.01, K2 0.03, averaged where the window fits (scikit-image's gaussian_weights=True,
+/// use_sample_covariance=False). The ground truth is cropped to a multiple of s, degraded by
+/// --degrade to the low-resolution input, then upscaled by bicubic and by TEN.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Folder of ground-truth images.
+    #[arg(long)]
+    data: PathBuf,
+    #[arg(short, long, default_value_t = 2)]
+    scale: u32,
+    /// Weights (default: the shipped model for --scale).
+    #[arg(short, long)]
+    weights: Option<PathBuf>,
+    /// bicubic: antialiased bicubic downscale (the usual benchmark protocol); gaussian: the
+    /// paper's blur (sigma 0.5 s) and decimation.
+    #[arg(long, value_enum, default_value_t = Degrade::Bicubic)]
+    degrade: Degrade,
+    /// One JSON document instead of the table.
+    #[arg(long)]
+    json: bool,
+    #[arg(long, value_enum, default_value_t = Device::Auto)]
+    device: Device,
+    #[arg(long)]
+    adapter: Option<String>,
+}
+
+pub fn run(a: Args) -> Result<ExitCode> {
+    let weights = super::enhance::load_weights(&a.weights, a.scale)?;
+    let files = ten::train::data::image_files(&a.data)?;
+    let runner = Runner::new(a.device, &AdapterChoice { name: a.adapter.clone() }, weights, 512 << 20)?;
+    eprintln!("ten: {}", runner.describe());
+    let rows = evaluate(&runner, &files, a.scale as usize, a.degrade)?;
+    let m = mean(&rows);
+    if a.json {
+        let doc = serde_json::json!({
+            "data": a.data.display().to_string(), "scale": a.scale, "degrade": format!("{:?}", a.degrade).to_lowercase(),
+            "images": rows.iter().map(|r| r.json()).collect::<Vec<_>>(), "mean": m.json(),
+        });
+        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+    } else {
+        println!("x{} on {} ({:?} degradation)", a.scale, a.data.display(), a.degrade);
+        println!("{:<44} {:>9} {:>9} {:>7} {:>8} {:>8}", "image", "PSNR bic", "PSNR TEN", "gain", "SSIM bic", "SSIM TEN");
+        for r in rows.iter().chain(std::iter::once(&m)) {
+            println!(
+                "{:<44} {:>9.2} {:>9.2} {:>+7.2} {:>8.4} {:>8.4}",
+                r.name,
+                r.psnr_bicubic,
+                r.psnr_ten,
+                r.psnr_ten - r.psnr_bicubic,
+                r.ssim_bicubic,
+                r.ssim_ten
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

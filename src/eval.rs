@@ -1,0 +1,61 @@
+//! Evaluation against ground truth: each image is degraded (bicubic or Gaussian protocol, see
+//! `degrade`), then upscaled by bicubic and by TEN; PSNR and SSIM of both against the original
+//! (8-bit gray, s-pixel border excluded).
+
+use std::path::PathBuf;
+
+use crate::degrade::{degrade, Degrade};
+use crate::error::Result;
+use crate::imageio::{self, LoadLimits, Range};
+use crate::metrics::{psnr, ssim};
+use crate::runner::Runner;
+
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub name: String,
+    pub psnr_bicubic: f64,
+    pub psnr_ten: f64,
+    pub ssim_bicubic: f64,
+    pub ssim_ten: f64,
+}
+
+impl Row {
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "image": self.name, "psnr_bicubic": self.psnr_bicubic, "psnr_ten": self.psnr_ten,
+            "psnr_gain": self.psnr_ten - self.psnr_bicubic, "ssim_bicubic": self.ssim_bicubic, "ssim_ten": self.ssim_ten,
+        })
+    }
+}
+
+/// Evaluates every file; the runner's model decides the scale.
+pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, how: Degrade) -> Result<Vec<Row>> {
+    let mut rows = Vec::new();
+    for f in files {
+        let frame = imageio::load(f, LoadLimits::default(), Range::Full)?;
+        let (gt, low) = degrade(&frame.luma, s, how);
+        let bic = low.upscale(s);
+        let ten = runner.enhance(&low)?;
+        rows.push(Row {
+            name: f.file_name().unwrap_or_default().to_string_lossy().into(),
+            psnr_bicubic: psnr(&bic, &gt, s),
+            psnr_ten: psnr(&ten, &gt, s),
+            ssim_bicubic: ssim(&bic, &gt, s),
+            ssim_ten: ssim(&ten, &gt, s),
+        });
+    }
+    Ok(rows)
+}
+
+/// Column means (the last row of tables).
+pub fn mean(rows: &[Row]) -> Row {
+    let n = rows.len().max(1) as f64;
+    let m = |f: fn(&Row) -> f64| rows.iter().map(f).sum::<f64>() / n;
+    Row {
+        name: "mean".into(),
+        psnr_bicubic: m(|r| r.psnr_bicubic),
+        psnr_ten: m(|r| r.psnr_ten),
+        ssim_bicubic: m(|r| r.ssim_bicubic),
+        ssim_ten: m(|r| r.ssim_ten),
+    }
+}
