@@ -10,9 +10,12 @@
 // holds W[4cob..4cob+3][ci][ky][kx]; then cobs bias vec4s at wt[cobs*Cin*k*k + cob].
 //
 // Register blocking: one invocation = 8 consecutive x pixels x 4 output channels (8 vec4
-// accumulators, 32 FMAs per scalar input load thanks to a sliding window along kx).
-// Grid: x = ceil(xblocks/8), y = ceil(H/8), z = N*cobs, workgroup (8, 8, 1). n and cob come
-// from workgroup_id so the weight loads are uniform across the workgroup (one load, broadcast).
+// accumulators, 32 FMAs per scalar input load thanks to a sliding window along kx). With the
+// pipeline constant COB2 = true (variant `conv2d_c8`) it also does the next 4 output channels:
+// 64 FMAs per input load, at the price of 16 accumulators (register pressure).
+// Grid: x = ceil(xblocks/8), y = ceil(H/8), z = N*cobs (N*ceil(cobs/2) with COB2), workgroup
+// (8, 8, 1). n and cob come from workgroup_id so the weight loads are uniform across the
+// workgroup (one load, broadcast).
 //
 // Bindings: 0 uniform Params, 1 storage read X, 2 storage read wt, 3 storage read_write Y.
 
@@ -32,6 +35,7 @@ struct Params {
 }
 
 const PAD: u32 = 3u;
+override COB2: bool = false;
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> x: array<f32>;
@@ -63,8 +67,10 @@ fn store(n: u32, cob: u32, oy: u32, ox: u32, v: vec4<f32>) {
 
 @compute @workgroup_size(8, 8, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
-    let n = wid.z / P.cobs;
-    let cob = wid.z % P.cobs;
+    // Output-channel blocks handled per workgroup-z slice: 1, or 2 with COB2.
+    let zper = select(P.cobs, (P.cobs + 1u) / 2u, COB2);
+    let n = wid.z / zper;
+    let cob = (wid.z % zper) * select(1u, 2u, COB2);
     let xb = gid.x;
     let oy = gid.y;
     if (xb >= P.xblocks || oy >= P.h) {
@@ -85,6 +91,17 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     var a5 = vec4<f32>(0.0);
     var a6 = vec4<f32>(0.0);
     var a7 = vec4<f32>(0.0);
+    var b0 = vec4<f32>(0.0);
+    var b1 = vec4<f32>(0.0);
+    var b2 = vec4<f32>(0.0);
+    var b3 = vec4<f32>(0.0);
+    var b4 = vec4<f32>(0.0);
+    var b5 = vec4<f32>(0.0);
+    var b6 = vec4<f32>(0.0);
+    var b7 = vec4<f32>(0.0);
+    // The next block's weights start Cin*k*k vec4s later; past the last block the reads hit the
+    // bias or are clamped, and those channels are never stored.
+    let next = P.cin * kk;
 
     for (var ci = 0u; ci < P.cin; ci++) {
         let ibase = (n * P.cin + ci) * plane + (oy + off) * P.pitch + x0 + off;
@@ -110,6 +127,17 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
                 a5 = fma(vec4<f32>(v5), wv, a5);
                 a6 = fma(vec4<f32>(v6), wv, a6);
                 a7 = fma(vec4<f32>(v7), wv, a7);
+                if (COB2) {
+                    let wv2 = wt[wrow + kx + next];
+                    b0 = fma(vec4<f32>(v0), wv2, b0);
+                    b1 = fma(vec4<f32>(v1), wv2, b1);
+                    b2 = fma(vec4<f32>(v2), wv2, b2);
+                    b3 = fma(vec4<f32>(v3), wv2, b3);
+                    b4 = fma(vec4<f32>(v4), wv2, b4);
+                    b5 = fma(vec4<f32>(v5), wv2, b5);
+                    b6 = fma(vec4<f32>(v6), wv2, b6);
+                    b7 = fma(vec4<f32>(v7), wv2, b7);
+                }
                 v0 = v1;
                 v1 = v2;
                 v2 = v3;
@@ -130,4 +158,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     store(n, cob, oy, x0 + 5u, finish(a5, b));
     store(n, cob, oy, x0 + 6u, finish(a6, b));
     store(n, cob, oy, x0 + 7u, finish(a7, b));
+    if (COB2 && cob + 1u < P.cobs) {
+        let c = wt[P.cobs * P.cin * kk + cob + 1u];
+        store(n, cob + 1u, oy, x0 + 0u, finish(b0, c));
+        store(n, cob + 1u, oy, x0 + 1u, finish(b1, c));
+        store(n, cob + 1u, oy, x0 + 2u, finish(b2, c));
+        store(n, cob + 1u, oy, x0 + 3u, finish(b3, c));
+        store(n, cob + 1u, oy, x0 + 4u, finish(b4, c));
+        store(n, cob + 1u, oy, x0 + 5u, finish(b5, c));
+        store(n, cob + 1u, oy, x0 + 6u, finish(b6, c));
+        store(n, cob + 1u, oy, x0 + 7u, finish(b7, c));
+    }
 }

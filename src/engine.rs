@@ -155,7 +155,7 @@ impl Engine {
         let pl = self
             .pipelines
             .iter()
-            .find(|p| std::ptr::eq(p.spec, spec) || p.spec.name == spec.name)
+            .find(|p| p.spec.name == spec.name)
             .ok_or_else(|| Error::Shape(format!("kernel {} not built", spec.name)))?;
         debug_assert_eq!(std::mem::size_of::<P>(), spec.params_size, "{} params", spec.name);
         if buffers.len() + 1 != spec.bindings.len() {
@@ -318,7 +318,7 @@ fn build_pipeline(device: &wgpu::Device, spec: &'static KernelSpec) -> Pipeline 
         layout: Some(&pl),
         module: &module,
         entry_point: Some("main"),
-        compilation_options: Default::default(),
+        compilation_options: wgpu::PipelineCompilationOptions { constants: spec.constants, ..Default::default() },
         cache: None,
     });
     Pipeline { spec, layout, pipeline }

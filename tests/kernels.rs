@@ -7,7 +7,7 @@ mod common;
 use common::{assert_close, engine, rand_vec, read, tensor, zeros};
 use ten::cpu::{self, ConvShape};
 use ten::kernels::bicubic::{bicubic, source_crop, Rect};
-use ten::kernels::conv2d::conv2d;
+use ten::kernels::conv2d::{conv2d_variant, Variant};
 use ten::kernels::conv2d_backward_input::{conv2d_backward_input, scratch_len};
 use ten::kernels::conv2d_backward_weight::{conv2d_backward_weight, partial_len};
 use ten::kernels::conv2d_pack::{conv2d_pack, packed_len, LayerSlot};
@@ -38,15 +38,18 @@ fn check_conv2d(s: ConvShape, relu: bool, seed: u64) {
     let x = rand_vec(seed + 2, s.n * s.cin * s.h * s.w, -1.0, 1.0);
     let expected = cpu::conv2d(&x, &w, &b, s, relu);
     let xt = tensor(Layout::new(s.n, s.cin, s.h, s.w), &x);
-    let yt = zeros(Layout::new(s.n, s.cout, s.h, s.w));
     let params = e.upload("params", &flat).unwrap();
     let packed = e.storage("packed", (packed_len(s.cin, s.cout, s.k) * 16) as u64).unwrap();
-    e.run("test", |enc| {
-        conv2d_pack(e, enc, &params, slot, false, &packed)?;
-        conv2d(e, enc, &xt, &packed, s.k, relu, &yt)
-    })
-    .unwrap();
-    assert_close(&format!("conv2d {s:?} relu {relu}"), &expected, &read(&yt), tol(s.cin * s.k * s.k), 1e-5);
+    // Every selectable variant, whatever `conv2d` would pick for this shape.
+    for v in [Variant::C4, Variant::C8] {
+        let yt = zeros(Layout::new(s.n, s.cout, s.h, s.w));
+        e.run("test", |enc| {
+            conv2d_pack(e, enc, &params, slot, false, &packed)?;
+            conv2d_variant(e, enc, &xt, &packed, s.k, relu, &yt, v)
+        })
+        .unwrap();
+        assert_close(&format!("conv2d {v:?} {s:?} relu {relu}"), &expected, &read(&yt), tol(s.cin * s.k * s.k), 1e-5);
+    }
 }
 
 fn sh(n: usize, cin: usize, cout: usize, h: usize, w: usize, k: usize) -> ConvShape {

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use ten::engine::Engine;
 use ten::kernels::bicubic::{bicubic, source_crop, Rect};
-use ten::kernels::conv2d::{conv2d, flops};
+use ten::kernels::conv2d::{conv2d_variant, flops, Variant};
 use ten::kernels::fma_peak::fma_peak;
 use ten::model::TEN;
 use ten::network::{GpuNet, Workspace};
@@ -88,11 +88,15 @@ pub fn run(a: Args) -> Result<ExitCode> {
     println!("{:<28} {:>10.2} {:>10} {:>10} {:>10}", "bicubic", tb * 1e3, "-", "-", "-");
     let mut total = 0.0;
     for (i, l) in TEN.iter().enumerate() {
-        let tl = median(&engine, a.runs, |enc| conv2d(&engine, enc, &t[i], &net.packed[i], l.k, l.relu, &t[i + 1]))?;
         let f = flops(1, l.cin, l.cout, h, w, l.k);
         total += f;
-        let name = format!("conv2d {} {}->{} {}x{}", l.name, l.cin, l.cout, l.k, l.k);
-        println!("{:<28} {:>10.2} {:>10.2} {:>10.1} {:>10.1}", name, tl * 1e3, f / 1e9, f / tl / 1e9, 100.0 * f / tl / 1e9 / ceiling);
+        // Every variant, the one `conv2d` picks marked with *, so before/after compare in one run.
+        for v in [Variant::C4, Variant::C8] {
+            let tl = median(&engine, a.runs, |enc| conv2d_variant(&engine, enc, &t[i], &net.packed[i], l.k, l.relu, &t[i + 1], v))?;
+            let pick = if Variant::auto(l.cout) == v { "*" } else { "" };
+            let name = format!("conv2d {} {}->{} {}x{} {v:?}{pick}", l.name, l.cin, l.cout, l.k, l.k);
+            println!("{:<28} {:>10.2} {:>10.2} {:>10.1} {:>10.1}", name, tl * 1e3, f / 1e9, f / tl / 1e9, 100.0 * f / tl / 1e9 / ceiling);
+        }
     }
     let region = Rect { x: 0, y: 0, w, h };
     let tf = {

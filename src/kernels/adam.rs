@@ -24,6 +24,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     source: include_str!("../../shaders/adam.wgsl"),
     bindings: &[Binding::Uniform, Binding::ReadWrite, Binding::Read, Binding::ReadWrite, Binding::ReadWrite],
     params_size: std::mem::size_of::<AdamParams>(),
+    constants: &[],
 };
 
 /// Hyper-parameters of one Adam step; `t` counts steps from 1.

@@ -34,6 +34,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     source: include_str!("../../shaders/bicubic.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<BicubicParams>(),
+    constants: &[],
 };
 
 /// A rectangle: origin and size.

@@ -29,7 +29,29 @@ pub static SPEC: KernelSpec = KernelSpec {
     source: include_str!("../../shaders/conv2d.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dParams>(),
+    constants: &[],
 };
+
+/// The same shader with COB2: 8 output channels per invocation.
+pub static SPEC_C8: KernelSpec = KernelSpec { name: "conv2d_c8", constants: &[("COB2", 1.0)], ..SPEC };
+
+/// Register-blocking variant: 8 pixels x 4 output channels, or x 8 output channels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variant {
+    C4,
+    C8,
+}
+
+impl Variant {
+    /// What `conv2d` picks: C8 where there are at least 8 output channels.
+    pub fn auto(cout: usize) -> Variant {
+        if cout >= 8 {
+            Variant::C8
+        } else {
+            Variant::C4
+        }
+    }
+}
 
 /// Y = conv(X, W) + b (ReLU if `relu`), `packed` from `conv2d_pack` for (x.c -> y.c, k).
 /// Writes only Y's interior; its border must already be zero.
@@ -41,6 +63,20 @@ pub fn conv2d(
     k: usize,
     relu: bool,
     y: &GpuTensor,
+) -> Result<()> {
+    conv2d_variant(engine, enc, x, packed, k, relu, y, Variant::auto(y.layout.c))
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn conv2d_variant(
+    engine: &Engine,
+    enc: &mut wgpu::CommandEncoder,
+    x: &GpuTensor,
+    packed: &wgpu::Buffer,
+    k: usize,
+    relu: bool,
+    y: &GpuTensor,
+    variant: Variant,
 ) -> Result<()> {
     let (xl, yl) = (x.layout, y.layout);
     if k % 2 == 0 || k > 7 {
@@ -69,8 +105,12 @@ pub fn conv2d(
         xblocks: xblocks as u32,
         _pad0: 0,
     };
-    let grid = [groups(xblocks, 8), groups(xl.h, 8), (xl.n * cobs) as u32];
-    engine.dispatch(enc, &SPEC, &p, &[&x.buffer, packed, &y.buffer], grid)
+    let (spec, zper) = match variant {
+        Variant::C4 => (&SPEC, cobs),
+        Variant::C8 => (&SPEC_C8, cobs.div_ceil(2)),
+    };
+    let grid = [groups(xblocks, 8), groups(xl.h, 8), (xl.n * zper) as u32];
+    engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], grid)
 }
 
 /// FLOPs (2 per multiply-add) of one conv2d call.

@@ -45,6 +45,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     source: include_str!("../../shaders/conv2d_backward_weight.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dBackwardWeightParams>(),
+    constants: &[],
 };
 
 pub static REDUCE_SPEC: KernelSpec = KernelSpec {
@@ -52,6 +53,7 @@ pub static REDUCE_SPEC: KernelSpec = KernelSpec {
     source: include_str!("../../shaders/conv2d_backward_weight_reduce.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dBackwardWeightReduceParams>(),
+    constants: &[],
 };
 
 /// Number of image chunks for a layer: enough invocations to fill the device (about 8192),

@@ -25,6 +25,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     source: include_str!("../../shaders/conv2d_pack.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dPackParams>(),
+    constants: &[],
 };
 
 /// Where one conv layer lives in a flat parameter buffer: W[cout][cin][k][k] at `offset`, then

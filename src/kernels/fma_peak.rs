@@ -20,6 +20,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     source: include_str!("../../shaders/fma_peak.wgsl"),
     bindings: &[Binding::Uniform, Binding::ReadWrite],
     params_size: std::mem::size_of::<FmaPeakParams>(),
+    constants: &[],
 };
 
 /// Records `groups` workgroups of 256 invocations x `iters` iterations; returns its FLOPs.

@@ -29,11 +29,14 @@ pub struct KernelSpec {
     pub source: &'static str,
     pub bindings: &'static [Binding],
     pub params_size: usize,
+    /// Pipeline-overridable constants: variants of one shader (e.g. `conv2d_c8`).
+    pub constants: &'static [(&'static str, f64)],
 }
 
 /// Every kernel; the engine builds all of them once.
 pub static ALL: &[&KernelSpec] = &[
     &conv2d::SPEC,
+    &conv2d::SPEC_C8,
     &conv2d_pack::SPEC,
     &bicubic::SPEC,
     &fma_peak::SPEC,

@@ -25,6 +25,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     source: include_str!("../../shaders/mse.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite, Binding::ReadWrite],
     params_size: std::mem::size_of::<MseParams>(),
+    constants: &[],
 };
 
 /// Number of partial sums (f32) `mse` writes for a tensor of `count` interior elements.

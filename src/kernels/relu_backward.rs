@@ -21,6 +21,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     source: include_str!("../../shaders/relu_backward.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<ReluBackwardParams>(),
+    constants: &[],
 };
 
 pub fn relu_backward(engine: &Engine, enc: &mut wgpu::CommandEncoder, act: &GpuTensor, grad: &GpuTensor) -> Result<()> {

@@ -20,6 +20,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     source: include_str!("../../shaders/sgd.wgsl"),
     bindings: &[Binding::Uniform, Binding::ReadWrite, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<SgdParams>(),
+    constants: &[],
 };
 
 #[allow(clippy::too_many_arguments)]
