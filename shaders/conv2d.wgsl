@@ -13,9 +13,14 @@
 // accumulators, 32 FMAs per scalar input load thanks to a sliding window along kx). With the
 // pipeline constant COB2 = true (variant `conv2d_c8`) it also does the next 4 output channels:
 // 64 FMAs per input load, at the price of 16 accumulators (register pressure).
-// Grid: x = ceil(xblocks/8), y = ceil(H/8), z = N*cobs (N*ceil(cobs/2) with COB2), workgroup
-// (8, 8, 1). n and cob come from workgroup_id so the weight loads are uniform across the
-// workgroup (one load, broadcast).
+// Grid: x = tiles, y = 1, z = N*cobs (N*ceil(cobs/2) with COB2), workgroup 64. Two mappings of
+// the 64 invocations to (register block xb, row oy), chosen by the host for the least idle lanes:
+// tiles_x > 0: 8 x 8 tiles (8 blocks wide, 8 rows high; rows shared by a tile stay in cache),
+//   tiles = tiles_x * ceil(H/8);
+// tiles_x = 0: blocks numbered row after row (xb = i % xblocks), tiles = ceil(xblocks*H/64), so
+//   narrow images (36-px training patches) leave no lane idle.
+// n and cob come from workgroup_id so the weight loads are uniform across the workgroup (one
+// load, broadcast).
 //
 // Bindings: 0 uniform Params, 1 storage read X, 2 storage read wt, 3 storage read_write Y.
 
@@ -31,7 +36,7 @@ struct Params {
     relu: u32,
     cobs: u32,
     xblocks: u32,
-    _pad0: u32,
+    tiles_x: u32,
 }
 
 const PAD: u32 = 3u;
@@ -65,14 +70,22 @@ fn store(n: u32, cob: u32, oy: u32, ox: u32, v: vec4<f32>) {
     }
 }
 
-@compute @workgroup_size(8, 8, 1)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
+@compute @workgroup_size(64, 1, 1)
+fn main(@builtin(local_invocation_index) li: u32, @builtin(workgroup_id) wid: vec3<u32>) {
     // Output-channel blocks handled per workgroup-z slice: 1, or 2 with COB2.
     let zper = select(P.cobs, (P.cobs + 1u) / 2u, COB2);
     let n = wid.z / zper;
     let cob = (wid.z % zper) * select(1u, 2u, COB2);
-    let xb = gid.x;
-    let oy = gid.y;
+    var xb: u32;
+    var oy: u32;
+    if (P.tiles_x > 0u) {
+        xb = (wid.x % P.tiles_x) * 8u + li % 8u;
+        oy = (wid.x / P.tiles_x) * 8u + li / 8u;
+    } else {
+        let i = wid.x * 64u + li;
+        xb = i % P.xblocks;
+        oy = i / P.xblocks;
+    }
     if (xb >= P.xblocks || oy >= P.h) {
         return;
     }

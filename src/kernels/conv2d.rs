@@ -21,7 +21,7 @@ pub struct Conv2dParams {
     pub relu: u32,
     pub cobs: u32,
     pub xblocks: u32,
-    pub _pad0: u32,
+    pub tiles_x: u32,
 }
 
 pub static SPEC: KernelSpec = KernelSpec {
@@ -91,6 +91,10 @@ pub fn conv2d_variant(
         return Err(Error::Shape(format!("conv2d: a buffer is smaller than {xl:?} -> {yl:?}, k {k} needs")));
     }
     let xblocks = xl.w.div_ceil(8);
+    // 8x8 tiles unless they would leave more than 1/8 of the lanes idle (narrow images).
+    let (tx, ty) = (xblocks.div_ceil(8), xl.h.div_ceil(8));
+    let tiled = tx * ty * 64 * 8 <= xblocks * xl.h * 9;
+    let tiles = if tiled { tx * ty } else { groups(xblocks * xl.h, 64) as usize };
     let p = Conv2dParams {
         n: xl.n as u32,
         cin: xl.c as u32,
@@ -103,13 +107,13 @@ pub fn conv2d_variant(
         relu: relu as u32,
         cobs: cobs as u32,
         xblocks: xblocks as u32,
-        _pad0: 0,
+        tiles_x: if tiled { tx as u32 } else { 0 },
     };
     let (spec, zper) = match variant {
         Variant::C4 => (&SPEC, cobs),
         Variant::C8 => (&SPEC_C8, cobs.div_ceil(2)),
     };
-    let grid = [groups(xblocks, 8), groups(xl.h, 8), (xl.n * zper) as u32];
+    let grid = [tiles as u32, 1, (xl.n * zper) as u32];
     engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], grid)
 }
 
