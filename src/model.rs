@@ -220,6 +220,25 @@ impl Weights {
     }
 }
 
+mod embedded {
+    include!(concat!(env!("OUT_DIR"), "/embedded.rs"));
+}
+
+impl Weights {
+    /// The shipped model for scale `s`, compiled into the binary, if there is one.
+    pub fn shipped(s: u32) -> Option<Result<Weights>> {
+        embedded::EMBEDDED
+            .iter()
+            .find(|(k, _)| *k == s)
+            .map(|(_, bytes)| Weights::from_bytes(bytes, Path::new(&format!("<shipped ten_x{s}>"))).map(|(w, _)| w))
+    }
+
+    /// Scales with a shipped model.
+    pub fn shipped_scales() -> Vec<u32> {
+        embedded::EMBEDDED.iter().map(|(k, _)| *k).collect()
+    }
+}
+
 /// Standard normal by Box-Muller from a reproducible stream.
 pub fn normal(rng: &mut impl rand::Rng) -> f64 {
     let u1: f64 = rng.random::<f64>().max(1e-300);

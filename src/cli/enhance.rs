@@ -18,7 +18,8 @@ pub struct Args {
     /// Upscaling factor; must match the weights.
     #[arg(short, long, default_value_t = 2)]
     scale: u32,
-    /// Weights file (.safetensors) from `ten train` or `ten init-weights`.
+    /// Weights file (.safetensors) from `ten train` or `ten init-weights` (default: the model
+    /// shipped for --scale, built into the binary).
     #[arg(short, long)]
     weights: Option<PathBuf>,
     /// Where to run: auto (GPU if found, else CPU), gpu, cpu (the reference loops).
@@ -73,15 +74,20 @@ pub fn collect_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
+/// The weights of `--weights`, else the shipped model for the scale; the scales must agree.
 pub fn load_weights(path: &Option<PathBuf>, scale: u32) -> Result<Weights> {
-    let path = path.as_ref().ok_or_else(|| {
-        Error::Usage(format!(
-            "no --weights given and no model for x{scale} is shipped yet; write one with `ten init-weights` or `ten train`"
-        ))
-    })?;
-    let w = Weights::load(path)?;
+    let w = match path {
+        Some(p) => Weights::load(p)?,
+        None => Weights::shipped(scale).ok_or_else(|| {
+            Error::Usage(format!(
+                "no --weights given and no model for x{scale} is shipped (shipped: {:?}); write one with `ten train` or `ten init-weights`",
+                Weights::shipped_scales()
+            ))
+        })??,
+    };
     if w.scale != scale {
-        return Err(Error::weights(path, format!("model is for x{}, but --scale is {scale}", w.scale)));
+        let p = path.clone().unwrap_or_default();
+        return Err(Error::weights(p, format!("model is for x{}, but --scale is {scale}", w.scale)));
     }
     Ok(w)
 }
