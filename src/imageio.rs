@@ -54,12 +54,22 @@ impl Default for LoadLimits {
 }
 
 pub fn load(path: &Path, limits: LoadLimits, range: Range) -> Result<Frame> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    load_bytes(&bytes, path, limits, range)
+}
+
+/// Decodes an image held in memory (a file's bytes, or standard input); `path` names it in errors.
+pub fn load_bytes(bytes: &[u8], path: &Path, limits: LoadLimits, range: Range) -> Result<Frame> {
     let err = |r: String| Error::image(path, r);
-    let reader = image::ImageReader::open(path).map_err(|e| Error::io(path, e))?.with_guessed_format().map_err(|e| Error::io(path, e))?;
-    if reader.format().is_none() {
+    if bytes.is_empty() {
+        return Err(err("empty file".into()));
+    }
+    let reader = || image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| Error::io(path, e));
+    let r = reader()?;
+    if r.format().is_none() {
         return Err(err("not a recognised image format (PNG, TIFF or JPEG)".into()));
     }
-    let (w, h) = reader.into_dimensions().map_err(|e| err(format!("cannot read the header: {e}")))?;
+    let (w, h) = r.into_dimensions().map_err(|e| err(format!("cannot read the header: {e}")))?;
     if w == 0 || h == 0 {
         return Err(err(format!("image is {w}x{h}")));
     }
@@ -70,14 +80,13 @@ pub fn load(path: &Path, limits: LoadLimits, range: Range) -> Result<Frame> {
             limits.max_pixels
         )));
     }
-    let mut reader =
-        image::ImageReader::open(path).map_err(|e| Error::io(path, e))?.with_guessed_format().map_err(|e| Error::io(path, e))?;
+    let mut r = reader()?;
     let mut lim = image::Limits::default();
     lim.max_image_width = Some(w);
     lim.max_image_height = Some(h);
     lim.max_alloc = Some(limits.max_pixels.saturating_mul(16).max(1 << 20));
-    reader.limits(lim);
-    let img = reader.decode().map_err(|e| err(format!("cannot decode: {e}")))?;
+    r.limits(lim);
+    let img = r.decode().map_err(|e| err(format!("cannot decode: {e}")))?;
     Ok(from_dynamic(img, range))
 }
 
@@ -195,6 +204,13 @@ pub fn format_for(path: &Path) -> Result<ImageFormat> {
         "jpg" | "jpeg" => Ok(ImageFormat::Jpeg),
         _ => Err(Error::image(path, format!("unsupported output extension {ext:?} (use .png, .tif or .jpg)"))),
     }
+}
+
+/// Encodes the frame as PNG (standard output).
+pub fn encode_png(f: &Frame) -> Result<Vec<u8>> {
+    let mut v = std::io::Cursor::new(Vec::new());
+    to_dynamic(f).write_to(&mut v, ImageFormat::Png).map_err(|e| Error::image("<stdout>", format!("cannot encode: {e}")))?;
+    Ok(v.into_inner())
 }
 
 /// Writes the frame to `path` atomically (temp file + rename) in the format of its extension.

@@ -193,3 +193,79 @@ fn no_adapter_names_the_fix_and_auto_falls_back_to_cpu() {
     assert!(stderr(&o).contains("using the CPU reference"), "{}", stderr(&o));
     assert_eq!(image::open(&out).unwrap().width(), 12);
 }
+
+fn dir_of_images(d: &Path, n: usize) -> PathBuf {
+    let indir = d.join("in");
+    std::fs::create_dir_all(&indir).unwrap();
+    for i in 0..n {
+        gray_png(&indir.join(format!("f{i:02}.png")), 6 + i as u32, 5);
+    }
+    indir
+}
+
+#[test]
+fn shards_partition_the_inputs_and_skip_existing_resumes() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let indir = dir_of_images(d.path(), 7);
+    let outdir = d.path().join("out");
+    let mut seen = Vec::new();
+    for i in 0..3 {
+        let o = ten(&["enhance", s(&indir), "-o", s(&outdir), "--weights", s(&w), "--shard", &format!("{i}/3"), "--json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        for f in v["files"].as_array().unwrap() {
+            assert_eq!(f["status"], "ok");
+            seen.push(f["input"].as_str().unwrap().to_string());
+        }
+        assert_eq!(v["summary"]["done"].as_u64().unwrap() as usize, v["files"].as_array().unwrap().len());
+    }
+    seen.sort();
+    let mut all: Vec<String> = (0..7).map(|i| s(&indir.join(format!("f{i:02}.png"))).to_string()).collect();
+    all.sort();
+    assert_eq!(seen, all, "the 3 shards must cover every input exactly once");
+    // A re-run with one output missing does only that one.
+    std::fs::remove_file(outdir.join("f03.png")).unwrap();
+    let o = ten(&["enhance", s(&indir), "-o", s(&outdir), "--weights", s(&w), "--skip-existing", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((v["summary"]["done"].as_u64(), v["summary"]["skipped"].as_u64()), (Some(1), Some(6)));
+    assert!(outdir.join("f03.png").exists());
+    let o = ten(&["enhance", s(&indir), "-o", s(&outdir), "--weights", s(&w), "--shard", "3/3"]);
+    assert!(!o.status.success() && stderr(&o).contains("INDEX/COUNT"), "{}", stderr(&o));
+}
+
+#[test]
+fn stdin_to_stdout_in_a_pipe() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("in.png");
+    gray_png(&input, 10, 7);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ten"))
+        .args(["enhance", "-", "-o", "-", "--weights", s(&w)])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::io::Write::write_all(child.stdin.as_mut().unwrap(), &std::fs::read(&input).unwrap()).unwrap();
+    drop(child.stdin.take());
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::load_from_memory(&o.stdout).unwrap();
+    assert_eq!((img.width(), img.height()), (20, 14));
+}
+
+#[test]
+fn same_input_same_weights_same_bytes() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("in.png");
+    gray_png(&input, 33, 21);
+    let (a, b) = (d.path().join("a.png"), d.path().join("b.png"));
+    for out in [&a, &b] {
+        let o = ten(&["enhance", s(&input), "-o", s(out), "--weights", s(&w)]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(), "two runs gave different bytes");
+}

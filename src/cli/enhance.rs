@@ -41,9 +41,31 @@ pub struct Args {
     /// Replace existing output files.
     #[arg(long)]
     overwrite: bool,
-    /// No per-file lines.
+    /// Leave inputs whose output already exists alone (counted as skipped): re-running an
+    /// interrupted batch does only what is missing.
+    #[arg(long, conflicts_with = "overwrite")]
+    skip_existing: bool,
+    /// Process only shard INDEX of COUNT (0-based) of the sorted inputs, e.g. `--shard
+    /// $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT`: input i belongs to shard i % COUNT.
+    #[arg(long)]
+    shard: Option<String>,
+    /// Print one JSON document (per-file results and the summary) on stdout.
+    #[arg(long)]
+    json: bool,
+    /// No per-file lines and no progress bar.
     #[arg(short, long)]
     quiet: bool,
+}
+
+/// Parses INDEX/COUNT.
+pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let bad = || Error::Usage(format!("--shard {s:?}: expected INDEX/COUNT with 0 <= INDEX < COUNT, e.g. 3/8"));
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
 }
 
 const EXTS: [&str; 5] = ["png", "tif", "tiff", "jpg", "jpeg"];
@@ -94,8 +116,17 @@ pub fn load_weights(path: &Option<PathBuf>, scale: u32) -> Result<Weights> {
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let weights = load_weights(&a.weights, a.scale)?;
-    let files = collect_inputs(&a.inputs)?;
-    let single = files.len() == 1 && a.inputs.len() == 1 && !a.inputs[0].is_dir() && !a.output.is_dir();
+    let stdin = a.inputs.len() == 1 && a.inputs[0].as_os_str() == "-";
+    let mut files = if stdin { a.inputs.clone() } else { collect_inputs(&a.inputs)? };
+    if let Some(sh) = &a.shard {
+        let (i, n) = parse_shard(sh)?;
+        files = files.into_iter().enumerate().filter(|(k, _)| k % n == i).map(|(_, f)| f).collect();
+    }
+    let to_stdout = a.output.as_os_str() == "-";
+    let single = stdin || (files.len() == 1 && a.inputs.len() == 1 && !a.inputs[0].is_dir() && !a.output.is_dir());
+    if to_stdout && (!single || a.json) {
+        return Err(Error::Usage("-o - (standard output) takes exactly one input and no --json".into()));
+    }
     if !single {
         std::fs::create_dir_all(&a.output).map_err(|e| Error::io(&a.output, e))?;
     }
@@ -103,7 +134,21 @@ pub fn run(a: Args) -> Result<ExitCode> {
     eprintln!("ten: {}", runner.describe());
     let limits = LoadLimits { max_pixels: a.max_pixels };
     let s = a.scale as usize;
-    let (mut done, mut failed) = (0usize, Vec::new());
+    let t0 = std::time::Instant::now();
+    let bar = (!a.quiet && files.len() > 1 && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
+        let b = indicatif::ProgressBar::new(files.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} images {per_sec} eta {eta} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let say = |m: String| match &bar {
+        Some(b) => b.println(m),
+        None => eprintln!("{m}"),
+    };
+    let (mut done, mut skipped, mut failed) = (0usize, 0usize, Vec::new());
+    let mut records = Vec::new();
     for f in &files {
         let out = if single {
             a.output.clone()
@@ -111,45 +156,85 @@ pub fn run(a: Args) -> Result<ExitCode> {
             let ext = f.extension().and_then(|e| e.to_str()).filter(|e| EXTS.contains(&e.to_ascii_lowercase().as_str())).unwrap_or("png");
             a.output.join(Path::new(f.file_stem().unwrap_or_default()).with_extension(ext))
         };
-        let r = (|| -> Result<()> {
-            if out.exists() && !a.overwrite {
-                return Err(Error::io(
-                    &out,
-                    std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)"),
-                ));
+        let t1 = std::time::Instant::now();
+        if a.skip_existing && !to_stdout && out.exists() {
+            skipped += 1;
+            records.push(serde_json::json!({"input": f.display().to_string(), "output": out.display().to_string(), "status": "skipped"}));
+            if let Some(b) = &bar {
+                b.inc(1);
             }
-            if out.canonicalize().ok().is_some_and(|o| f.canonicalize().ok() == Some(o)) {
-                return Err(Error::Usage(format!("{}: output would overwrite the input", out.display())));
+            continue;
+        }
+        let r = (|| -> Result<(usize, usize)> {
+            if !to_stdout {
+                if out.exists() && !a.overwrite {
+                    return Err(Error::io(
+                        &out,
+                        std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)"),
+                    ));
+                }
+                if out.canonicalize().ok().is_some_and(|o| f.canonicalize().ok() == Some(o)) {
+                    return Err(Error::Usage(format!("{}: output would overwrite the input", out.display())));
+                }
+                imageio::format_for(&out)?;
             }
-            imageio::format_for(&out)?;
-            let frame = imageio::load(f, limits, a.range)?;
+            let frame = if stdin {
+                let mut buf = Vec::new();
+                std::io::Read::read_to_end(&mut std::io::stdin(), &mut buf).map_err(|e| Error::io("<stdin>", e))?;
+                imageio::load_bytes(&buf, Path::new("<stdin>"), limits, a.range)?
+            } else {
+                imageio::load(f, limits, a.range)?
+            };
             let luma = runner.enhance(&frame.luma)?;
-            imageio::save(&out, &imageio::assemble(&frame, luma, s), a.overwrite)
+            let dims = (luma.w, luma.h);
+            let result = imageio::assemble(&frame, luma, s);
+            if to_stdout {
+                let png = imageio::encode_png(&result)?;
+                let mut so = std::io::stdout().lock();
+                std::io::Write::write_all(&mut so, &png)
+                    .and_then(|_| std::io::Write::flush(&mut so))
+                    .map_err(|e| Error::io("<stdout>", e))?;
+            } else {
+                imageio::save(&out, &result, a.overwrite)?;
+            }
+            Ok(dims)
         })();
+        let secs = t1.elapsed().as_secs_f64();
         match r {
-            Ok(()) => {
+            Ok((w, h)) => {
                 done += 1;
-                if !a.quiet {
-                    eprintln!("ok {} -> {}", f.display(), out.display());
+                records.push(serde_json::json!({"input": f.display().to_string(), "output": out.display().to_string(), "status": "ok", "width": w, "height": h, "seconds": secs}));
+                if !a.quiet && !a.json {
+                    say(format!("ok {} -> {} ({w}x{h}, {secs:.2} s)", f.display(), out.display()));
                 }
             }
             Err(e) => {
-                eprintln!("failed: {e}");
+                say(format!("failed: {e}"));
+                records.push(serde_json::json!({"input": f.display().to_string(), "status": "failed", "error": e.to_string()}));
                 failed.push(f.clone());
             }
         }
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
     }
-    if files.len() > 1 {
-        eprintln!("summary: {done} done, {} failed", failed.len());
+    if let Some(b) = &bar {
+        b.finish_and_clear();
     }
-    if failed.is_empty() {
-        Ok(ExitCode::SUCCESS)
-    } else if single {
-        Ok(ExitCode::FAILURE)
-    } else {
+    let secs = t0.elapsed().as_secs_f64();
+    if a.json {
+        let doc = serde_json::json!({
+            "files": records,
+            "summary": {"done": done, "failed": failed.len(), "skipped": skipped, "seconds": secs,
+                        "images_per_second": done as f64 / secs.max(1e-9), "device": runner.describe()},
+        });
+        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+    }
+    if files.len() > 1 || skipped > 0 {
+        eprintln!("summary: {done} done, {} failed, {skipped} skipped in {secs:.1} s", failed.len());
         for f in &failed {
             eprintln!("failed file: {}", f.display());
         }
-        Ok(ExitCode::FAILURE)
     }
+    Ok(if failed.is_empty() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
