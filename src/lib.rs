@@ -4,6 +4,23 @@
 //!
 //! Data flows one way: CLI -> [`network`] / [`train`] -> [`kernels`] -> `shaders/`, with [`cpu`]
 //! beside the kernels. An [`Engine`] is built once and passed to everything.
+//!
+//! # Example
+//!
+//! Enhance an image with a model ([`Weights`]: shipped in the binary, or loaded from a file) on
+//! the GPU ([`Device::Gpu`]) or, as here, on the CPU reference:
+//!
+//! ```
+//! use ten::{AdapterChoice, Device, Runner, Weights};
+//!
+//! // A shipped model would be `Weights::shipped(2)`; `Weights::load(path)` reads a file.
+//! let model = Weights::he_init(2, 7);
+//! let runner = Runner::new(Device::Cpu, &AdapterChoice::default(), model, 512 << 20)?;
+//! let small = image::DynamicImage::ImageLuma8(image::GrayImage::from_fn(12, 9, |x, y| image::Luma([(x * 20 + y) as u8])));
+//! let big = runner.enhance_image(&small, ten::imageio::Range::Auto)?;
+//! assert_eq!((big.width(), big.height()), (24, 18));
+//! # Ok::<(), ten::Error>(())
+//! ```
 
 pub mod atomic;
 pub mod cpu;

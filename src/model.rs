@@ -1,9 +1,9 @@
 //! The TEN network as a type: its layers, the flat parameter vector, He initialisation and the
 //! safetensors weights format (read with full validation, written atomically).
 //!
-//! Weights file: safetensors, f32 little-endian, tensors `c1.weight` [64,1,7,7], `c1.bias` [64],
-//! `c2.weight` [32,64,5,5], `c2.bias` [32], `c3.weight` [32,32,3,3], `c3.bias` [32],
-//! `c4.weight` [1,32,3,3], `c4.bias` [1]; metadata `format_version` = "1", `arch` = "ten",
+//! Weights file: safetensors, f32 little-endian, tensors `c1.weight [64,1,7,7]`, `c1.bias [64]`,
+//! `c2.weight [32,64,5,5]`, `c2.bias [32]`, `c3.weight [32,32,3,3]`, `c3.bias [32]`,
+//! `c4.weight [1,32,3,3]`, `c4.bias [1]`; metadata `format_version` = "1", `arch` = "ten",
 //! `scale` = "2" | "3" | "4" ...; free-form provenance keys (recipe, command, commit...).
 //! Checkpoints add optimizer tensors named `opt.*`, which `enhance` ignores.
 

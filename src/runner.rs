@@ -51,6 +51,23 @@ impl Runner {
         }
     }
 
+    /// Enhances a decoded image: luma through the network, chroma and alpha bicubic, same bit
+    /// depth out (see [`crate::imageio`] for the value mapping).
+    pub fn enhance_image(&self, img: &image::DynamicImage, range: crate::imageio::Range) -> Result<image::DynamicImage> {
+        let f = crate::imageio::from_dynamic(img.clone(), range);
+        let luma = self.enhance(&f.luma)?;
+        Ok(crate::imageio::to_dynamic(&crate::imageio::assemble(&f, luma, self.scale())))
+    }
+
+    /// The model's upscaling factor.
+    pub fn scale(&self) -> usize {
+        match self {
+            Runner::Gpu { net, .. } => net.scale,
+            Runner::Cpu { weights } => weights.scale as usize,
+        }
+    }
+
+    /// Enhances one plane (values in [0, 1]) by the model's scale.
     pub fn enhance(&self, lr: &Plane) -> Result<Plane> {
         match self {
             Runner::Gpu { engine, net, ws } => enhance(engine, net, ws, lr),

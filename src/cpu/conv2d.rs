@@ -2,7 +2,7 @@
 
 use super::ConvShape;
 
-/// y[n][co][y][x] = b[co] + sum_ci,ky,kx x[n][ci][y+ky-p][x+kx-p] w[co][ci][ky][kx] (ReLU if asked).
+/// `y[n][co][y][x] = b[co] + sum_ci,ky,kx x[n][ci][y+ky-p][x+kx-p] w[co][ci][ky][kx]` (ReLU if asked).
 pub fn conv2d(x: &[f32], w: &[f32], b: &[f32], s: ConvShape, relu: bool) -> Vec<f32> {
     let ConvShape { n, cin, cout, h, w: wd, k } = s;
     assert_eq!(x.len(), n * cin * h * wd);
@@ -46,7 +46,7 @@ pub fn conv2d(x: &[f32], w: &[f32], b: &[f32], s: ConvShape, relu: bool) -> Vec<
     out
 }
 
-/// dx[n][ci][y][x] = sum_co,ky,kx dy[n][co][y-ky+p][x-kx+p] w[co][ci][ky][kx].
+/// `dx[n][ci][y][x] = sum_co,ky,kx dy[n][co][y-ky+p][x-kx+p] w[co][ci][ky][kx]`.
 pub fn conv2d_backward_input(dy: &[f32], w: &[f32], s: ConvShape) -> Vec<f32> {
     let ConvShape { n, cin, cout, h, w: wd, k } = s;
     assert_eq!(dy.len(), n * cout * h * wd);
@@ -82,7 +82,7 @@ pub fn conv2d_backward_input(dy: &[f32], w: &[f32], s: ConvShape) -> Vec<f32> {
     dx.into_iter().map(|v| v as f32).collect()
 }
 
-/// (dW, db): dW[co][ci][ky][kx] = sum_n,y,x dy[n][co][y][x] x[n][ci][y+ky-p][x+kx-p], db = sum dy.
+/// (dW, db): `dW[co][ci][ky][kx] = sum_n,y,x dy[n][co][y][x] x[n][ci][y+ky-p][x+kx-p]`, `db = sum dy`.
 pub fn conv2d_backward_weight(x: &[f32], dy: &[f32], s: ConvShape) -> (Vec<f32>, Vec<f32>) {
     let ConvShape { n, cin, cout, h, w: wd, k } = s;
     assert_eq!(x.len(), n * cin * h * wd);
@@ -127,7 +127,7 @@ pub fn relu(x: &mut [f32]) {
     }
 }
 
-/// grad * [act > 0], act being the ReLU's output.
+/// `grad * (act > 0)`, act being the ReLU's output.
 pub fn relu_backward(grad: &[f32], act: &[f32]) -> Vec<f32> {
     grad.iter().zip(act).map(|(&g, &a)| if a > 0.0 { g } else { 0.0 }).collect()
 }

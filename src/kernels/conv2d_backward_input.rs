@@ -1,7 +1,7 @@
 //! conv2d_backward_input: dL/dX of a conv layer, as conv2d over dY with the layer's weights
 //! flipped and transposed (`conv2d_pack` with flip, then `shaders/conv2d.wgsl`): the same
 //! register-blocked kernel serves the forward and this backward pass, so it has no shader of its
-//! own. dX[ci] = sum_co sum_ky,kx dY[co][y+p-ky][x+p-kx] W[co][ci][ky][kx].
+//! own. `dX[ci] = sum_co sum_ky,kx dY[co][y+p-ky][x+p-kx] W[co][ci][ky][kx]`.
 
 use super::conv2d::conv2d;
 use super::conv2d_pack::{conv2d_pack, packed_len, LayerSlot};

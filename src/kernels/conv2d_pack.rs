@@ -28,8 +28,8 @@ pub static SPEC: KernelSpec = KernelSpec {
     constants: &[],
 };
 
-/// Where one conv layer lives in a flat parameter buffer: W[cout][cin][k][k] at `offset`, then
-/// b[cout].
+/// Where one conv layer lives in a flat parameter buffer: `W[cout][cin][k][k]` at `offset`, then
+/// `b[cout]`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LayerSlot {
     pub cin: usize,

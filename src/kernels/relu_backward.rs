@@ -1,4 +1,4 @@
-//! relu_backward launcher: `shaders/relu_backward.wgsl`, dA <- dA * [A > 0] in place.
+//! relu_backward launcher: `shaders/relu_backward.wgsl`, `dA <- dA * (A > 0)` in place.
 
 use bytemuck::{Pod, Zeroable};
 
