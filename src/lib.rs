@@ -34,6 +34,7 @@ pub mod metrics;
 pub mod model;
 pub mod network;
 pub mod plane;
+pub mod render;
 pub mod runner;
 pub mod tensor;
 pub mod tiling;

@@ -269,3 +269,19 @@ fn same_input_same_weights_same_bytes() {
     }
     assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(), "two runs gave different bytes");
 }
+
+#[test]
+fn compare_and_colormap_pictures_have_the_right_size() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("in.png");
+    gray_png(&input, 40, 30);
+    let out = d.path().join("out.png");
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w), "--compare", "--colormap", "ironbow"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c = image::open(d.path().join("out.compare.png")).unwrap();
+    assert_eq!((c.width(), c.height()), (2 * 80 + 2, 60));
+    let m = image::open(d.path().join("out.ironbow.png")).unwrap();
+    assert_eq!((m.width(), m.height(), m.color().has_color()), (80, 60, true));
+    assert!(matches!(image::open(&out).unwrap(), image::DynamicImage::ImageLuma8(_)), "the gray result stays the primary output");
+}

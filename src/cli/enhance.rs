@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use ten::imageio::{self, LoadLimits, Range};
+use ten::render::{compare, Colormap};
 use ten::{AdapterChoice, Device, Error, Result, Runner, Weights};
 
 #[derive(clap::Args, Debug)]
@@ -49,6 +50,12 @@ pub struct Args {
     /// $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT`: input i belongs to shard i % COUNT.
     #[arg(long)]
     shard: Option<String>,
+    /// Also write OUT_STEM.compare.png: bicubic | TEN side by side, labelled.
+    #[arg(long)]
+    compare: bool,
+    /// Also write OUT_STEM.<map>.png, a false-colour rendering of the result for viewing.
+    #[arg(long, value_enum)]
+    colormap: Option<Colormap>,
     /// Print one JSON document (per-file results and the summary) on stdout.
     #[arg(long)]
     json: bool,
@@ -187,6 +194,21 @@ pub fn run(a: Args) -> Result<ExitCode> {
             };
             let luma = runner.enhance(&frame.luma)?;
             let dims = (luma.w, luma.h);
+            if !to_stdout {
+                let side = |suffix: &str| out.with_extension(format!("{suffix}.png"));
+                let write = |path: std::path::PathBuf, img: image::RgbImage| {
+                    ten::atomic::write_with(&path, a.overwrite, |w| {
+                        img.write_to(w, image::ImageFormat::Png).map_err(|e| Error::image(&path, format!("cannot encode: {e}")))
+                    })
+                };
+                if a.compare {
+                    let bic = frame.luma.upscale(s);
+                    write(side("compare"), compare(&[("BICUBIC", &bic), ("TEN", &luma)], a.colormap.unwrap_or(Colormap::Gray)))?;
+                }
+                if let Some(m) = a.colormap {
+                    write(side(m.name()), m.render(&luma))?;
+                }
+            }
             let result = imageio::assemble(&frame, luma, s);
             if to_stdout {
                 let png = imageio::encode_png(&result)?;
