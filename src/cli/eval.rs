@@ -17,6 +17,7 @@ pub struct Args {
     /// Folder of ground-truth images.
     #[arg(long)]
     data: PathBuf,
+    /// Upscaling factor.
     #[arg(short, long, default_value_t = 2)]
     scale: u32,
     /// Weights (default: the shipped model for --scale).
@@ -29,8 +30,10 @@ pub struct Args {
     /// One JSON document instead of the table.
     #[arg(long)]
     json: bool,
+    /// Where to run: auto (GPU if found, else CPU), gpu, cpu.
     #[arg(long, value_enum, default_value_t = Device::Auto)]
     device: Device,
+    /// Adapter: substring of its name or its index in `ten devices`.
     #[arg(long)]
     adapter: Option<String>,
 }

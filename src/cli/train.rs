@@ -30,6 +30,7 @@ pub struct Args {
     /// Run directory: last.safetensors (checkpoint), best.safetensors, log.jsonl.
     #[arg(short, long)]
     out: PathBuf,
+    /// Recipe; every flag below overrides its part of it.
     #[arg(long, value_enum, default_value_t = Preset::Paper)]
     preset: Preset,
     /// Continue from OUT/last.safetensors (same seed stream, same step count).
@@ -42,12 +43,16 @@ pub struct Args {
     /// at bicubic quality). Default: he for paper, identity for fast.
     #[arg(long, value_enum)]
     init_mode: Option<InitMode>,
+    /// Optimizer (default: sgd for paper, adam for fast).
     #[arg(long, value_enum)]
     optimizer: Option<OptKind>,
+    /// Base learning rate (default: 1e-3 paper, 5e-4 fast).
     #[arg(long)]
     lr: Option<f32>,
+    /// Epochs (default: 100 paper, 40 fast); the schedule spans them.
     #[arg(long)]
     epochs: Option<u64>,
+    /// Patches per step (default: 128 paper, 64 fast).
     #[arg(long)]
     batch: Option<usize>,
     /// Random patches per epoch (switches to random sampling).
@@ -56,15 +61,20 @@ pub struct Args {
     /// Every patch on this grid stride, shuffled per epoch (switches to grid sampling).
     #[arg(long)]
     grid_stride: Option<usize>,
+    /// How the low-resolution input is made: gaussian (blur sigma 0.5 s, decimate; paper default)
+    /// or bicubic (antialiased bicubic downscale; fast default); then bicubic back up.
     #[arg(long, value_enum)]
     degrade: Option<Degrade>,
+    /// Loss convention: caffe (1/(2N) sum, the paper's; paper default) or mean (fast default).
     #[arg(long, value_enum)]
     loss: Option<Loss>,
+    /// Coupled L2 weight decay (default: 5e-4 paper, 0 fast).
     #[arg(long)]
     weight_decay: Option<f32>,
     /// Patch side (ground truth and input).
     #[arg(long, default_value_t = 36)]
     patch: usize,
+    /// Seed of the initialisation and of the patch stream.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Also checkpoint every N steps (0: at epoch ends only).
@@ -76,6 +86,7 @@ pub struct Args {
     /// Stop after this many steps in total (checkpointed).
     #[arg(long)]
     max_steps: Option<u64>,
+    /// Adapter: substring of its name or its index in `ten devices`.
     #[arg(long)]
     adapter: Option<String>,
 }
