@@ -154,7 +154,7 @@ fn paper_preset_is_the_papers_recipe() {
     let c = Config::preset(Preset::Paper, 2, "d".into(), "v".into(), "o".into());
     assert_eq!((c.opt, c.momentum, c.wd, c.batch, c.epochs, c.patch), (OptKind::Sgd, 0.9, 5e-4, 128, 100, 36));
     assert_eq!(c.sampling, Sampling::Grid { stride: 6 });
-    assert_eq!((c.loss, c.degrade, c.identity_init), (Loss::Caffe, Degrade::Gaussian, false));
+    assert_eq!((c.loss, c.degrade, c.identity_init), (Loss::Mean, Degrade::Gaussian, false));
     // lr 1e-3, divided by 10 every 30 epochs until epoch 60.
     for (epoch, lr) in [(0, 1e-3), (29, 1e-3), (30, 1e-4), (59, 1e-4), (60, 1e-5), (99, 1e-5)] {
         let got = c.lr_at(0, epoch, 1);

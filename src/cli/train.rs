@@ -65,7 +65,8 @@ pub struct Args {
     /// or bicubic (antialiased bicubic downscale; fast default); then bicubic back up.
     #[arg(long, value_enum)]
     degrade: Option<Degrade>,
-    /// Loss convention: caffe (1/(2N) sum, the paper's; paper default) or mean (fast default).
+    /// Loss convention: mean (mean squared error over pixels; the default) or caffe (Caffe's
+    /// EuclideanLoss 1/(2N) sum, the paper's eq. 4; diverges at the paper's lr 1e-3).
     #[arg(long, value_enum)]
     loss: Option<Loss>,
     /// Coupled L2 weight decay (default: 5e-4 paper, 0 fast).

@@ -96,7 +96,7 @@ impl Config {
 pub enum Preset {
     /// The paper: He init, SGD lr 1e-3 (momentum 0.9, coupled weight decay 5e-4), lr / 10 at
     /// epochs 30 and 60, 100 epochs, batch 128, every 36x36 patch on a stride-6 grid, Gaussian
-    /// degradation, Caffe's EuclideanLoss.
+    /// degradation, mean squared error.
     Paper,
     /// Faster: identity initialisation, Adam lr 5e-4 (100 warm-up steps, then cosine to 1%),
     /// batch 64, 6400 random 36x36 patches per epoch with flips/transposes, 40 epochs, bicubic
@@ -128,7 +128,9 @@ impl Config {
             patch: 36,
             sampling: if paper { Sampling::Grid { stride: 6 } } else { Sampling::Random { per_epoch: 6400, augment: true } },
             degrade: if paper { Degrade::Gaussian } else { Degrade::Bicubic },
-            loss: if paper { Loss::Caffe } else { Loss::Mean },
+            // The mission's "MSE": the mean over pixels. Caffe's 1/(2N) sum convention (the paper's
+            // eq. 4) is `--loss caffe`; at lr 1e-3 it diverged within 3 steps here.
+            loss: Loss::Mean,
             seed: 1,
             checkpoint_every: 50,
             val_crop: 256,
