@@ -5,6 +5,18 @@ use std::fmt::Write;
 use std::path::PathBuf;
 
 fn main() {
+    // The commit the binary is built from, recorded in every checkpoint it writes.
+    let commit = std::process::Command::new("git")
+        .args(["describe", "--always", "--dirty", "--abbrev=12"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into());
+    println!("cargo:rustc-env=TEN_GIT_COMMIT={commit}");
+    for p in [".git/HEAD", ".git/refs/heads", ".git/index", "src", "shaders"] {
+        println!("cargo:rerun-if-changed={p}");
+    }
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
     let dir = root.join("weights");
     println!("cargo:rerun-if-changed={}", dir.display());

@@ -178,14 +178,9 @@ pub fn manifest_hash(dir: &Path) -> Result<String> {
     Ok(format!("fnv1a64:{h:016x}"))
 }
 
+/// The commit this binary was built from (`git describe --dirty` at build time).
 fn git_commit() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "--short", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+    env!("TEN_GIT_COMMIT").to_string()
 }
 
 /// Validation: mean PSNR of bicubic and of the model over `val` (border s excluded).
