@@ -362,3 +362,38 @@ fn training_killed_with_sigkill_resumes_to_the_same_weights() {
     assert_eq!(a.meta.get("step"), Some(&"40".to_string()));
     assert!(a.params == b.params && ea == eb, "killed and resumed run differs from the uninterrupted run");
 }
+
+#[test]
+fn eval_json_fields_and_plot_png() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let gt = d.path().join("gt");
+    std::fs::create_dir(&gt).unwrap();
+    gray_png(&gt.join("a.png"), 40, 30);
+    gray_png(&gt.join("b.png"), 33, 27);
+    let plot = d.path().join("gain.png");
+    let o = ten(&["eval", "--data", s(&gt), "--scale", "2", "--weights", s(&w), "--json", "--plot", s(&plot)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let imgs = v["images"].as_array().unwrap();
+    assert_eq!(imgs.len(), 2);
+    for r in imgs.iter().chain(std::iter::once(&v["mean"])) {
+        for k in ["psnr_bicubic", "psnr_ten", "psnr_gain", "ssim_bicubic", "ssim_ten"] {
+            assert!(r[k].as_f64().is_some_and(f64::is_finite), "{k} missing in {r}");
+        }
+    }
+    assert_eq!((v["scale"].as_u64(), v["degrade"].as_str()), (Some(2), Some("bicubic")));
+    let p = image::open(&plot).unwrap();
+    assert!(p.width() > 100 && p.height() > 100);
+}
+
+#[test]
+fn bench_json_has_every_row() {
+    let o = ten(&["bench", "--size", "40x24", "--runs", "1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 1 + 1 + 8 + 1, "ceiling, bicubic, 4 layers x 2 variants, whole");
+    assert!(v["ceiling_gflops"].as_f64().unwrap() > 0.0 && v["frames_per_second"].as_f64().unwrap() > 0.0);
+    assert!(v["peak_rss_mib"].as_f64().unwrap() > 0.0);
+}

@@ -33,6 +33,52 @@ pub struct Args {
     /// Training batch size for --train.
     #[arg(long, default_value_t = 128)]
     batch: usize,
+    /// One JSON document instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Rows of the bench table: printed as they come, or collected for --json.
+struct Report {
+    json: bool,
+    rows: Vec<serde_json::Value>,
+}
+
+impl Report {
+    fn line(&self, text: String) {
+        if !self.json {
+            println!("{text}");
+        }
+    }
+    /// name, ms, GFLOP, GFLOP/s, % of ceiling (the last three optional).
+    fn row(&mut self, name: &str, secs: f64, flops: Option<f64>, ceiling: Option<f64>) {
+        let gf = flops.map(|f| f / 1e9);
+        let rate = flops.map(|f| f / secs / 1e9);
+        let pct = rate.zip(ceiling).map(|(r, c)| 100.0 * r / c);
+        let f = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |v| format!("{v:.p$}"));
+        self.line(format!("{:<34} {:>10.2} {:>10} {:>10} {:>10}", name, secs * 1e3, f(gf, 2), f(rate, 1), f(pct, 1)));
+        self.rows.push(serde_json::json!({"name": name, "ms": secs * 1e3, "gflop": gf, "gflops": rate, "percent_of_ceiling": pct}));
+    }
+}
+
+impl Report {
+    /// Ends the report: peak memory, then (with --json) the document with `extra` fields.
+    fn finish(self, mut extra: serde_json::Value) {
+        let rss = peak_rss_mib();
+        self.line(format!("peak resident memory: {}", rss.map_or("unknown".into(), |m| format!("{m:.0} MiB"))));
+        if self.json {
+            extra["rows"] = serde_json::Value::Array(self.rows);
+            extra["peak_rss_mib"] = serde_json::json!(rss);
+            println!("{}", serde_json::to_string_pretty(&extra).unwrap_or_default());
+        }
+    }
+}
+
+/// Peak resident memory of this process (Linux VmHWM), MiB.
+fn peak_rss_mib() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = s.lines().find(|l| l.starts_with("VmHWM:"))?.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
 }
 
 pub fn parse_size(s: &str) -> Result<(usize, usize)> {
@@ -61,9 +107,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let (w, h) = parse_size(&a.size)?;
     let s = a.scale as usize;
     let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() })?;
-    println!("adapter: {}", engine.describe());
+    let mut rep = Report { json: a.json, rows: Vec::new() };
+    rep.line(format!("adapter: {}", engine.describe()));
     if a.train {
-        return bench_train(&engine, &a);
+        return bench_train(&engine, &a, rep);
     }
     let weights = Weights::he_init(a.scale, 1);
     let net = GpuNet::new(&engine, &weights)?;
@@ -80,12 +127,12 @@ pub fn run(a: Args) -> Result<ExitCode> {
         Ok(())
     })?;
     let ceiling = peak_flops / peak_t / 1e9;
-    println!("output {w}x{h} (input {lw}x{lh}, x{s}), median of {} runs", a.runs);
-    println!("{:<28} {:>10} {:>10} {:>10} {:>10}", "kernel", "ms", "GFLOP", "GFLOP/s", "% ceiling");
-    println!("{:<28} {:>10.2} {:>10.2} {:>10.1} {:>10}", "fma_peak (ceiling)", peak_t * 1e3, peak_flops / 1e9, ceiling, "100");
+    rep.line(format!("output {w}x{h} (input {lw}x{lh}, x{s}), median of {} runs", a.runs));
+    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "kernel", "ms", "GFLOP", "GFLOP/s", "% ceiling"));
+    rep.row("fma_peak (ceiling)", peak_t, Some(peak_flops), Some(ceiling));
     let crop = source_crop(Rect { x: 0, y: 0, w, h }, s, lw, lh);
     let tb = median(&engine, a.runs, |enc| bicubic(&engine, enc, ws.lowres(), lw, lh, crop, s, 0, 0, &t[0]))?;
-    println!("{:<28} {:>10.2} {:>10} {:>10} {:>10}", "bicubic", tb * 1e3, "-", "-", "-");
+    rep.row("bicubic", tb, None, None);
     let mut total = 0.0;
     for (i, l) in TEN.iter().enumerate() {
         let f = flops(1, l.cin, l.cout, h, w, l.k);
@@ -95,7 +142,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             let tl = median(&engine, a.runs, |enc| conv2d_variant(&engine, enc, &t[i], &net.packed[i], l.k, l.relu, &t[i + 1], v))?;
             let pick = if Variant::auto(l.cout) == v { "*" } else { "" };
             let name = format!("conv2d {} {}->{} {}x{} {v:?}{pick}", l.name, l.cin, l.cout, l.k, l.k);
-            println!("{:<28} {:>10.2} {:>10.2} {:>10.1} {:>10.1}", name, tl * 1e3, f / 1e9, f / tl / 1e9, 100.0 * f / tl / 1e9 / ceiling);
+            rep.row(&name, tl, Some(f), Some(ceiling));
         }
     }
     let region = Rect { x: 0, y: 0, w, h };
@@ -110,18 +157,15 @@ pub fn run(a: Args) -> Result<ExitCode> {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    println!(
-        "{:<28} {:>10.2} {:>10.2} {:>10.1} {:>10.1}",
-        "whole forward (+io)",
-        tf * 1e3,
-        total / 1e9,
-        total / tf / 1e9,
-        100.0 * total / tf / 1e9 / ceiling
+    rep.row("whole forward (+io)", tf, Some(total), Some(ceiling));
+    rep.finish(
+        serde_json::json!({"adapter": engine.describe(), "width": w, "height": h, "scale": s, "runs": a.runs, "ceiling_gflops": ceiling,
+        "frames_per_second": 1.0 / tf}),
     );
     Ok(ExitCode::SUCCESS)
 }
 
-fn bench_train(engine: &Engine, a: &Args) -> Result<ExitCode> {
+fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {
     use ten::train::step::{Loss, Opt, Trainer};
     let (n, p) = (a.batch, 36usize);
     let w = Weights::he_init(a.scale, 1);
@@ -139,16 +183,17 @@ fn bench_train(engine: &Engine, a: &Args) -> Result<ExitCode> {
     }
     times.sort_by(f64::total_cmp);
     let whole = times[times.len() / 2];
-    println!("training step: batch {n} x 1 x {p} x {p}, median of {} runs", a.runs);
-    println!("{:<34} {:>10} {:>10} {:>10}", "stage", "ms", "GFLOP", "GFLOP/s");
+    rep.line(format!("training step: batch {n} x 1 x {p} x {p}, median of {} runs", a.runs));
+    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "stage", "ms", "GFLOP", "GFLOP/s", ""));
     let mut fl = 0.0;
     for s in &stages {
         fl += s.flops;
-        let r = if s.flops > 0.0 { format!("{:.1}", s.flops / s.seconds / 1e9) } else { "-".into() };
-        println!("{:<34} {:>10.1} {:>10.2} {:>10}", s.name, s.seconds * 1e3, s.flops / 1e9, r);
+        rep.row(&s.name, s.seconds, (s.flops > 0.0).then_some(s.flops), None);
     }
     let fwd: f64 = stages[1..5].iter().map(|s| s.seconds).sum();
-    println!("{:<34} {:>10.1} {:>10.2} {:>10.1}", "whole step (one submission)", whole * 1e3, fl / 1e9, fl / whole / 1e9);
-    println!("patches/s: {:.1}; step / forward time: {:.2}", n as f64 / whole, whole / fwd);
+    rep.row("whole step (one submission)", whole, Some(fl), None);
+    rep.line(format!("patches/s: {:.1}; step / forward time: {:.2}", n as f64 / whole, whole / fwd));
+    rep.finish(serde_json::json!({"adapter": engine.describe(), "batch": n, "patch": p, "runs": a.runs,
+        "patches_per_second": n as f64 / whole, "step_over_forward": whole / fwd}));
     Ok(ExitCode::SUCCESS)
 }

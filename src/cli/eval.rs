@@ -30,6 +30,12 @@ pub struct Args {
     /// One JSON document instead of the table.
     #[arg(long)]
     json: bool,
+    /// Also draw the per-image PSNR gain as a bar chart (PNG), bars in table order.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Replace an existing --plot file.
+    #[arg(long)]
+    overwrite: bool,
     /// Where to run: auto (GPU if found, else CPU), gpu, cpu.
     #[arg(long, value_enum, default_value_t = Device::Auto)]
     device: Device,
@@ -45,6 +51,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
     eprintln!("ten: {}", runner.describe());
     let rows = evaluate(&runner, &files, a.scale as usize, a.degrade)?;
     let m = mean(&rows);
+    if let Some(p) = &a.plot {
+        ten::eval::plot_gains(&rows, p, a.overwrite)?;
+    }
     if a.json {
         let doc = serde_json::json!({
             "data": a.data.display().to_string(), "scale": a.scale, "degrade": format!("{:?}", a.degrade).to_lowercase(),
