@@ -29,9 +29,10 @@ impl Row {
 }
 
 /// Evaluates every file; the runner's model decides the scale.
-pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, how: Degrade) -> Result<Vec<Row>> {
+/// `progress` is told after each image.
+pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, how: Degrade, progress: &dyn Fn(usize)) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
-    for f in files {
+    for (i, f) in files.iter().enumerate() {
         let frame = imageio::load(f, LoadLimits::default(), Range::Full)?;
         let (gt, low) = degrade(&frame.luma, s, how);
         let bic = low.upscale(s);
@@ -43,6 +44,7 @@ pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, how: Degrade) -> R
             ssim_bicubic: ssim(&bic, &gt, s),
             ssim_ten: ssim(&ten, &gt, s),
         });
+        progress(i + 1);
     }
     Ok(rows)
 }

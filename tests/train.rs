@@ -102,6 +102,7 @@ fn config(root: &Path, out: &str, epochs: u64, max_steps: Option<u64>, resume: b
         max_steps,
         resume,
         command: "test".into(),
+        quiet: true,
     }
 }
 

@@ -33,6 +33,9 @@ pub struct Args {
     /// Also draw the per-image PSNR gain as a bar chart (PNG), bars in table order.
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(short, long)]
+    quiet: bool,
     /// Replace an existing --plot file.
     #[arg(long)]
     overwrite: bool,
@@ -49,7 +52,22 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let files = ten::train::data::image_files(&a.data)?;
     let runner = Runner::new(a.device, &AdapterChoice { name: a.adapter.clone() }, weights, 512 << 20)?;
     eprintln!("ten: {}", runner.describe());
-    let rows = evaluate(&runner, &files, a.scale as usize, a.degrade)?;
+    let bar = (!a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
+        let b = indicatif::ProgressBar::new(files.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} images eta {eta}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let rows = evaluate(&runner, &files, a.scale as usize, a.degrade, &|i| {
+        if let Some(b) = &bar {
+            b.set_position(i as u64);
+        }
+    })?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
     let m = mean(&rows);
     if let Some(p) = &a.plot {
         ten::eval::plot_gains(&rows, p, a.overwrite)?;

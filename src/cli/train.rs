@@ -90,6 +90,9 @@ pub struct Args {
     /// Adapter: substring of its name or its index in `ten devices`.
     #[arg(long)]
     adapter: Option<String>,
+    /// No progress bar or periodic lines (the per-epoch JSON lines still go to stdout).
+    #[arg(short, long)]
+    quiet: bool,
 }
 
 pub fn config(a: &Args) -> Config {
@@ -117,6 +120,7 @@ pub fn config(a: &Args) -> Config {
     c.init = a.init.clone();
     c.max_steps = a.max_steps;
     c.resume = a.resume;
+    c.quiet = a.quiet;
     c.command = std::env::args().collect::<Vec<_>>().join(" ");
     c
 }

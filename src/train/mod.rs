@@ -62,6 +62,8 @@ pub struct Config {
     pub max_steps: Option<u64>,
     pub resume: bool,
     pub command: String,
+    /// No progress bar and no periodic lines on stderr (the JSON lines still go to stdout).
+    pub quiet: bool,
 }
 
 impl Config {
@@ -139,6 +141,7 @@ impl Config {
             max_steps: None,
             resume: false,
             command: String::new(),
+            quiet: false,
         }
     }
 }
@@ -285,7 +288,7 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
     let t0 = Instant::now();
     let step0 = prog.step;
     // A progress bar on a terminal, plain lines every 20 steps otherwise.
-    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+    let bar = (!cfg.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
         let b = indicatif::ProgressBar::new(cfg.max_steps.unwrap_or(total_steps).min(total_steps));
         b.set_style(
             indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps {per_sec} eta {eta} {msg}")
@@ -319,7 +322,7 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
                 b.set_position(prog.step);
                 b.set_message(format!("epoch {} lr {lr:.2e} loss {:.6}", prog.epoch, loss_sum / loss_n as f64));
             }
-            None if prog.step % 20 == 0 => {
+            None if !cfg.quiet && prog.step % 20 == 0 => {
                 eprintln!("step {} epoch {} lr {:.2e} loss {:.6} ({sps:.2} s/step)", prog.step, prog.epoch, lr, loss_sum / loss_n as f64);
             }
             None => {}
