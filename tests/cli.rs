@@ -397,3 +397,28 @@ fn bench_json_has_every_row() {
     assert!(v["ceiling_gflops"].as_f64().unwrap() > 0.0 && v["frames_per_second"].as_f64().unwrap() > 0.0);
     assert!(v["peak_rss_mib"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn rgba_keeps_its_alpha_upscaled() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("rgba.png");
+    let src = image::RgbaImage::from_fn(10, 8, |x, y| image::Rgba([(x * 25) as u8, (y * 30) as u8, 90, (x * 28) as u8]));
+    src.save(&input).unwrap();
+    let out = d.path().join("out.png");
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&out).unwrap();
+    let rgba = match img {
+        image::DynamicImage::ImageRgba8(b) => b,
+        other => panic!("RGBA in, {:?} out", other.color()),
+    };
+    assert_eq!(rgba.dimensions(), (20, 16));
+    // Alpha is the bicubic upscale of the input's alpha (a ramp in x): compare with cpu::bicubic.
+    let a: Vec<f32> = src.pixels().map(|p| p.0[3] as f32 / 255.0).collect();
+    let up = ten::cpu::bicubic(&a, 1, 10, 8, 2);
+    for (i, p) in rgba.pixels().enumerate() {
+        let e = (up[i].clamp(0.0, 1.0) * 255.0).round() as i32;
+        assert!((p.0[3] as i32 - e).abs() <= 1, "alpha at {i}: expected {e}, got {}", p.0[3]);
+    }
+}

@@ -108,7 +108,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let s = a.scale as usize;
     let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() })?;
     let mut rep = Report { json: a.json, rows: Vec::new() };
-    rep.line(format!("adapter: {}", engine.describe()));
+    eprintln!("ten: {}", engine.describe());
     if a.train {
         return bench_train(&engine, &a, rep);
     }
