@@ -422,3 +422,85 @@ fn rgba_keeps_its_alpha_upscaled() {
         assert!((p.0[3] as i32 - e).abs() <= 1, "alpha at {i}: expected {e}, got {}", p.0[3]);
     }
 }
+
+/// CRC-32 (IEEE) for patching PNG chunks.
+fn crc32(data: &[u8]) -> u32 {
+    let mut c = 0xFFFF_FFFFu32;
+    for &b in data {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
+}
+
+#[test]
+fn tiny_huge_palette_and_16_bit_rgb_inputs() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let run = |input: &Path, out: &Path, extra: &[&str]| {
+        let mut args = vec!["enhance", s(input), "-o", s(out), "--weights", s(&w)];
+        args.extend_from_slice(extra);
+        ten(&args)
+    };
+    // 1x1 and 2x2: enhanced like any other image.
+    for n in [1u32, 2] {
+        let p = d.path().join(format!("t{n}.png"));
+        gray_png(&p, n, n);
+        let out = d.path().join(format!("t{n}_out.png"));
+        let o = run(&p, &out, &[]);
+        assert!(o.status.success(), "{n}x{n}: {}", stderr(&o));
+        assert_eq!(image::open(&out).unwrap().width(), 2 * n);
+    }
+    // A header claiming 60000x60000: refused by the pixel limit before any decoding.
+    let p = d.path().join("bomb.png");
+    gray_png(&p, 8, 8);
+    let mut b = std::fs::read(&p).unwrap();
+    b[16..20].copy_from_slice(&60000u32.to_be_bytes());
+    b[20..24].copy_from_slice(&60000u32.to_be_bytes());
+    let crc = crc32(&b[12..29]);
+    b[29..33].copy_from_slice(&crc.to_be_bytes());
+    std::fs::write(&p, &b).unwrap();
+    let out = d.path().join("bomb_out.png");
+    let o = run(&p, &out, &[]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("bomb.png") && e.contains("60000x60000") && e.contains("--max-pixels"), "{e}");
+    assert!(!out.exists());
+    // The limit is configurable.
+    let small = d.path().join("small.png");
+    gray_png(&small, 30, 30);
+    let o = run(&small, &d.path().join("small_out.png"), &["--max-pixels", "100"]);
+    assert!(!o.status.success() && stderr(&o).contains("over the limit of 100"), "{}", stderr(&o));
+    // Palette PNG: decoded to RGB, enhanced as colour.
+    let pal = d.path().join("pal.png");
+    {
+        let f = std::fs::File::create(&pal).unwrap();
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(f), 6, 4);
+        enc.set_color(png::ColorType::Indexed);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_palette(vec![0, 0, 0, 255, 0, 0, 0, 255, 0, 255, 255, 255]);
+        let mut wr = enc.write_header().unwrap();
+        wr.write_image_data(&(0..24).map(|i| (i % 4) as u8).collect::<Vec<_>>()).unwrap();
+    }
+    let out = d.path().join("pal_out.png");
+    let o = run(&pal, &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let im = image::open(&out).unwrap();
+    assert_eq!((im.width(), im.height(), im.color().has_color()), (12, 8, true));
+    // 16-bit RGB stays 16-bit RGB.
+    let rgb16 = d.path().join("rgb16.png");
+    image::ImageBuffer::<image::Rgb<u16>, _>::from_fn(7, 5, |x, y| image::Rgb([x as u16 * 9000, y as u16 * 12000, 30000]))
+        .save(&rgb16)
+        .unwrap();
+    let out = d.path().join("rgb16_out.png");
+    let o = run(&rgb16, &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(matches!(image::open(&out).unwrap(), image::DynamicImage::ImageRgb16(_)));
+    // Unsupported format.
+    let bmp = d.path().join("x.bmp");
+    std::fs::write(&bmp, b"BM\x00\x00\x00\x00").unwrap();
+    let o = run(&bmp, &d.path().join("x_out.png"), &[]);
+    assert!(!o.status.success() && stderr(&o).contains("x.bmp"), "{}", stderr(&o));
+}
