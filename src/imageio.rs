@@ -195,6 +195,28 @@ pub fn to_dynamic(f: &Frame) -> DynamicImage {
     }
 }
 
+/// File extensions read as images (lower case).
+pub const EXTS: [&str; 5] = ["png", "tif", "tiff", "jpg", "jpeg"];
+
+/// Whether `p` has one of the image extensions (any case).
+pub fn is_image(p: &Path) -> bool {
+    p.extension().and_then(|e| e.to_str()).is_some_and(|e| EXTS.contains(&e.to_ascii_lowercase().as_str()))
+}
+
+/// The image files of `dir`, sorted; an error if there are none.
+pub fn image_files(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|f| f.is_file() && is_image(f))
+        .collect();
+    v.sort();
+    if v.is_empty() {
+        return Err(Error::Usage(format!("{}: no PNG, TIFF or JPEG files in this directory", dir.display())));
+    }
+    Ok(v)
+}
+
 /// Output format from the extension: png, tif/tiff, jpg/jpeg.
 pub fn format_for(path: &Path) -> Result<ImageFormat> {
     let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).unwrap_or_default();

@@ -75,27 +75,12 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((i, n))
 }
 
-const EXTS: [&str; 5] = ["png", "tif", "tiff", "jpg", "jpeg"];
-
-fn is_image(p: &Path) -> bool {
-    p.extension().and_then(|e| e.to_str()).is_some_and(|e| EXTS.contains(&e.to_ascii_lowercase().as_str()))
-}
-
 /// Expands directories (sorted, image extensions only) and keeps files as given.
 pub fn collect_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for p in inputs {
         if p.is_dir() {
-            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
-                .map_err(|e| Error::io(p, e))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.is_file() && is_image(f))
-                .collect();
-            v.sort();
-            if v.is_empty() {
-                return Err(Error::Usage(format!("{}: no PNG, TIFF or JPEG files in this directory", p.display())));
-            }
-            out.extend(v);
+            out.extend(imageio::image_files(p)?);
         } else {
             out.push(p.clone());
         }
@@ -160,7 +145,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
         let out = if single {
             a.output.clone()
         } else {
-            let ext = f.extension().and_then(|e| e.to_str()).filter(|e| EXTS.contains(&e.to_ascii_lowercase().as_str())).unwrap_or("png");
+            let ext = f
+                .extension()
+                .and_then(|e| e.to_str())
+                .filter(|e| imageio::EXTS.contains(&e.to_ascii_lowercase().as_str()))
+                .unwrap_or("png");
             a.output.join(Path::new(f.file_stem().unwrap_or_default()).with_extension(ext))
         };
         let t1 = std::time::Instant::now();

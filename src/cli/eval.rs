@@ -49,7 +49,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let weights = super::enhance::load_weights(&a.weights, a.scale)?;
-    let files = ten::train::data::image_files(&a.data)?;
+    let files = ten::imageio::image_files(&a.data)?;
     let runner = Runner::new(a.device, &AdapterChoice { name: a.adapter.clone() }, weights, 512 << 20)?;
     eprintln!("ten: {}", runner.describe());
     let bar = (!a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {

@@ -24,26 +24,9 @@ pub struct Pair {
     pub input: Plane,
 }
 
-pub fn image_files(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
-    let mut v: Vec<_> = std::fs::read_dir(dir)
-        .map_err(|e| Error::io(dir, e))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| ["png", "jpg", "jpeg", "tif", "tiff"].contains(&e.to_ascii_lowercase().as_str()))
-        })
-        .collect();
-    v.sort();
-    if v.is_empty() {
-        return Err(Error::Usage(format!("{}: no PNG, JPEG or TIFF images", dir.display())));
-    }
-    Ok(v)
-}
-
 /// Loads every image of `dir`, optionally centre-cropped to at most `crop` x `crop` (0 = whole).
 pub fn load_pairs(dir: &Path, s: usize, how: Degrade, crop: usize) -> Result<Vec<Pair>> {
-    image_files(dir)?
+    imageio::image_files(dir)?
         .iter()
         .map(|p| {
             let f = imageio::load(p, LoadLimits::default(), Range::Full)?;

@@ -172,7 +172,7 @@ pub fn manifest_hash(dir: &Path) -> Result<String> {
             h = h.wrapping_mul(0x0100_0000_01b3);
         }
     };
-    for f in data::image_files(dir)? {
+    for f in crate::imageio::image_files(dir)? {
         let bytes = std::fs::read(&f).map_err(|e| Error::io(&f, e))?;
         eat(f.file_name().unwrap_or_default().as_encoded_bytes());
         eat(&(bytes.len() as u64).to_le_bytes());
