@@ -14,9 +14,15 @@ fn dot(r: &[f32], y: &[f32]) -> f64 {
     r.iter().zip(y).map(|(a, b)| *a as f64 * *b as f64).sum()
 }
 
-fn check(what: &str, analytic: &[f32], fd: impl Fn(usize) -> f64, atol: f64, rtol: f64) {
+/// Compares `analytic` with the central difference (loss(at + eps e_i) - loss(at - eps e_i)) / 2eps
+/// for every i, and panics at the first mismatch.
+fn check_fd(what: &str, analytic: &[f32], at: &[f32], eps: f32, loss: impl Fn(&[f32]) -> f64, atol: f64, rtol: f64) {
+    assert_eq!(analytic.len(), at.len(), "{what}: lengths differ");
     for (i, &a) in analytic.iter().enumerate() {
-        let f = fd(i);
+        let (mut p, mut m) = (at.to_vec(), at.to_vec());
+        p[i] += eps;
+        m[i] -= eps;
+        let f = (loss(&p) - loss(&m)) / (2.0 * eps as f64);
         assert!((f - a as f64).abs() <= atol + rtol * f.abs(), "{what}: first mismatch at {i}: finite difference {f}, analytic {a}");
     }
 }
@@ -34,18 +40,7 @@ fn conv2d_backward_input_matches_finite_differences() {
         let dx = cpu::conv2d_backward_input(&r, &w, s);
         // The loss is linear in x: a large step is exact up to f32 rounding of O(1) sums.
         let eps = 0.25f32;
-        check(
-            &format!("dX {s:?}"),
-            &dx,
-            |i| {
-                let (mut p, mut m) = (x.clone(), x.clone());
-                p[i] += eps;
-                m[i] -= eps;
-                (loss(&p) - loss(&m)) / (2.0 * eps as f64)
-            },
-            1e-4,
-            1e-4,
-        );
+        check_fd(&format!("dX {s:?}"), &dx, &x, eps, loss, 1e-4, 1e-4);
     }
 }
 
@@ -58,30 +53,8 @@ fn conv2d_backward_weight_matches_finite_differences() {
         let r = rand_vec(8, s.n * s.cout * s.h * s.w, -1.0, 1.0);
         let (dw, db) = cpu::conv2d_backward_weight(&x, &r, s);
         let eps = 0.25f32;
-        check(
-            &format!("dW {s:?}"),
-            &dw,
-            |i| {
-                let (mut p, mut m) = (w.clone(), w.clone());
-                p[i] += eps;
-                m[i] -= eps;
-                (dot(&r, &cpu::conv2d(&x, &p, &b, s, false)) - dot(&r, &cpu::conv2d(&x, &m, &b, s, false))) / (2.0 * eps as f64)
-            },
-            1e-4,
-            1e-4,
-        );
-        check(
-            &format!("db {s:?}"),
-            &db,
-            |i| {
-                let (mut p, mut m) = (b.clone(), b.clone());
-                p[i] += eps;
-                m[i] -= eps;
-                (dot(&r, &cpu::conv2d(&x, &w, &p, s, false)) - dot(&r, &cpu::conv2d(&x, &w, &m, s, false))) / (2.0 * eps as f64)
-            },
-            1e-4,
-            1e-4,
-        );
+        check_fd(&format!("dW {s:?}"), &dw, &w, eps, |p| dot(&r, &cpu::conv2d(&x, p, &b, s, false)), 1e-4, 1e-4);
+        check_fd(&format!("db {s:?}"), &db, &b, eps, |p| dot(&r, &cpu::conv2d(&x, &w, p, s, false)), 1e-4, 1e-4);
     }
 }
 
@@ -93,38 +66,19 @@ fn mse_and_relu_backward_match_finite_differences() {
     let (_, grad) = cpu::mse(&y, &g, scale);
     let eps = 1e-2f32;
     let l = |y: &[f32]| cpu::mse(y, &g, scale).0 / 50.0;
-    check(
-        "mse",
-        &grad,
-        |i| {
-            let (mut p, mut m) = (y.clone(), y.clone());
-            p[i] += eps;
-            m[i] -= eps;
-            (l(&p) - l(&m)) / (2.0 * eps as f64)
-        },
-        1e-6,
-        1e-4,
-    );
+    check_fd("mse", &grad, &y, eps, l, 1e-6, 1e-4);
     // relu: inputs kept away from the kink by more than eps.
     let x: Vec<f32> = rand_vec(11, 40, -1.0, 1.0).into_iter().map(|v| if v.abs() < 0.05 { v + 0.1 } else { v }).collect();
     let r = rand_vec(12, 40, -1.0, 1.0);
     let mut a = x.clone();
     cpu::relu(&mut a);
     let d = cpu::relu_backward(&r, &a);
-    check(
-        "relu",
-        &d,
-        |i| {
-            let (mut p, mut m) = (x.clone(), x.clone());
-            p[i] += eps;
-            m[i] -= eps;
-            cpu::relu(&mut p);
-            cpu::relu(&mut m);
-            (dot(&r, &p) - dot(&r, &m)) / (2.0 * eps as f64)
-        },
-        1e-6,
-        1e-4,
-    );
+    let relu_loss = |v: &[f32]| {
+        let mut a = v.to_vec();
+        cpu::relu(&mut a);
+        dot(&r, &a)
+    };
+    check_fd("relu", &d, &x, eps, relu_loss, 1e-6, 1e-4);
 }
 
 #[test]
