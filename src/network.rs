@@ -52,7 +52,9 @@ impl Workspace {
         let chans = [1usize, 64, 32, 32, 1];
         let acts =
             chans.iter().map(|&c| engine.storage("activation", Layout::new(1, c, region, region).bytes())).collect::<Result<Vec<_>>>()?;
-        let lr_side = region / scale + 4;
+        // A region of r output pixels reads source taps floor((d+0.5)/s-0.5)-1 ..= +2 over its
+        // span: at most ceil(r/s) + 4 per side (found by tests/tiling.rs; r/s + 4 was short).
+        let lr_side = region.div_ceil(scale) + 5;
         let lr = engine.storage("lowres", (lr_side * lr_side * 4) as u64)?;
         Ok(Workspace { region, lr, acts })
     }

@@ -13,6 +13,7 @@ use ten::tiling::plan;
 use ten::{Plane, Weights};
 
 proptest! {
+    #![proptest_config(ProptestConfig { rng_seed: proptest::test_runner::RngSeed::Fixed(7), ..ProptestConfig::default() })]
     #[test]
     fn tiles_partition_the_output(w in 1usize..300, h in 1usize..300, core in 1usize..80) {
         let tiles = plan(w, h, core);
@@ -55,8 +56,22 @@ proptest! {
     }
 }
 
+#[test]
+fn workspace_holds_the_largest_crop_of_its_region() {
+    // Regression: a 9x8 source crop for a 19-px region at x4 overflowed the workspace.
+    let e = common::engine();
+    let weights = Weights::he_init(4, 1);
+    let lr = Plane::new(9, 8, common::rand_vec(2, 72, 0.0, 1.0));
+    let net = GpuNet::new(e, &weights).unwrap();
+    for region in 16..40 {
+        let ws = Workspace::new(e, region, 4).unwrap();
+        enhance(e, &net, &ws, &lr).unwrap_or_else(|err| panic!("region {region}: {err}"));
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
+    // Fixed seed: CI runs the same cases every time.
+    #![proptest_config(ProptestConfig { cases: 6, rng_seed: proptest::test_runner::RngSeed::Fixed(20161009), ..ProptestConfig::default() })]
     #[test]
     fn tiled_equals_untiled_on_the_gpu(w in 3usize..40, h in 3usize..30, s in 2u32..5, region in 16usize..40, seed in 0u64..1000) {
         let e = common::engine();
