@@ -23,6 +23,7 @@
 //! ```
 
 pub mod atomic;
+pub mod batch;
 pub mod cpu;
 pub mod degrade;
 pub mod engine;

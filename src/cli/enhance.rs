@@ -4,8 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use ten::batch::{self, Job, Status};
 use ten::imageio::{self, LoadLimits, Range};
-use ten::render::{compare, Colormap};
+use ten::render::Colormap;
 use ten::{AdapterChoice, Device, Error, Result, Runner, Weights};
 
 #[derive(clap::Args, Debug)]
@@ -56,6 +57,10 @@ pub struct Args {
     /// Also write OUT_STEM.<map>.png, a false-colour rendering of the result for viewing.
     #[arg(long, value_enum)]
     colormap: Option<Colormap>,
+    /// Frames that may wait between the load, compute and save stages (they run on separate
+    /// threads so decoding and encoding overlap the network).
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
+    queue: u64,
     /// Print one JSON document (per-file results and the summary) on stdout.
     #[arg(long)]
     json: bool,
@@ -124,128 +129,99 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     let runner = Runner::new(a.device, &AdapterChoice { name: a.adapter.clone() }, weights, a.memory_budget << 20)?;
     eprintln!("ten: {}", runner.describe());
-    let limits = LoadLimits { max_pixels: a.max_pixels };
-    let s = a.scale as usize;
-    let t0 = std::time::Instant::now();
-    let bar = (!a.quiet && files.len() > 1 && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
-        let b = indicatif::ProgressBar::new(files.len() as u64);
+    let jobs: Vec<Job> = files
+        .iter()
+        .map(|f| {
+            let output = if single {
+                a.output.clone()
+            } else {
+                let ext = f
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .filter(|e| imageio::EXTS.contains(&e.to_ascii_lowercase().as_str()))
+                    .unwrap_or("png");
+                a.output.join(Path::new(f.file_stem().unwrap_or_default()).with_extension(ext))
+            };
+            Job { input: f.clone(), output }
+        })
+        .collect();
+    let opts = batch::Options {
+        limits: LoadLimits { max_pixels: a.max_pixels },
+        range: a.range,
+        overwrite: a.overwrite,
+        skip_existing: a.skip_existing,
+        compare: a.compare,
+        colormap: a.colormap,
+        depth: a.queue as usize,
+    };
+    let bar = (!a.quiet && jobs.len() > 1 && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
+        let b = indicatif::ProgressBar::new(jobs.len() as u64);
         b.set_style(
             indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} images {per_sec} eta {eta} {msg}")
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         b
     });
-    let say = |m: String| match &bar {
-        Some(b) => b.println(m),
-        None => eprintln!("{m}"),
-    };
-    let (mut done, mut skipped, mut failed) = (0usize, 0usize, Vec::new());
+    let (quiet, json) = (a.quiet, a.json);
     let mut records = Vec::new();
-    for f in &files {
-        let out = if single {
-            a.output.clone()
-        } else {
-            let ext = f
-                .extension()
-                .and_then(|e| e.to_str())
-                .filter(|e| imageio::EXTS.contains(&e.to_ascii_lowercase().as_str()))
-                .unwrap_or("png");
-            a.output.join(Path::new(f.file_stem().unwrap_or_default()).with_extension(ext))
-        };
-        let t1 = std::time::Instant::now();
-        if a.skip_existing && !to_stdout && out.exists() {
-            skipped += 1;
-            records.push(serde_json::json!({"input": f.display().to_string(), "output": out.display().to_string(), "status": "skipped"}));
+    let mut failed = Vec::new();
+    let stats = batch::run(
+        runner.scale(),
+        |p| runner.enhance(p),
+        &jobs,
+        &opts,
+        |o| {
+            let say = |m: String| match &bar {
+                Some(b) => b.println(m),
+                None => eprintln!("{m}"),
+            };
+            let (input, output) = (o.job.input.display().to_string(), o.job.output.display().to_string());
+            records.push(match &o.status {
+            Status::Done { width, height, compute_seconds } => {
+                if !quiet && !json {
+                    say(format!("ok {input} -> {output} ({width}x{height}, {compute_seconds:.2} s)"));
+                }
+                serde_json::json!({"input": input, "output": output, "status": "ok", "width": width, "height": height, "seconds": compute_seconds})
+            }
+            Status::Skipped => serde_json::json!({"input": input, "output": output, "status": "skipped"}),
+            Status::Failed(e) => {
+                say(format!("failed: {e}"));
+                failed.push(o.job.input.clone());
+                serde_json::json!({"input": input, "status": "failed", "error": e.to_string()})
+            }
+        });
             if let Some(b) = &bar {
                 b.inc(1);
             }
-            continue;
-        }
-        let r = (|| -> Result<(usize, usize)> {
-            if !to_stdout {
-                if out.exists() && !a.overwrite {
-                    return Err(Error::io(
-                        &out,
-                        std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)"),
-                    ));
-                }
-                if out.canonicalize().ok().is_some_and(|o| f.canonicalize().ok() == Some(o)) {
-                    return Err(Error::Usage(format!("{}: output would overwrite the input", out.display())));
-                }
-                imageio::format_for(&out)?;
-            }
-            let frame = if stdin {
-                let mut buf = Vec::new();
-                std::io::Read::read_to_end(&mut std::io::stdin(), &mut buf).map_err(|e| Error::io("<stdin>", e))?;
-                imageio::load_bytes(&buf, Path::new("<stdin>"), limits, a.range)?
-            } else {
-                imageio::load(f, limits, a.range)?
-            };
-            let luma = runner.enhance(&frame.luma)?;
-            let dims = (luma.w, luma.h);
-            if !to_stdout {
-                let side = |suffix: &str| out.with_extension(format!("{suffix}.png"));
-                let write = |path: std::path::PathBuf, img: image::RgbImage| {
-                    ten::atomic::write_with(&path, a.overwrite, |w| {
-                        img.write_to(w, image::ImageFormat::Png).map_err(|e| Error::image(&path, format!("cannot encode: {e}")))
-                    })
-                };
-                if a.compare {
-                    let bic = frame.luma.upscale(s);
-                    write(side("compare"), compare(&[("BICUBIC", &bic), ("TEN", &luma)], a.colormap.unwrap_or(Colormap::Gray)))?;
-                }
-                if let Some(m) = a.colormap {
-                    write(side(m.name()), m.render(&luma))?;
-                }
-            }
-            let result = imageio::assemble(&frame, luma, s);
-            if to_stdout {
-                let png = imageio::encode_png(&result)?;
-                let mut so = std::io::stdout().lock();
-                std::io::Write::write_all(&mut so, &png)
-                    .and_then(|_| std::io::Write::flush(&mut so))
-                    .map_err(|e| Error::io("<stdout>", e))?;
-            } else {
-                imageio::save(&out, &result, a.overwrite)?;
-            }
-            Ok(dims)
-        })();
-        let secs = t1.elapsed().as_secs_f64();
-        match r {
-            Ok((w, h)) => {
-                done += 1;
-                records.push(serde_json::json!({"input": f.display().to_string(), "output": out.display().to_string(), "status": "ok", "width": w, "height": h, "seconds": secs}));
-                if !a.quiet && !a.json {
-                    say(format!("ok {} -> {} ({w}x{h}, {secs:.2} s)", f.display(), out.display()));
-                }
-            }
-            Err(e) => {
-                say(format!("failed: {e}"));
-                records.push(serde_json::json!({"input": f.display().to_string(), "status": "failed", "error": e.to_string()}));
-                failed.push(f.clone());
-            }
-        }
-        if let Some(b) = &bar {
-            b.inc(1);
-        }
-    }
+        },
+    );
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let secs = t0.elapsed().as_secs_f64();
+    let secs = stats.wall.as_secs_f64();
     if a.json {
         let doc = serde_json::json!({
             "files": records,
-            "summary": {"done": done, "failed": failed.len(), "skipped": skipped, "seconds": secs,
-                        "images_per_second": done as f64 / secs.max(1e-9), "device": runner.describe()},
+            "summary": {"done": stats.done, "failed": stats.failed, "skipped": stats.skipped, "seconds": secs,
+                        "images_per_second": stats.frames_per_second(), "gpu_idle_share": stats.gpu_idle_share(),
+                        "compute_seconds": stats.compute.as_secs_f64(), "load_seconds": stats.load.as_secs_f64(),
+                        "save_seconds": stats.save.as_secs_f64(), "device": runner.describe()},
         });
         println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
     }
-    if files.len() > 1 || skipped > 0 {
-        eprintln!("summary: {done} done, {} failed, {skipped} skipped in {secs:.1} s", failed.len());
+    if jobs.len() > 1 || stats.skipped > 0 {
+        eprintln!(
+            "summary: {} done, {} failed, {} skipped in {secs:.1} s ({:.2} images/s; compute busy {:.1} s, idle {:.0}% of the run)",
+            stats.done,
+            stats.failed,
+            stats.skipped,
+            stats.frames_per_second(),
+            stats.compute.as_secs_f64(),
+            100.0 * stats.gpu_idle_share()
+        );
         for f in &failed {
             eprintln!("failed file: {}", f.display());
         }
     }
-    Ok(if failed.is_empty() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    Ok(if stats.failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }

@@ -1,0 +1,234 @@
+//! Batch enhancement as a three-stage pipeline: a loader thread reads and decodes, the calling
+//! thread runs the network (it owns the GPU queue), a saver thread assembles, encodes and writes.
+//! Bounded queues between the stages (like `-j load:proc:save` in the ncnn tools) keep at most
+//! `depth` frames waiting on each side, so memory stays bounded and the GPU is fed while the
+//! previous frame is encoded and the next one decoded.
+//!
+//! Results come back in input order (one loader, one saver, FIFO queues). Every job ends as
+//! done, skipped or failed; a failure never stops the batch and never leaves a partial output
+//! (writes are atomic, see [`crate::atomic`]).
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::time::{Duration, Instant};
+
+use crate::error::{Error, Result};
+use crate::imageio::{self, Frame, LoadLimits, Range};
+use crate::plane::Plane;
+use crate::render::{compare, Colormap};
+
+/// Where a job's image comes from and where its result goes.
+#[derive(Clone, Debug)]
+pub struct Job {
+    /// An image file, or `-` for standard input.
+    pub input: PathBuf,
+    /// The output file, or `-` for standard output (PNG).
+    pub output: PathBuf,
+}
+
+impl Job {
+    fn stdin(&self) -> bool {
+        self.input.as_os_str() == "-"
+    }
+    fn stdout(&self) -> bool {
+        self.output.as_os_str() == "-"
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub limits: LoadLimits,
+    pub range: Range,
+    pub overwrite: bool,
+    pub skip_existing: bool,
+    /// Also write OUT_STEM.compare.png (bicubic | TEN).
+    pub compare: bool,
+    /// Also write OUT_STEM.<map>.png.
+    pub colormap: Option<Colormap>,
+    /// Frames that may wait between two stages (>= 1).
+    pub depth: usize,
+}
+
+#[derive(Debug)]
+pub enum Status {
+    /// Written; output size and the seconds the network took on it.
+    Done {
+        width: usize,
+        height: usize,
+        compute_seconds: f64,
+    },
+    /// `--skip-existing` and the output was there.
+    Skipped,
+    Failed(Error),
+}
+
+#[derive(Debug)]
+pub struct Outcome {
+    pub index: usize,
+    pub job: Job,
+    pub status: Status,
+}
+
+/// Where the time went: `compute` is the time the network stage was busy (upload, dispatches,
+/// read-back), so `1 - compute / wall` is the share of the run the GPU queue sat idle.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Stats {
+    pub done: usize,
+    pub skipped: usize,
+    pub failed: usize,
+    pub wall: Duration,
+    pub compute: Duration,
+    pub load: Duration,
+    pub save: Duration,
+}
+
+impl Stats {
+    pub fn frames_per_second(&self) -> f64 {
+        self.done as f64 / self.wall.as_secs_f64().max(1e-9)
+    }
+    /// Share of the wall time the compute stage was not running (0 = always busy).
+    pub fn gpu_idle_share(&self) -> f64 {
+        (1.0 - self.compute.as_secs_f64() / self.wall.as_secs_f64().max(1e-9)).clamp(0.0, 1.0)
+    }
+}
+
+/// A job on its way through the stages; `Err` jobs skip the later stages.
+struct Item<T> {
+    index: usize,
+    job: Job,
+    data: std::result::Result<T, Status>,
+}
+
+/// Checks done before any work, so a job that cannot be written costs no decode or compute.
+fn precheck(job: &Job, o: &Options) -> std::result::Result<(), Status> {
+    if job.stdout() {
+        return Ok(());
+    }
+    let out = &job.output;
+    if o.skip_existing && out.exists() {
+        return Err(Status::Skipped);
+    }
+    let fail = |e| Err(Status::Failed(e));
+    if out.exists() && !o.overwrite {
+        return fail(Error::io(out, std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)")));
+    }
+    if !job.stdin() && out.canonicalize().ok().is_some_and(|c| job.input.canonicalize().ok() == Some(c)) {
+        return fail(Error::Usage(format!("{}: output would overwrite the input", out.display())));
+    }
+    imageio::format_for(out).map(|_| ()).map_err(Status::Failed)
+}
+
+fn load(job: &Job, o: &Options) -> Result<Frame> {
+    if job.stdin() {
+        let mut buf = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin(), &mut buf).map_err(|e| Error::io("<stdin>", e))?;
+        imageio::load_bytes(&buf, Path::new("<stdin>"), o.limits, o.range)
+    } else {
+        imageio::load(&job.input, o.limits, o.range)
+    }
+}
+
+fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane, s: usize) -> Result<()> {
+    let out = &job.output;
+    if !job.stdout() {
+        let side = |suffix: &str| out.with_extension(format!("{suffix}.png"));
+        let write = |path: PathBuf, img: image::RgbImage| {
+            crate::atomic::write_with(&path, o.overwrite, |w| {
+                img.write_to(w, image::ImageFormat::Png).map_err(|e| Error::image(&path, format!("cannot encode: {e}")))
+            })
+        };
+        if o.compare {
+            let bic = frame.luma.upscale(s);
+            write(side("compare"), compare(&[("BICUBIC", &bic), ("TEN", &luma)], o.colormap.unwrap_or(Colormap::Gray)))?;
+        }
+        if let Some(m) = o.colormap {
+            write(side(m.name()), m.render(&luma))?;
+        }
+    }
+    let result = imageio::assemble(frame, luma, s);
+    if job.stdout() {
+        let png = imageio::encode_png(&result)?;
+        let mut so = std::io::stdout().lock();
+        std::io::Write::write_all(&mut so, &png).and_then(|_| std::io::Write::flush(&mut so)).map_err(|e| Error::io("<stdout>", e))
+    } else {
+        imageio::save(out, &result, o.overwrite)
+    }
+}
+
+/// Runs every job through load -> `enhance` (an s-times upscaler of the luma plane, e.g.
+/// [`crate::Runner::enhance`]) -> save; `report` sees each outcome in input order, on the saver
+/// thread, as soon as it is final.
+pub fn run(
+    s: usize,
+    mut enhance: impl FnMut(&Plane) -> Result<Plane>,
+    jobs: &[Job],
+    o: &Options,
+    report: impl FnMut(&Outcome) + Send,
+) -> Stats {
+    let depth = o.depth.max(1);
+    let t0 = Instant::now();
+    let (to_gpu, from_loader): (SyncSender<Item<Frame>>, Receiver<Item<Frame>>) = sync_channel(depth);
+    type Computed = (Frame, Plane, f64);
+    let (to_saver, from_gpu): (SyncSender<Item<Computed>>, Receiver<Item<Computed>>) = sync_channel(depth);
+    let mut stats = std::thread::scope(|scope| {
+        let loader = scope.spawn(move || {
+            let mut busy = Duration::ZERO;
+            for (index, job) in jobs.iter().enumerate() {
+                let t = Instant::now();
+                let data = precheck(job, o).and_then(|_| load(job, o).map_err(Status::Failed));
+                busy += t.elapsed();
+                if to_gpu.send(Item { index, job: job.clone(), data }).is_err() {
+                    break;
+                }
+            }
+            busy
+        });
+        let saver = scope.spawn(move || {
+            let mut report = report;
+            let mut st = Stats::default();
+            for it in from_gpu {
+                let t = Instant::now();
+                let status = match it.data {
+                    Ok((frame, luma, secs)) => {
+                        let (width, height) = (luma.w, luma.h);
+                        match save(&it.job, o, &frame, luma, s) {
+                            Ok(()) => Status::Done { width, height, compute_seconds: secs },
+                            Err(e) => Status::Failed(e),
+                        }
+                    }
+                    Err(st) => st,
+                };
+                st.save += t.elapsed();
+                match status {
+                    Status::Done { .. } => st.done += 1,
+                    Status::Skipped => st.skipped += 1,
+                    Status::Failed(_) => st.failed += 1,
+                }
+                report(&Outcome { index: it.index, job: it.job, status });
+            }
+            st
+        });
+        let mut compute = Duration::ZERO;
+        for it in from_loader {
+            let data = it.data.and_then(|frame| {
+                let t = Instant::now();
+                let r = enhance(&frame.luma);
+                let dt = t.elapsed();
+                compute += dt;
+                r.map(|luma| (frame, luma, dt.as_secs_f64())).map_err(Status::Failed)
+            });
+            if to_saver.send(Item { index: it.index, job: it.job, data }).is_err() {
+                break;
+            }
+        }
+        drop(to_saver);
+        // A panicking stage is a bug; re-raise it rather than report a partial batch as done.
+        let load = loader.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+        let mut st = saver.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+        st.load = load;
+        st.compute = compute;
+        st
+    });
+    stats.wall = t0.elapsed();
+    stats
+}

@@ -1,0 +1,126 @@
+//! The batch pipeline (`ten::batch`): load, compute and save on three threads give the same files
+//! as doing each image alone, outcomes come back in input order, a bad file fails alone, and a
+//! rerun with skip_existing does nothing.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use ten::batch::{self, Job, Options, Status};
+use ten::imageio::{self, LoadLimits, Range};
+use ten::network::{enhance, GpuNet, Workspace};
+use ten::Weights;
+
+fn write_inputs(dir: &Path) -> Vec<PathBuf> {
+    let g = image::GrayImage::from_fn(41, 29, |x, y| image::Luma([((x * 7 + y * 3) % 256) as u8]));
+    let rgb = image::RgbImage::from_fn(17, 13, |x, y| image::Rgb([(x * 15) as u8, (y * 19) as u8, ((x + y) * 5) as u8]));
+    let g16 = image::ImageBuffer::<image::Luma<u16>, _>::from_fn(23, 31, |x, y| image::Luma([(20000 + x * 40 + y * 90) as u16]));
+    let files = [dir.join("a.png"), dir.join("b.png"), dir.join("c.png"), dir.join("d.tif"), dir.join("e.png")];
+    g.save(&files[0]).unwrap();
+    std::fs::write(&files[1], "not an image").unwrap();
+    rgb.save(&files[2]).unwrap();
+    g16.save(&files[3]).unwrap();
+    image::GrayImage::from_fn(9, 70, |x, y| image::Luma([(x * y % 256) as u8])).save(&files[4]).unwrap();
+    files.to_vec()
+}
+
+fn opts(depth: usize, skip_existing: bool) -> Options {
+    Options { limits: LoadLimits::default(), range: Range::Auto, overwrite: false, skip_existing, compare: false, colormap: None, depth }
+}
+
+#[test]
+fn batch_pipeline_equals_one_image_at_a_time_and_keeps_order() {
+    let e = common::engine();
+    let weights = Weights::he_init(2, 11);
+    let net = GpuNet::new(e, &weights).unwrap();
+    // A small workspace so the 41x29 and 9x70 frames are tiled too.
+    let ws = Workspace::new(e, 32, 2).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = write_inputs(dir.path());
+    for depth in [1, 3] {
+        let out = dir.path().join(format!("out{depth}"));
+        std::fs::create_dir(&out).unwrap();
+        let jobs: Vec<Job> = inputs.iter().map(|f| Job { input: f.clone(), output: out.join(f.file_name().unwrap()) }).collect();
+        let mut seen = Vec::new();
+        let stats = batch::run(
+            2,
+            |p| enhance(e, &net, &ws, p),
+            &jobs,
+            &opts(depth, false),
+            |o| {
+                seen.push((o.index, matches!(o.status, Status::Done { .. }), format!("{:?}", o.status)));
+            },
+        );
+        let order: Vec<usize> = seen.iter().map(|s| s.0).collect();
+        assert_eq!(order, vec![0, 1, 2, 3, 4], "depth {depth}: outcomes out of order");
+        let ok: Vec<bool> = seen.iter().map(|s| s.1).collect();
+        assert_eq!(ok, vec![true, false, true, true, true], "depth {depth}: {seen:?}");
+        assert!(seen[1].2.contains("b.png"), "the failure names the file: {}", seen[1].2);
+        assert_eq!((stats.done, stats.failed, stats.skipped), (4, 1, 0));
+        assert!(stats.compute > std::time::Duration::ZERO && stats.compute <= stats.wall);
+        let idle = stats.gpu_idle_share();
+        assert!((0.0..=1.0).contains(&idle), "idle share {idle}");
+        assert!(!out.join("b.png").exists(), "no output for the bad file");
+        // Each output is byte-identical to enhancing that image alone.
+        for (i, f) in inputs.iter().enumerate() {
+            if i == 1 {
+                continue;
+            }
+            let frame = imageio::load(f, LoadLimits::default(), Range::Auto).unwrap();
+            let luma = enhance(e, &net, &ws, &frame.luma).unwrap();
+            let alone = dir.path().join(format!("alone{depth}_{}", f.file_name().unwrap().to_string_lossy()));
+            imageio::save(&alone, &imageio::assemble(&frame, luma, 2), false).unwrap();
+            let (a, b) = (std::fs::read(&alone).unwrap(), std::fs::read(&jobs[i].output).unwrap());
+            assert!(a == b, "depth {depth}: {} differs from the one-image result", jobs[i].output.display());
+        }
+        // Rerun with skip_existing: every written file is skipped, the bad one fails again.
+        let mut statuses = Vec::new();
+        let again = batch::run(
+            2,
+            |p| enhance(e, &net, &ws, p),
+            &jobs,
+            &opts(depth, true),
+            |o| {
+                statuses.push(matches!(o.status, Status::Skipped));
+            },
+        );
+        assert_eq!(statuses, vec![true, false, true, true, true]);
+        assert_eq!((again.done, again.failed, again.skipped), (0, 1, 4));
+    }
+}
+
+#[test]
+fn batch_compute_failure_fails_that_image_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = write_inputs(dir.path());
+    let jobs: Vec<Job> = inputs
+        .iter()
+        .map(|f| Job { input: f.clone(), output: dir.path().join(format!("x_{}", f.file_name().unwrap().to_string_lossy())) })
+        .collect();
+    // A compute stage that fails on the third decoded frame (the 16-bit one), as a GPU fault would.
+    let mut n = 0;
+    let mut failed = Vec::new();
+    let stats = batch::run(
+        2,
+        |p| {
+            n += 1;
+            if n == 3 {
+                Err(ten::Error::Gpu { what: "conv2d".into(), message: "simulated device fault".into() })
+            } else {
+                Ok(p.upscale(2))
+            }
+        },
+        &jobs,
+        &opts(2, false),
+        |o| {
+            if let Status::Failed(e) = &o.status {
+                failed.push((o.index, e.to_string()));
+            }
+        },
+    );
+    assert_eq!((stats.done, stats.failed), (3, 2));
+    assert_eq!(failed.iter().map(|f| f.0).collect::<Vec<_>>(), vec![1, 3]);
+    assert!(failed[1].1.contains("simulated device fault"), "{failed:?}");
+    assert!(!jobs[3].output.exists(), "no image written for the failed dispatch");
+    assert!(jobs[4].output.exists(), "the batch went on after the fault");
+}
