@@ -5,14 +5,25 @@
 //
 // Layout: X (Cin channels) and dY (Cout channels) in the padded activation layout of conv2d.wgsl
 // (PAD 3, pitch, rows); the zero border supplies the convolution's zero padding.
-// Register blocking: one invocation = 4 output channels x one (ci, ky) x 8 taps kx = 0..7 (8 vec4
-// accumulators). A sliding window along x makes it 1 X load + 4 dY loads per 32 FMAs. Taps kx >= k
-// are computed and dropped (they may read the next row; never written anywhere).
+// Register blocking: one invocation = 4 output channels x one (ci, ky) x KT = k taps kx (KT vec4
+// accumulators). A sliding window along x makes it 1 X load + 4 dY loads per 4*KT FMAs. KT is a
+// pipeline constant (one pipeline per k), so no FMA is spent on taps that do not exist.
+//
+// Two mappings of invocations to work (pipeline constant UCO):
+//   UCO = 1: workgroup (wx, cob, chunk), lane l -> j = wx*64 + l. Every lane of a workgroup has
+//            the same output channels, so the 4 dY addresses depend only on the workgroup and
+//            the loop counters: the compiler sees them uniform and loads each once for the whole
+//            subgroup (on lavapipe a scalar load instead of a gather: loads decide speed there).
+//            For layers with many (ci, ky) rows (jcount >= 32).
+//   UCO = 0: gid.x -> (cob, j), j fastest, over cobs*jcount: packs lanes when jcount is small
+//            (C1: 1 x 7 rows), at the price of per-lane dY loads.
+// Lanes past the work compute a clamped duplicate and do not write.
 //
 // Partials (vec4 over co): part[((chunk*cobs + cob)*jcount + j)*8 + kx] with j = ci*k + ky,
 // then the bias partials at part[bias_base + chunk*cobs + cob], bias_base = chunks*cobs*jcount*8.
-// Grid: ceil(cobs*jcount/64) x chunks x 1, workgroup 64.
-// Bindings: 0 uniform Params, 1 storage read X, 2 storage read dY, 3 storage read_write part.
+// Grid: UCO 1: ceil(jcount/64) x cobs x chunks; UCO 0: ceil(cobs*jcount/64) x chunks x 1.
+// Workgroup 64. Bindings: 0 uniform Params, 1 storage read X, 2 storage read dY,
+// 3 storage read_write part.
 
 struct Params {
     n: u32,
@@ -30,6 +41,9 @@ struct Params {
 }
 
 const PAD: u32 = 3u;
+// Taps per row = the layer's k (3, 5 or 7).
+override KT: u32 = 5u;
+override UCO: bool = true;
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> x: array<f32>;
@@ -37,14 +51,23 @@ const PAD: u32 = 3u;
 @group(0) @binding(3) var<storage, read_write> part: array<vec4<f32>>;
 
 @compute @workgroup_size(64, 1, 1)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let lin = gid.x;
-    let chunk = gid.y;
-    if (lin >= P.cobs * P.jcount || chunk >= P.chunks) {
-        return;
+fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) l: u32) {
+    var cob: u32;
+    var jj: u32;
+    var chunk: u32;
+    if (UCO) {
+        cob = wid.y;
+        jj = wid.x * 64u + l;
+        chunk = wid.z;
+    } else {
+        let lin = wid.x * 64u + l;
+        cob = lin / P.jcount;
+        jj = lin % P.jcount;
+        chunk = wid.y;
     }
-    let cob = lin / P.jcount;
-    let j = lin % P.jcount;
+    let live = jj < P.jcount && cob < P.cobs;
+    let j = min(jj, P.jcount - 1u);
+    cob = min(cob, P.cobs - 1u);
     let ci = j / P.k;
     let ky = j % P.k;
     let p = (P.k - 1u) / 2u;
@@ -66,7 +89,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var a4 = vec4<f32>(0.0);
     var a5 = vec4<f32>(0.0);
     var a6 = vec4<f32>(0.0);
-    var a7 = vec4<f32>(0.0);
     var ab = vec4<f32>(0.0);
 
     let n0 = chunk * P.per_chunk;
@@ -79,44 +101,71 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let d1 = (n * P.cout + c1) * plane + dr;
             let d2 = (n * P.cout + c2) * plane + dr;
             let d3 = (n * P.cout + c3) * plane + dr;
+            // Window v0..v(KT-2) preloaded; the last tap is loaded in the loop. Reads past the
+            // row's k-1 extra columns stay inside the padded plane.
             var v0 = x[xr];
             var v1 = x[xr + 1u];
-            var v2 = x[xr + 2u];
-            var v3 = x[xr + 3u];
-            var v4 = x[xr + 4u];
-            var v5 = x[xr + 5u];
-            var v6 = x[xr + 6u];
+            var v2 = 0.0;
+            var v3 = 0.0;
+            var v4 = 0.0;
+            var v5 = 0.0;
+            if (KT > 3u) {
+                v2 = x[xr + 2u];
+                v3 = x[xr + 3u];
+            }
+            if (KT > 5u) {
+                v4 = x[xr + 4u];
+                v5 = x[xr + 5u];
+            }
             for (var xx = 0u; xx < P.w; xx++) {
-                let v7 = x[xr + xx + 7u];
                 let g = vec4<f32>(dy[d0 + xx], dy[d1 + xx], dy[d2 + xx], dy[d3 + xx]);
+                let vn = x[xr + xx + KT - 1u];
                 a0 = fma(g, vec4<f32>(v0), a0);
                 a1 = fma(g, vec4<f32>(v1), a1);
-                a2 = fma(g, vec4<f32>(v2), a2);
-                a3 = fma(g, vec4<f32>(v3), a3);
-                a4 = fma(g, vec4<f32>(v4), a4);
-                a5 = fma(g, vec4<f32>(v5), a5);
-                a6 = fma(g, vec4<f32>(v6), a6);
-                a7 = fma(g, vec4<f32>(v7), a7);
                 ab += g;
-                v0 = v1;
-                v1 = v2;
-                v2 = v3;
-                v3 = v4;
-                v4 = v5;
-                v5 = v6;
-                v6 = v7;
+                if (KT == 3u) {
+                    a2 = fma(g, vec4<f32>(vn), a2);
+                    v0 = v1;
+                    v1 = vn;
+                } else if (KT == 5u) {
+                    a2 = fma(g, vec4<f32>(v2), a2);
+                    a3 = fma(g, vec4<f32>(v3), a3);
+                    a4 = fma(g, vec4<f32>(vn), a4);
+                    v0 = v1;
+                    v1 = v2;
+                    v2 = v3;
+                    v3 = vn;
+                } else {
+                    a2 = fma(g, vec4<f32>(v2), a2);
+                    a3 = fma(g, vec4<f32>(v3), a3);
+                    a4 = fma(g, vec4<f32>(v4), a4);
+                    a5 = fma(g, vec4<f32>(v5), a5);
+                    a6 = fma(g, vec4<f32>(vn), a6);
+                    v0 = v1;
+                    v1 = v2;
+                    v2 = v3;
+                    v3 = v4;
+                    v4 = v5;
+                    v5 = vn;
+                }
             }
         }
+    }
+    if (!live) {
+        return;
     }
     let o = ((chunk * P.cobs + cob) * P.jcount + j) * 8u;
     part[o + 0u] = a0 * mask;
     part[o + 1u] = a1 * mask;
     part[o + 2u] = a2 * mask;
-    part[o + 3u] = a3 * mask;
-    part[o + 4u] = a4 * mask;
-    part[o + 5u] = a5 * mask;
-    part[o + 6u] = a6 * mask;
-    part[o + 7u] = a7 * mask;
+    if (KT > 3u) {
+        part[o + 3u] = a3 * mask;
+        part[o + 4u] = a4 * mask;
+    }
+    if (KT > 5u) {
+        part[o + 5u] = a5 * mask;
+        part[o + 6u] = a6 * mask;
+    }
     if (j == 0u) {
         part[P.chunks * P.cobs * P.jcount * 8u + chunk * P.cobs + cob] = ab * mask;
     }

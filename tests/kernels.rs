@@ -9,7 +9,7 @@ use ten::cpu::{self, ConvShape};
 use ten::kernels::bicubic::{bicubic, source_crop, Rect};
 use ten::kernels::conv2d::{conv2d_variant, Variant};
 use ten::kernels::conv2d_backward_input::{conv2d_backward_input, scratch_len};
-use ten::kernels::conv2d_backward_weight::{conv2d_backward_weight, partial_len};
+use ten::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
 use ten::kernels::conv2d_pack::{conv2d_pack, packed_len, LayerSlot};
 use ten::kernels::{adam, mse, relu_backward, sgd};
 use ten::tensor::Layout;
@@ -179,14 +179,22 @@ fn check_backward_weight(s: ConvShape, seed: u64) {
     let xt = tensor(Layout::new(s.n, s.cin, s.h, s.w), &x);
     let dyt = tensor(Layout::new(s.n, s.cout, s.h, s.w), &dy);
     let part = e.storage("part", (partial_len(s.n, slot) * 16) as u64).unwrap();
-    let sentinel = vec![7.0f32; slot.offset + slot.len() + 3];
-    let grad = e.upload("grad", &sentinel).unwrap();
-    e.run("test", |enc| conv2d_backward_weight(e, enc, &xt, &dyt, slot, &part, &grad)).unwrap();
-    let g = e.read(&grad, 0, sentinel.len()).unwrap();
-    let terms = s.n * s.h * s.w;
-    assert_close(&format!("conv2d_backward_weight dW {s:?}"), &dw, &g[5..5 + slot.weights()], tol(terms), 1e-5);
-    assert_close(&format!("conv2d_backward_weight db {s:?}"), &db, &g[5 + slot.weights()..5 + slot.len()], tol(terms), 1e-5);
-    assert_close("conv2d_backward_weight leaves the rest of the buffer", &[7.0; 8], &[&g[..5], &g[5 + slot.len()..]].concat(), 0.0, 0.0);
+    for m in [Mapping::UniformChannels, Mapping::Packed] {
+        let sentinel = vec![7.0f32; slot.offset + slot.len() + 3];
+        let grad = e.upload("grad", &sentinel).unwrap();
+        e.run("test", |enc| conv2d_backward_weight_with(e, enc, &xt, &dyt, slot, &part, &grad, m)).unwrap();
+        let g = e.read(&grad, 0, sentinel.len()).unwrap();
+        let terms = s.n * s.h * s.w;
+        assert_close(&format!("conv2d_backward_weight dW {s:?} {m:?}"), &dw, &g[5..5 + slot.weights()], tol(terms), 1e-5);
+        assert_close(&format!("conv2d_backward_weight db {s:?} {m:?}"), &db, &g[5 + slot.weights()..5 + slot.len()], tol(terms), 1e-5);
+        assert_close(
+            "conv2d_backward_weight leaves the rest of the buffer",
+            &[7.0; 8],
+            &[&g[..5], &g[5 + slot.len()..]].concat(),
+            0.0,
+            0.0,
+        );
+    }
 }
 
 #[test]
@@ -196,6 +204,10 @@ fn conv2d_backward_weight_matches_cpu_odd_shapes() {
     check_backward_weight(sh(3, 1, 127, 6, 10, 7), 52);
     check_backward_weight(sh(5, 2, 1, 13, 7, 1), 53);
     check_backward_weight(sh(4, 32, 1, 12, 36, 3), 54);
+    // The TEN layers' shapes (C1..C4) on 37x11 patches: every k with both mappings.
+    check_backward_weight(sh(3, 1, 64, 11, 37, 7), 55);
+    check_backward_weight(sh(2, 64, 32, 11, 37, 5), 56);
+    check_backward_weight(sh(2, 32, 32, 11, 37, 3), 57);
 }
 
 #[test]

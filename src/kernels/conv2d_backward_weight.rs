@@ -40,6 +40,9 @@ pub struct Conv2dBackwardWeightReduceParams {
     pub total: u32,
 }
 
+/// Stage 1 for k = 5 with the uniform-channel mapping (the shader's defaults); the other
+/// pipelines are the same shader with its tap count KT and mapping UCO overridden, so each layer
+/// runs exactly k taps per row (see the shader's header for the two mappings).
 pub static SPEC: KernelSpec = KernelSpec {
     name: "conv2d_backward_weight",
     source: include_str!("../../shaders/conv2d_backward_weight.wgsl"),
@@ -47,6 +50,47 @@ pub static SPEC: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<Conv2dBackwardWeightParams>(),
     constants: &[],
 };
+pub static SPEC_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_k3", constants: &[("KT", 3.0)], ..SPEC };
+pub static SPEC_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_k7", constants: &[("KT", 7.0)], ..SPEC };
+pub static SPEC_K3_PACKED: KernelSpec =
+    KernelSpec { name: "conv2d_backward_weight_k3_packed", constants: &[("KT", 3.0), ("UCO", 0.0)], ..SPEC };
+pub static SPEC_K5_PACKED: KernelSpec =
+    KernelSpec { name: "conv2d_backward_weight_k5_packed", constants: &[("KT", 5.0), ("UCO", 0.0)], ..SPEC };
+pub static SPEC_K7_PACKED: KernelSpec =
+    KernelSpec { name: "conv2d_backward_weight_k7_packed", constants: &[("KT", 7.0), ("UCO", 0.0)], ..SPEC };
+
+/// How invocations map to work (the shader's UCO constant).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mapping {
+    /// One group of 4 output channels per workgroup: dY loads shared by the subgroup.
+    UniformChannels,
+    /// (channel group, row) pairs packed into lanes: for layers with few rows (C1).
+    Packed,
+}
+
+impl Mapping {
+    /// The default: uniform channels once a workgroup's 64 lanes have rows to work on.
+    pub fn pick(slot: LayerSlot) -> Mapping {
+        if slot.cin * slot.k >= 32 {
+            Mapping::UniformChannels
+        } else {
+            Mapping::Packed
+        }
+    }
+}
+
+/// The stage-1 pipeline for kernel size `k` (k = 1 runs the k = 3 one: taps 1, 2 read inside
+/// the plane and are never reduced).
+fn spec_for(k: usize, m: Mapping) -> &'static KernelSpec {
+    match (k, m) {
+        (1 | 3, Mapping::UniformChannels) => &SPEC_K3,
+        (5, Mapping::UniformChannels) => &SPEC,
+        (_, Mapping::UniformChannels) => &SPEC_K7,
+        (1 | 3, Mapping::Packed) => &SPEC_K3_PACKED,
+        (5, Mapping::Packed) => &SPEC_K5_PACKED,
+        (_, Mapping::Packed) => &SPEC_K7_PACKED,
+    }
+}
 
 pub static REDUCE_SPEC: KernelSpec = KernelSpec {
     name: "conv2d_backward_weight_reduce",
@@ -56,11 +100,11 @@ pub static REDUCE_SPEC: KernelSpec = KernelSpec {
     constants: &[],
 };
 
-/// Number of image chunks for a layer: enough invocations to fill the device (about 8192),
-/// never more than the batch. Depends on shapes only, so the summation order is fixed.
+/// Number of image chunks for a layer: enough workgroups to fill the device (about 256), never
+/// more than the batch. Depends on shapes only, so the summation order is fixed.
 pub fn chunks(n: usize, slot: LayerSlot) -> usize {
-    let inv = slot.cout.div_ceil(4) * slot.cin * slot.k;
-    8192usize.div_ceil(inv).clamp(1, n.max(1))
+    let blocks = slot.cout.div_ceil(4) * slot.cin * slot.k;
+    256usize.div_ceil(blocks).clamp(1, n.max(1))
 }
 
 /// vec4s of the partials buffer for a batch of `n`.
@@ -80,6 +124,21 @@ pub fn conv2d_backward_weight(
     slot: LayerSlot,
     part: &wgpu::Buffer,
     grad: &wgpu::Buffer,
+) -> Result<()> {
+    conv2d_backward_weight_with(engine, enc, x, dy, slot, part, grad, Mapping::pick(slot))
+}
+
+/// [`conv2d_backward_weight`] with a chosen mapping (tests run both).
+#[allow(clippy::too_many_arguments)]
+pub fn conv2d_backward_weight_with(
+    engine: &Engine,
+    enc: &mut wgpu::CommandEncoder,
+    x: &GpuTensor,
+    dy: &GpuTensor,
+    slot: LayerSlot,
+    part: &wgpu::Buffer,
+    grad: &wgpu::Buffer,
+    mapping: Mapping,
 ) -> Result<()> {
     let (xl, dl) = (x.layout, dy.layout);
     if xl.c != slot.cin || dl.c != slot.cout || (xl.n, xl.h, xl.w) != (dl.n, dl.h, dl.w) || slot.k % 2 == 0 || slot.k > 7 {
@@ -105,7 +164,11 @@ pub fn conv2d_backward_weight(
         per_chunk: xl.n.div_ceil(c) as u32,
         jcount: jcount as u32,
     };
-    engine.dispatch(enc, &SPEC, &p, &[&x.buffer, &dy.buffer, part], [groups(cobs * jcount, 64), c as u32, 1])?;
+    let grid = match mapping {
+        Mapping::UniformChannels => [groups(jcount, 64), cobs as u32, c as u32],
+        Mapping::Packed => [groups(cobs * jcount, 64), c as u32, 1],
+    };
+    engine.dispatch(enc, spec_for(slot.k, mapping), &p, &[&x.buffer, &dy.buffer, part], grid)?;
     let r = Conv2dBackwardWeightReduceParams {
         cin: slot.cin as u32,
         cout: slot.cout as u32,
