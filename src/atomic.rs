@@ -26,7 +26,11 @@ pub fn write_with(
     if !overwrite && path.exists() {
         return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)")));
     }
-    let mut tmp = tempfile::Builder::new().prefix(".ten-").suffix(".tmp").tempfile_in(dir).map_err(|e| Error::io(path, e))?;
+    // tempfile's own error names the random temp path; say which directory refused and why.
+    let mut tmp = tempfile::Builder::new().prefix(".ten-").suffix(".tmp").tempfile_in(dir).map_err(|e| {
+        let why = e.raw_os_error().map(|c| std::io::Error::from_raw_os_error(c).to_string()).unwrap_or_else(|| e.kind().to_string());
+        Error::io(path, std::io::Error::new(e.kind(), format!("cannot create a file in {}: {why}", dir.display())))
+    })?;
     {
         let mut w = std::io::BufWriter::new(tmp.as_file_mut());
         fill(&mut w)?;

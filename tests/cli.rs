@@ -152,6 +152,69 @@ fn output_in_a_missing_directory_fails_cleanly() {
     assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
 }
 
+/// Makes `dir` unwritable for this process: mode 0555 for a normal user; for root (CI), which
+/// ignores permission bits, the ext4 immutable attribute (`chattr +i`), which root obeys.
+/// Undone on drop so the tempdir can be removed.
+struct ReadOnly<'a>(&'a Path, bool);
+
+impl<'a> ReadOnly<'a> {
+    fn new(dir: &'a Path) -> ReadOnly<'a> {
+        use std::os::unix::fs::PermissionsExt;
+        let root = String::from_utf8_lossy(&Command::new("id").arg("-u").output().unwrap().stdout).trim() == "0";
+        if root {
+            let st = Command::new("chattr")
+                .arg("+i")
+                .arg(dir)
+                .status()
+                .expect("chattr (e2fsprogs) is needed to make a directory read-only for root");
+            assert!(st.success(), "chattr +i {} failed: this test needs a filesystem with the immutable attribute (ext4)", dir.display());
+        } else {
+            std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o555)).unwrap();
+        }
+        // The precondition itself: creating a file there must fail.
+        assert!(std::fs::write(dir.join("probe"), b"x").is_err(), "{} is still writable", dir.display());
+        ReadOnly(dir, root)
+    }
+}
+
+impl Drop for ReadOnly<'_> {
+    fn drop(&mut self) {
+        use std::os::unix::fs::PermissionsExt;
+        if self.1 {
+            let _ = Command::new("chattr").arg("-i").arg(self.0).status();
+        } else {
+            let _ = std::fs::set_permissions(self.0, std::fs::Permissions::from_mode(0o755));
+        }
+    }
+}
+
+#[test]
+fn output_in_a_read_only_directory_fails_cleanly_and_the_batch_goes_on() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("in.png");
+    gray_png(&input, 8, 6);
+    let ro = d.path().join("ro");
+    std::fs::create_dir(&ro).unwrap();
+    let before: Vec<_> = std::fs::read_dir(&ro).unwrap().collect();
+    {
+        let _guard = ReadOnly::new(&ro);
+        let out = ro.join("out.png");
+        let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w)]);
+        assert!(!o.status.success());
+        let err = stderr(&o);
+        let why = err.to_lowercase();
+        assert!(err.contains(s(&out)) && (why.contains("not permitted") || why.contains("permission denied")), "{err}");
+        assert_eq!(err.trim().lines().count(), 2, "one line of device info, one error line: {err}");
+        // A directory batch into it: every file fails, reported, non-zero exit.
+        let srcs = dir_of_images(d.path(), 2);
+        let o = ten(&["enhance", s(&srcs), "-o", s(&ro), "--weights", s(&w)]);
+        assert!(!o.status.success());
+        assert!(stderr(&o).contains("summary: 0 done, 2 failed"), "{}", stderr(&o));
+    }
+    assert_eq!(std::fs::read_dir(&ro).unwrap().count(), before.len(), "nothing (not even a temp file) was left in the directory");
+}
+
 #[test]
 fn bench_prints_the_per_layer_table() {
     let o = ten(&["bench", "--size", "48x40", "--runs", "1"]);

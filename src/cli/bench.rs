@@ -33,6 +33,10 @@ pub struct Args {
     /// Training batch size for --train.
     #[arg(long, default_value_t = 128)]
     batch: usize,
+    /// Benchmark the batch pipeline instead: N synthetic gray PNG frames (input size = --size / s)
+    /// through `ten enhance DIR -o DIR`'s load / compute / save threads, with the shipped model.
+    #[arg(long, value_name = "N")]
+    frames: Option<usize>,
     /// One JSON document instead of the table.
     #[arg(long)]
     json: bool,
@@ -106,6 +110,9 @@ fn median(engine: &Engine, runs: usize, mut f: impl FnMut(&mut wgpu::CommandEnco
 pub fn run(a: Args) -> Result<ExitCode> {
     let (w, h) = parse_size(&a.size)?;
     let s = a.scale as usize;
+    if let Some(n) = a.frames {
+        return bench_frames(&a, n, w.div_ceil(s), h.div_ceil(s));
+    }
     let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() })?;
     let mut rep = Report { json: a.json, rows: Vec::new() };
     eprintln!("ten: {}", engine.describe());
@@ -195,5 +202,77 @@ fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {
     rep.line(format!("patches/s: {:.1}; step / forward time: {:.2}", n as f64 / whole, whole / fwd));
     rep.finish(serde_json::json!({"adapter": engine.describe(), "batch": n, "patch": p, "runs": a.runs,
         "patches_per_second": n as f64 / whole, "step_over_forward": whole / fwd}));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Frames per second of the whole batch path (decode, upload, network, read back, encode,
+/// atomic write) on `n` synthetic frames, and where the time went.
+fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
+    use ten::batch::{self, Job, Options};
+    use ten::{Device, Error, Runner};
+    let weights = match Weights::shipped(a.scale) {
+        Some(w) => w?,
+        None => Weights::he_init(a.scale, 1),
+    };
+    let runner = Runner::new(Device::Gpu, &AdapterChoice { name: a.adapter.clone() }, weights, 512 << 20)?;
+    eprintln!("ten: {}", runner.describe());
+    let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
+    let out = dir.path().join("out");
+    std::fs::create_dir(&out).map_err(|e| Error::io(&out, e))?;
+    let mut jobs = Vec::new();
+    for i in 0..n.max(1) {
+        let f = dir.path().join(format!("f{i:04}.png"));
+        let img = image::GrayImage::from_fn(lw as u32, lh as u32, |x, y| {
+            let v = ((x as f32 * 0.11 + i as f32).sin() * (y as f32 * 0.07).cos() * 100.0 + 128.0) as u8;
+            image::Luma([v])
+        });
+        img.save(&f).map_err(|e| Error::image(&f, e.to_string()))?;
+        jobs.push(Job { input: f, output: out.join(format!("f{i:04}.png")) });
+    }
+    let opts = Options {
+        limits: Default::default(),
+        range: ten::imageio::Range::Auto,
+        overwrite: true,
+        skip_existing: false,
+        compare: false,
+        colormap: None,
+        depth: 2,
+    };
+    // Warm-up on the first frame (pipeline caches, tile workspace), then the timed batch.
+    batch::run(runner.scale(), |p| runner.enhance(p), &jobs[..1], &opts, |_| {});
+    let mut failures = Vec::new();
+    let st = batch::run(
+        runner.scale(),
+        |p| runner.enhance(p),
+        &jobs,
+        &opts,
+        |o| {
+            if let batch::Status::Failed(e) = &o.status {
+                failures.push(e.to_string());
+            }
+        },
+    );
+    if let Some(e) = failures.first() {
+        return Err(Error::Usage(format!("bench frame failed: {e}")));
+    }
+    let mut rep = Report { json: a.json, rows: Vec::new() };
+    let k = jobs.len() as f64;
+    let fl = TEN.iter().map(|l| flops(1, l.cin, l.cout, lh * runner.scale(), lw * runner.scale(), l.k)).sum::<f64>();
+    rep.line(format!("batch of {} frames {lw}x{lh} -> x{} (load, compute and save on three threads)", jobs.len(), a.scale));
+    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "per frame", "ms", "GFLOP", "GFLOP/s", ""));
+    rep.row("load (read + decode), busy", st.load.as_secs_f64() / k, None, None);
+    rep.row("compute (upload, network, read)", st.compute.as_secs_f64() / k, Some(fl), None);
+    rep.row("save (encode + atomic write), busy", st.save.as_secs_f64() / k, None, None);
+    rep.row("wall (pipelined)", st.wall.as_secs_f64() / k, Some(fl), None);
+    let serial = (st.load + st.compute + st.save).as_secs_f64() / k;
+    rep.line(format!(
+        "frames/s: {:.2} pipelined (stages one after another would give {:.2}); GPU queue idle {:.1}% of the run",
+        st.frames_per_second(),
+        1.0 / serial,
+        100.0 * st.gpu_idle_share()
+    ));
+    rep.finish(serde_json::json!({"adapter": runner.describe(), "frames": jobs.len(), "input_width": lw, "input_height": lh,
+        "scale": a.scale, "frames_per_second": st.frames_per_second(), "serial_frames_per_second": 1.0 / serial,
+        "gpu_idle_share": st.gpu_idle_share()}));
     Ok(ExitCode::SUCCESS)
 }
