@@ -10,7 +10,7 @@ use crate::kernels::conv2d_pack::{conv2d_pack, packed_len};
 use crate::model::{slots, Weights, TEN};
 use crate::plane::Plane;
 use crate::tensor::{GpuTensor, Layout};
-use crate::tiling::{max_region, plan};
+use crate::tiling::{max_region, plan, MIN_REGION};
 
 /// Model weights resident on the device, packed for conv2d.
 pub struct GpuNet {
@@ -60,8 +60,18 @@ impl Workspace {
     }
 
     /// Workspace for the largest region that fits `budget` bytes of device memory.
+    /// The largest workspace within `budget` bytes and the adapter's binding limit; an error
+    /// (not a crawl through thousands of halo-dominated tiles) when not even a
+    /// [`MIN_REGION`]-pixel tile fits.
     pub fn for_budget(engine: &Engine, budget: u64, scale: usize) -> Result<Workspace> {
         let r = max_region(budget, engine.max_binding());
+        if r < MIN_REGION {
+            let need = (crate::tiling::workspace_floats(MIN_REGION + 8) as u64 * 4).div_ceil(1 << 20);
+            return Err(Error::Memory(format!(
+                "a memory budget of {} MiB cannot hold a {MIN_REGION}x{MIN_REGION}-pixel tile (the smallest useful one: 32 px plus the network's 7-px halo each side), which needs {need} MiB; raise --memory-budget",
+                budget >> 20
+            )));
+        }
         Self::new(engine, r, scale)
     }
 

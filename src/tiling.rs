@@ -37,6 +37,10 @@ pub fn workspace_floats(region: usize) -> usize {
     Layout::new(1, 1 + 64 + 32 + 32 + 1, region, region).len()
 }
 
+/// The smallest tile region `Workspace::for_budget` accepts: a 33-px core plus the halo each
+/// side (smaller tiles spend most of their work on the halo).
+pub const MIN_REGION: usize = 2 * RADIUS + 33;
+
 /// Largest square region whose workspace fits `budget` bytes and whose largest buffer (64
 /// channels) fits one binding of `max_binding` bytes. At least 2*RADIUS + 1.
 pub fn max_region(budget: u64, max_binding: u64) -> usize {

@@ -216,6 +216,29 @@ fn output_in_a_read_only_directory_fails_cleanly_and_the_batch_goes_on() {
 }
 
 #[test]
+fn a_memory_budget_too_small_for_one_tile_is_an_error_not_a_crawl() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("in.png");
+    gray_png(&input, 50, 40);
+    let out = d.path().join("out.png");
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w), "--memory-budget", "1"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("memory budget of 1 MiB cannot hold a 47x47-pixel tile") && stderr(&o).contains("needs 2 MiB"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+    // The smallest budget that holds one tile works, tiled, and gives the untiled bytes.
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w), "--memory-budget", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let whole = d.path().join("whole.png");
+    assert!(ten(&["enhance", s(&input), "-o", s(&whole), "--weights", s(&w)]).status.success());
+    assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&whole).unwrap());
+}
+
+#[test]
 fn bench_prints_the_per_layer_table() {
     let o = ten(&["bench", "--size", "48x40", "--runs", "1"]);
     assert!(o.status.success(), "{}", stderr(&o));
