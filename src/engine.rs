@@ -31,7 +31,27 @@ pub struct Engine {
     pub limits: wgpu::Limits,
     pipelines: Vec<Pipeline>,
     lost: Arc<Mutex<Option<String>>>,
+    /// Kernel params of the submission being recorded (see [`Arena`]).
+    arena: Mutex<Arena>,
+    /// Read-back staging buffer, grown on demand and reused.
+    staging: Mutex<Option<wgpu::Buffer>>,
+    /// Held by `run` for a whole record-submit-wait, so the arena serves one submission at a time.
+    submit: Mutex<()>,
 }
+
+/// Uniform memory for the params of every dispatch of one submission: fixed-size chunks, each a
+/// uniform buffer, filled on the host while recording and uploaded with one `write_buffer` per
+/// chunk just before the submit. Chunks are kept, so steady-state work (every tile of every
+/// frame, every training step) allocates no buffers.
+struct Arena {
+    chunks: Vec<(wgpu::Buffer, Vec<u8>)>,
+    cur: usize,
+}
+
+/// Bytes per arena chunk and the slot of one dispatch's params (the largest
+/// min_uniform_buffer_offset_alignment wgpu allows).
+const ARENA_CHUNK: u64 = 64 << 10;
+const ARENA_SLOT: u64 = 256;
 
 /// Storage buffers: shaders read and write them, the host uploads into and copies out of them.
 pub const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE.union(wgpu::BufferUsages::COPY_DST).union(wgpu::BufferUsages::COPY_SRC);
@@ -89,7 +109,20 @@ impl Engine {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu { what: "building pipelines".into(), message: e.to_string() });
         }
-        Ok(Engine { instance, adapter, device, queue, info, limits, pipelines, lost })
+        let arena = Mutex::new(Arena { chunks: Vec::new(), cur: 0 });
+        Ok(Engine {
+            instance,
+            adapter,
+            device,
+            queue,
+            info,
+            limits,
+            pipelines,
+            lost,
+            arena,
+            staging: Mutex::new(None),
+            submit: Mutex::new(()),
+        })
     }
 
     /// One line for logs: name, backend, driver.
@@ -168,12 +201,37 @@ impl Engine {
         if grid.contains(&0) {
             return Ok(());
         }
-        let ubuf = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(spec.name),
-            contents: bytemuck::bytes_of(params),
-            usage: wgpu::BufferUsages::UNIFORM,
+        let bytes = bytemuck::bytes_of(params);
+        let slot = ARENA_SLOT.max(self.limits.min_uniform_buffer_offset_alignment as u64);
+        if bytes.len() as u64 > slot {
+            return Err(Error::Shape(format!("{}: params of {} bytes exceed a uniform slot", spec.name, bytes.len())));
+        }
+        let mut arena = self.arena.lock().map_err(|_| Error::Shape("uniform arena poisoned".into()))?;
+        if arena.chunks.get(arena.cur).is_some_and(|c| c.1.len() as u64 + slot > ARENA_CHUNK) {
+            arena.cur += 1;
+        }
+        if arena.cur == arena.chunks.len() {
+            let b = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("params arena"),
+                size: ARENA_CHUNK,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            arena.chunks.push((b, Vec::with_capacity(ARENA_CHUNK as usize)));
+        }
+        let cur = arena.cur;
+        let (ubuf, data) = &mut arena.chunks[cur];
+        let offset = data.len() as u64;
+        data.extend_from_slice(bytes);
+        data.resize((offset + slot) as usize, 0);
+        let ubuf = ubuf.clone();
+        drop(arena);
+        let ures = wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+            buffer: &ubuf,
+            offset,
+            size: std::num::NonZeroU64::new(bytes.len() as u64),
         });
-        let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() }];
+        let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: ures }];
         for (i, b) in buffers.iter().enumerate() {
             entries.push(wgpu::BindGroupEntry { binding: i as u32 + 1, resource: b.as_entire_binding() });
         }
@@ -186,7 +244,7 @@ impl Engine {
         Ok(())
     }
 
-    pub fn encoder(&self) -> wgpu::CommandEncoder {
+    fn encoder(&self) -> wgpu::CommandEncoder {
         self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ten") })
     }
 
@@ -194,10 +252,22 @@ impl Engine {
     /// lost device) into an `Error` naming `what`. Work that fails here produced no result.
     pub fn run<T>(&self, what: &str, f: impl FnOnce(&mut wgpu::CommandEncoder) -> Result<T>) -> Result<T> {
         self.check_lost()?;
+        let _one = self.submit.lock().map_err(|_| Error::Shape("submission lock poisoned".into()))?;
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let val = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut enc = self.encoder();
         let out = f(&mut enc);
+        // Upload the params recorded into the arena; write_buffer lands before this submit and
+        // after every earlier one, so the chunks can be refilled by the next run.
+        if let Ok(mut arena) = self.arena.lock() {
+            for (b, data) in arena.chunks.iter_mut() {
+                if !data.is_empty() {
+                    self.queue.write_buffer(b, 0, data);
+                    data.clear();
+                }
+            }
+            arena.cur = 0;
+        }
         self.queue.submit([enc.finish()]);
         let ev = pollster::block_on(val.pop());
         let eo = pollster::block_on(oom.pop());
@@ -230,17 +300,21 @@ impl Engine {
             return Ok(Vec::new());
         }
         let bytes = (len * 4) as u64;
-        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("readback"),
-            size: bytes.div_ceil(4) * 4,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let mut cache = self.staging.lock().map_err(|_| Error::Shape("staging buffer poisoned".into()))?;
+        if cache.as_ref().is_none_or(|b| b.size() < bytes) {
+            *cache = Some(self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("readback"),
+                size: bytes.div_ceil(1 << 16) << 16,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }));
+        }
+        let staging = cache.as_ref().ok_or_else(|| Error::Shape("no staging buffer".into()))?;
         self.run("reading back", |enc| {
-            enc.copy_buffer_to_buffer(buffer, (offset * 4) as u64, &staging, 0, bytes);
+            enc.copy_buffer_to_buffer(buffer, (offset * 4) as u64, staging, 0, bytes);
             Ok(())
         })?;
-        let slice = staging.slice(..);
+        let slice = staging.slice(..bytes);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
