@@ -41,9 +41,9 @@ pub struct Options {
     pub range: Range,
     pub overwrite: bool,
     pub skip_existing: bool,
-    /// Also write OUT_STEM.compare.png (bicubic | TEN).
+    /// Also write `OUT_STEM.compare.png` (bicubic | TEN).
     pub compare: bool,
-    /// Also write OUT_STEM.<map>.png.
+    /// Also write `OUT_STEM.<map>.png`.
     pub colormap: Option<Colormap>,
     /// Frames that may wait between two stages (>= 1).
     pub depth: usize,

@@ -135,7 +135,7 @@ impl Engine {
 
     /// Largest single storage binding, bytes.
     pub fn max_binding(&self) -> u64 {
-        (self.limits.max_storage_buffer_binding_size as u64).min(self.limits.max_buffer_size)
+        self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size)
     }
 
     pub fn storage(&self, label: &str, bytes: u64) -> Result<wgpu::Buffer> {

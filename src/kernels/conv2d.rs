@@ -101,7 +101,7 @@ pub fn conv2d_variant(
     variant: Variant,
 ) -> Result<()> {
     let (xl, yl) = (x.layout, y.layout);
-    if k % 2 == 0 || k > 7 {
+    if k.is_multiple_of(2) || k > 7 {
         return Err(Error::Shape(format!("conv2d: kernel {k} must be odd and <= 7")));
     }
     if (xl.n, xl.h, xl.w) != (yl.n, yl.h, yl.w) || xl.c == 0 || yl.c == 0 {

@@ -141,7 +141,7 @@ pub fn conv2d_backward_weight_with(
     mapping: Mapping,
 ) -> Result<()> {
     let (xl, dl) = (x.layout, dy.layout);
-    if xl.c != slot.cin || dl.c != slot.cout || (xl.n, xl.h, xl.w) != (dl.n, dl.h, dl.w) || slot.k % 2 == 0 || slot.k > 7 {
+    if xl.c != slot.cin || dl.c != slot.cout || (xl.n, xl.h, xl.w) != (dl.n, dl.h, dl.w) || slot.k.is_multiple_of(2) || slot.k > 7 {
         return Err(Error::Shape(format!("conv2d_backward_weight: X {xl:?}, dY {dl:?} for {slot:?}")));
     }
     let c = chunks(xl.n, slot);

@@ -6,6 +6,7 @@ use crate::cpu::{self, ConvShape};
 use crate::model::{slots, TEN};
 
 /// Returns (per-pixel MSE before the update, gradient, updated params); `m`, `v` are updated.
+#[allow(clippy::too_many_arguments)]
 pub fn step(
     params: &[f32],
     m: &mut [f32],
