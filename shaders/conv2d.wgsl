@@ -41,10 +41,6 @@ struct Params {
 
 const PAD: u32 = 3u;
 override COB2: bool = false;
-// Kernel size fixed at pipeline creation (3, 5, 7), or 0: read P.k at run time. With a constant
-// size the compiler unrolls the tap loops, so the sliding window's shifts become register
-// renames instead of moves and the loop counters disappear.
-override KS: u32 = 0u;
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> x: array<f32>;
@@ -93,13 +89,12 @@ fn main(@builtin(local_invocation_index) li: u32, @builtin(workgroup_id) wid: ve
     if (xb >= P.xblocks || oy >= P.h) {
         return;
     }
-    let kn = select(P.k, KS, KS > 0u);
-    let p = (kn - 1u) / 2u;
+    let p = (P.k - 1u) / 2u;
     // Input buffers carry a 3-pixel border; a k-kernel needs p of it.
     let off = PAD - p;
     let plane = P.rows * P.pitch;
     let x0 = xb * 8u;
-    let kk = kn * kn;
+    let kk = P.k * P.k;
 
     var a0 = vec4<f32>(0.0);
     var a1 = vec4<f32>(0.0);
@@ -124,7 +119,7 @@ fn main(@builtin(local_invocation_index) li: u32, @builtin(workgroup_id) wid: ve
     for (var ci = 0u; ci < P.cin; ci++) {
         let ibase = (n * P.cin + ci) * plane + (oy + off) * P.pitch + x0 + off;
         let wbase = (cob * P.cin + ci) * kk;
-        for (var ky = 0u; ky < kn; ky++) {
+        for (var ky = 0u; ky < P.k; ky++) {
             let r = ibase + ky * P.pitch;
             var v0 = x[r];
             var v1 = x[r + 1u];
@@ -133,8 +128,8 @@ fn main(@builtin(local_invocation_index) li: u32, @builtin(workgroup_id) wid: ve
             var v4 = x[r + 4u];
             var v5 = x[r + 5u];
             var v6 = x[r + 6u];
-            let wrow = wbase + ky * kn;
-            for (var kx = 0u; kx < kn; kx++) {
+            let wrow = wbase + ky * P.k;
+            for (var kx = 0u; kx < P.k; kx++) {
                 let v7 = x[r + kx + 7u];
                 let wv = wt[wrow + kx];
                 a0 = fma(vec4<f32>(v0), wv, a0);

@@ -35,28 +35,6 @@ pub static SPEC: KernelSpec = KernelSpec {
 /// The same shader with COB2: 8 output channels per invocation.
 pub static SPEC_C8: KernelSpec = KernelSpec { name: "conv2d_c8", constants: &[("COB2", 1.0)], ..SPEC };
 
-// The kernel size fixed at pipeline creation (KS) for TEN's sizes; SPEC / SPEC_C8 (KS = 0, size
-// read from the params) serve the others (k = 1 in the tests).
-pub static SPEC_K3: KernelSpec = KernelSpec { name: "conv2d_k3", constants: &[("KS", 3.0)], ..SPEC };
-pub static SPEC_K5: KernelSpec = KernelSpec { name: "conv2d_k5", constants: &[("KS", 5.0)], ..SPEC };
-pub static SPEC_K7: KernelSpec = KernelSpec { name: "conv2d_k7", constants: &[("KS", 7.0)], ..SPEC };
-pub static SPEC_C8_K3: KernelSpec = KernelSpec { name: "conv2d_c8_k3", constants: &[("COB2", 1.0), ("KS", 3.0)], ..SPEC };
-pub static SPEC_C8_K5: KernelSpec = KernelSpec { name: "conv2d_c8_k5", constants: &[("COB2", 1.0), ("KS", 5.0)], ..SPEC };
-pub static SPEC_C8_K7: KernelSpec = KernelSpec { name: "conv2d_c8_k7", constants: &[("COB2", 1.0), ("KS", 7.0)], ..SPEC };
-
-fn spec_for(variant: Variant, k: usize) -> &'static KernelSpec {
-    match (variant, k) {
-        (Variant::C4, 3) => &SPEC_K3,
-        (Variant::C4, 5) => &SPEC_K5,
-        (Variant::C4, 7) => &SPEC_K7,
-        (Variant::C4, _) => &SPEC,
-        (Variant::C8, 3) => &SPEC_C8_K3,
-        (Variant::C8, 5) => &SPEC_C8_K5,
-        (Variant::C8, 7) => &SPEC_C8_K7,
-        (Variant::C8, _) => &SPEC_C8,
-    }
-}
-
 /// Register-blocking variant: 8 pixels x 4 output channels, or x 8 output channels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Variant {
@@ -131,11 +109,10 @@ pub fn conv2d_variant(
         xblocks: xblocks as u32,
         tiles_x: if tiled { tx as u32 } else { 0 },
     };
-    let zper = match variant {
-        Variant::C4 => cobs,
-        Variant::C8 => cobs.div_ceil(2),
+    let (spec, zper) = match variant {
+        Variant::C4 => (&SPEC, cobs),
+        Variant::C8 => (&SPEC_C8, cobs.div_ceil(2)),
     };
-    let spec = spec_for(variant, k);
     let grid = [tiles as u32, 1, (xl.n * zper) as u32];
     engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], grid)
 }

@@ -37,12 +37,6 @@ pub struct KernelSpec {
 pub static ALL: &[&KernelSpec] = &[
     &conv2d::SPEC,
     &conv2d::SPEC_C8,
-    &conv2d::SPEC_K3,
-    &conv2d::SPEC_K5,
-    &conv2d::SPEC_K7,
-    &conv2d::SPEC_C8_K3,
-    &conv2d::SPEC_C8_K5,
-    &conv2d::SPEC_C8_K7,
     &conv2d_pack::SPEC,
     &bicubic::SPEC,
     &fma_peak::SPEC,
