@@ -68,7 +68,7 @@ impl Workspace {
         if r < MIN_REGION {
             let need = (crate::tiling::workspace_floats(MIN_REGION + 8) as u64 * 4).div_ceil(1 << 20);
             return Err(Error::Memory(format!(
-                "a memory budget of {} MiB cannot hold a {MIN_REGION}x{MIN_REGION}-pixel tile (the smallest useful one: 32 px plus the network's 7-px halo each side), which needs {need} MiB; raise --memory-budget",
+                "a memory budget of {} MiB cannot hold a {MIN_REGION}x{MIN_REGION}-pixel tile (the smallest useful one: 33 px plus the network's 7-px halo each side), which needs {need} MiB; raise --memory-budget",
                 budget >> 20
             )));
         }
