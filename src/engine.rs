@@ -35,8 +35,11 @@ pub struct Engine {
     arena: Mutex<Arena>,
     /// Read-back staging buffer, grown on demand and reused.
     staging: Mutex<Option<wgpu::Buffer>>,
-    /// Held by `run` for a whole record-submit-wait, so the arena serves one submission at a time.
+    /// Held by `run` for a whole record-submit-wait, so the arena serves one submission at a time
+    /// (so `run` must not be called from inside its own recording closure).
     submit: Mutex<()>,
+    /// True while `run` records: a dispatch outside it would never get its params uploaded.
+    recording: std::sync::atomic::AtomicBool,
 }
 
 /// Uniform memory for the params of every dispatch of one submission: fixed-size chunks, each a
@@ -122,6 +125,7 @@ impl Engine {
             arena,
             staging: Mutex::new(None),
             submit: Mutex::new(()),
+            recording: false.into(),
         })
     }
 
@@ -201,6 +205,9 @@ impl Engine {
         if grid.contains(&0) {
             return Ok(());
         }
+        if !self.recording.load(std::sync::atomic::Ordering::Relaxed) {
+            return Err(Error::Shape(format!("{}: dispatch recorded outside Engine::run (its params would never be uploaded)", spec.name)));
+        }
         let bytes = bytemuck::bytes_of(params);
         let slot = ARENA_SLOT.max(self.limits.min_uniform_buffer_offset_alignment as u64);
         if bytes.len() as u64 > slot {
@@ -256,7 +263,9 @@ impl Engine {
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let val = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut enc = self.encoder();
+        self.recording.store(true, std::sync::atomic::Ordering::Relaxed);
         let out = f(&mut enc);
+        self.recording.store(false, std::sync::atomic::Ordering::Relaxed);
         // Upload the params recorded into the arena; write_buffer lands before this submit and
         // after every earlier one, so the chunks can be refilled by the next run.
         if let Ok(mut arena) = self.arena.lock() {

@@ -275,3 +275,28 @@ fn adam_matches_cpu_over_steps() {
     assert_close("adam m", &m, &e.read(&mb, 0, n).unwrap(), 1e-7, 1e-5);
     assert_close("adam v", &v, &e.read(&vb, 0, n).unwrap(), 1e-8, 1e-5);
 }
+
+#[test]
+fn dispatch_outside_engine_run_is_an_error_and_params_survive_many_dispatches() {
+    let e = engine();
+    let l = Layout::new(1, 2, 5, 3);
+    let (at, gt) = (tensor(l, &rand_vec(70, l.count(), 0.1, 1.0)), tensor(l, &rand_vec(71, l.count(), -1.0, 1.0)));
+    // An encoder made behind the engine's back: its dispatch would never get its params uploaded.
+    let mut enc = e.device.create_command_encoder(&Default::default());
+    let err = relu_backward::relu_backward(e, &mut enc, &at, &gt).unwrap_err().to_string();
+    assert!(err.contains("outside Engine::run"), "{err}");
+    // More dispatches in one submission than an arena chunk holds (64 KiB / 256 B = 256), each
+    // with its own params: 300 SGD steps with a different learning rate each, so a params slot
+    // read by the wrong dispatch changes the result.
+    let n = 333;
+    let mut w = rand_vec(72, n, -1.0, 1.0);
+    let mut v = vec![0.0; n];
+    let g = rand_vec(73, n, -1.0, 1.0);
+    let (wb, vb, gb) = (e.upload("w", &w).unwrap(), e.upload("v", &v).unwrap(), e.upload("g", &g).unwrap());
+    let lr = |i: usize| 1e-3 * (1 + i % 7) as f32;
+    for i in 0..300 {
+        cpu::sgd(&mut w, &g, &mut v, lr(i), 0.9, 0.0);
+    }
+    e.run("many dispatches", |enc| (0..300).try_for_each(|i| sgd::sgd(e, enc, n, lr(i), 0.9, 0.0, &wb, &gb, &vb))).unwrap();
+    assert_close("sgd w after 300 dispatches in one submission", &w, &e.read(&wb, 0, n).unwrap(), 1e-4, 1e-4);
+}
