@@ -6,6 +6,15 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
+/// Without `overwrite`, an existing `path` is an error (the one message for it); callers check
+/// early to skip work, and `write_with` checks again at write time.
+pub fn refuse_existing(path: &Path, overwrite: bool) -> Result<()> {
+    if !overwrite && path.exists() {
+        return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)")));
+    }
+    Ok(())
+}
+
 /// Writes what `fill` produces to `path` atomically. Without `overwrite`, an existing `path` is an
 /// error and is left untouched.
 pub fn write_with(
@@ -23,9 +32,7 @@ pub fn write_with(
             std::io::Error::new(std::io::ErrorKind::NotFound, format!("output directory {} does not exist", dir.display())),
         ));
     }
-    if !overwrite && path.exists() {
-        return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)")));
-    }
+    refuse_existing(path, overwrite)?;
     // tempfile's own error names the random temp path; say which directory refused and why.
     let mut tmp = tempfile::Builder::new().prefix(".ten-").suffix(".tmp").tempfile_in(dir).map_err(|e| {
         let why = e.raw_os_error().map(|c| std::io::Error::from_raw_os_error(c).to_string()).unwrap_or_else(|| e.kind().to_string());

@@ -109,9 +109,7 @@ fn precheck(job: &Job, o: &Options) -> std::result::Result<(), Status> {
         return Err(Status::Skipped);
     }
     let fail = |e| Err(Status::Failed(e));
-    if out.exists() && !o.overwrite {
-        return fail(Error::io(out, std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)")));
-    }
+    crate::atomic::refuse_existing(out, o.overwrite).map_err(Status::Failed)?;
     if !job.stdin() && out.canonicalize().ok().is_some_and(|c| job.input.canonicalize().ok() == Some(c)) {
         return fail(Error::Usage(format!("{}: output would overwrite the input", out.display())));
     }
