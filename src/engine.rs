@@ -40,6 +40,9 @@ pub struct Engine {
     submit: Mutex<()>,
     /// True while `run` records: a dispatch outside it would never get its params uploaded.
     recording: std::sync::atomic::AtomicBool,
+    /// Subgroup operations available with subgroups of at least 8 invocations (what
+    /// `conv2d_sg.wgsl` broadcasts across); see [`Engine::subgroups`].
+    subgroups: bool,
 }
 
 /// Uniform memory for the params of every dispatch of one submission: fixed-size chunks, each a
@@ -81,9 +84,12 @@ impl Engine {
             max_storage_buffers_per_shader_stage: al.max_storage_buffers_per_shader_stage.min(8),
             ..wgpu::Limits::downlevel_defaults()
         };
+        // Subgroup kernels broadcast from lanes 0..7: only where every subgroup has 8 lanes or more.
+        let subgroups = adapter.features().contains(wgpu::Features::SUBGROUP) && info.subgroup_min_size >= 8 && !no_subgroups_env();
+        let features = if subgroups { wgpu::Features::SUBGROUP } else { wgpu::Features::empty() };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("ten"),
-            required_features: wgpu::Features::empty(),
+            required_features: features,
             required_limits: limits.clone(),
             experimental_features: wgpu::ExperimentalFeatures::disabled(),
             memory_hints: wgpu::MemoryHints::Performance,
@@ -108,7 +114,7 @@ impl Engine {
         }));
 
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let pipelines = kernels::ALL.iter().map(|spec| build_pipeline(&device, spec)).collect();
+        let pipelines = kernels::ALL.iter().filter(|spec| subgroups || !spec.subgroups).map(|spec| build_pipeline(&device, spec)).collect();
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu { what: "building pipelines".into(), message: e.to_string() });
         }
@@ -126,7 +132,14 @@ impl Engine {
             staging: Mutex::new(None),
             submit: Mutex::new(()),
             recording: false.into(),
+            subgroups,
         })
+    }
+
+    /// Whether subgroup kernels (`KernelSpec::subgroups`) are built: the adapter has subgroup
+    /// operations with at least 8 invocations per subgroup, and `TEN_NO_SUBGROUPS` is not set.
+    pub fn subgroups(&self) -> bool {
+        self.subgroups
     }
 
     /// One line for logs: name, backend, driver.
@@ -366,6 +379,12 @@ fn pick_adapter(instance: &wgpu::Instance, choice: &AdapterChoice) -> Result<wgp
     }
 }
 
+/// `TEN_NO_SUBGROUPS=1` (any value but empty or 0) builds an engine without subgroup kernels:
+/// the fallback variants, as on an adapter without subgroups.
+fn no_subgroups_env() -> bool {
+    std::env::var("TEN_NO_SUBGROUPS").is_ok_and(|v| !v.is_empty() && v != "0")
+}
+
 fn build_pipeline(device: &wgpu::Device, spec: &'static KernelSpec) -> Pipeline {
     let entries: Vec<wgpu::BindGroupLayoutEntry> = spec
         .bindings
@@ -392,10 +411,15 @@ fn build_pipeline(device: &wgpu::Device, spec: &'static KernelSpec) -> Pipeline 
         bind_group_layouts: &[Some(&layout)],
         immediate_size: 0,
     });
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(spec.name),
-        source: wgpu::ShaderSource::Wgsl(spec.source.into()),
-    });
+    let desc = wgpu::ShaderModuleDescriptor { label: Some(spec.name), source: wgpu::ShaderSource::Wgsl(spec.source.into()) };
+    // Our own shaders only, every loop bounded by its params: wgpu's default loop bounding adds a
+    // second exit to every loop, which keeps Mesa's NIR from unrolling the tap loops and costs
+    // lavapipe a masked update per iteration (conv2d 64->32 5x5 ran at half speed with it).
+    // Bounds checks stay on.
+    let checks = wgpu::ShaderRuntimeChecks { force_loop_bounding: false, ..wgpu::ShaderRuntimeChecks::checked() };
+    // SAFETY: the shaders are compiled into this binary (no user input) and every loop in them
+    // runs to a bound taken from its params, so none can spin forever; bounds checks are kept.
+    let module = unsafe { device.create_shader_module_trusted(desc, checks) };
     let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some(spec.name),
         layout: Some(&pl),

@@ -479,7 +479,9 @@ fn bench_json_has_every_row() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 1 + 1 + 8 + 1, "ceiling, bicubic, 4 layers x 2 variants, whole");
+    let variants = v["conv2d_variants"].as_array().unwrap().len();
+    assert_eq!(variants, if v["subgroups"].as_bool().unwrap() { 3 } else { 2 });
+    assert_eq!(rows.len(), 1 + 1 + 4 * variants + 1, "ceiling, bicubic, 4 layers x {variants} variants, whole");
     assert!(v["ceiling_gflops"].as_f64().unwrap() > 0.0 && v["frames_per_second"].as_f64().unwrap() > 0.0);
     assert!(v["peak_rss_mib"].as_f64().unwrap() > 0.0);
 }

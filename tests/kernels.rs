@@ -40,8 +40,9 @@ fn check_conv2d(s: ConvShape, relu: bool, seed: u64) {
     let xt = tensor(Layout::new(s.n, s.cin, s.h, s.w), &x);
     let params = e.upload("params", &flat).unwrap();
     let packed = e.storage("packed", (packed_len(s.cin, s.cout, s.k) * 16) as u64).unwrap();
-    // Every selectable variant, whatever `conv2d` would pick for this shape.
-    for v in [Variant::C4, Variant::C8] {
+    // Every selectable variant, whatever `conv2d` would pick for this shape (Sg where the engine
+    // has subgroups: `engine_builds_the_subgroup_variant_on_lavapipe` makes sure CI has them).
+    for v in Variant::available(e) {
         let yt = zeros(Layout::new(s.n, s.cout, s.h, s.w));
         e.run("test", |enc| {
             conv2d_pack(e, enc, &params, slot, false, &packed)?;
@@ -50,6 +51,30 @@ fn check_conv2d(s: ConvShape, relu: bool, seed: u64) {
         .unwrap();
         assert_close(&format!("conv2d {v:?} {s:?} relu {relu}"), &expected, &read(&yt), tol(s.cin * s.k * s.k), 1e-5);
     }
+}
+
+#[test]
+fn engine_builds_the_subgroup_variant_on_lavapipe() {
+    // lavapipe has subgroups of 8 (or 16): the Sg variant must be built and chosen there, or the
+    // conv2d tests above would not cover it.
+    let e = engine();
+    if e.info.driver.to_lowercase().contains("llvmpipe") || e.info.name.contains("llvmpipe") {
+        assert!(e.subgroups(), "no subgroup kernels on {} (subgroup_min_size {})", e.describe(), e.info.subgroup_min_size);
+        assert_eq!(Variant::auto(e, 32), Variant::Sg);
+    }
+    assert_eq!(Variant::auto(e, 1), Variant::C4);
+    let sg = Variant::available(e).contains(&Variant::Sg);
+    assert_eq!(sg, e.subgroups());
+}
+
+#[test]
+fn conv2d_matches_cpu_sg_partial_groups_and_narrow_mapping() {
+    // Output channels not a multiple of 8 (odd last group), cobs odd, a 36-px-wide batch (the
+    // row-after-row mapping of training patches), 1-px images.
+    check_conv2d(sh(3, 5, 12, 36, 36, 5), true, 30);
+    check_conv2d(sh(1, 2, 9, 1, 1, 3), false, 31);
+    check_conv2d(sh(2, 7, 20, 3, 9, 7), true, 32);
+    check_conv2d(sh(1, 3, 8, 11, 8, 1), false, 33);
 }
 
 fn sh(n: usize, cin: usize, cout: usize, h: usize, w: usize, k: usize) -> ConvShape {

@@ -145,10 +145,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
         let f = flops(1, l.cin, l.cout, h, w, l.k);
         total += f;
         // Every variant, the one `conv2d` picks marked with *, so before/after compare in one run.
-        for v in [Variant::C4, Variant::C8] {
+        for v in Variant::available(&engine) {
             let tl = median(&engine, a.runs, |enc| conv2d_variant(&engine, enc, &t[i], &net.packed[i], l.k, l.relu, &t[i + 1], v))?;
-            let pick = if Variant::auto(l.cout) == v { "*" } else { "" };
-            let name = format!("conv2d {} {}->{} {}x{} {v:?}{pick}", l.name, l.cin, l.cout, l.k, l.k);
+            let pick = if Variant::auto(&engine, l.cout) == v { "*" } else { "" };
+            let name = format!("conv2d {} {}->{} {}x{} {}{pick}", l.name, l.cin, l.cout, l.k, l.k, v.name());
             rep.row(&name, tl, Some(f), Some(ceiling));
         }
     }
@@ -167,7 +167,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     rep.row("whole forward (+io)", tf, Some(total), Some(ceiling));
     rep.finish(
         serde_json::json!({"adapter": engine.describe(), "width": w, "height": h, "scale": s, "runs": a.runs, "ceiling_gflops": ceiling,
-        "frames_per_second": 1.0 / tf}),
+        "frames_per_second": 1.0 / tf, "subgroups": engine.subgroups(),
+        "conv2d_variants": Variant::available(&engine).iter().map(|v| v.name()).collect::<Vec<_>>()}),
     );
     Ok(ExitCode::SUCCESS)
 }

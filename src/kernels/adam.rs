@@ -25,6 +25,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     bindings: &[Binding::Uniform, Binding::ReadWrite, Binding::Read, Binding::ReadWrite, Binding::ReadWrite],
     params_size: std::mem::size_of::<AdamParams>(),
     constants: &[],
+    subgroups: false,
 };
 
 /// Hyper-parameters of one Adam step; `t` counts steps from 1.

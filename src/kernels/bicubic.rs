@@ -35,6 +35,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<BicubicParams>(),
     constants: &[],
+    subgroups: false,
 };
 
 /// A rectangle: origin and size.

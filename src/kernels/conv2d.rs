@@ -30,25 +30,64 @@ pub static SPEC: KernelSpec = KernelSpec {
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dParams>(),
     constants: &[],
+    subgroups: false,
 };
 
 /// The same shader with COB2: 8 output channels per invocation.
 pub static SPEC_C8: KernelSpec = KernelSpec { name: "conv2d_c8", constants: &[("COB2", 1.0)], ..SPEC };
 
-/// Register-blocking variant: 8 pixels x 4 output channels, or x 8 output channels.
+/// `shaders/conv2d_sg.wgsl`, one pipeline per kernel size (a pipeline constant, so the tap loops
+/// unroll): same params, packed weights and result as `conv2d.wgsl`.
+pub static SPEC_SG: KernelSpec = KernelSpec {
+    name: "conv2d_sg",
+    source: include_str!("../../shaders/conv2d_sg.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<Conv2dParams>(),
+    constants: &[("K", 3.0)],
+    subgroups: true,
+};
+pub static SPEC_SG_K1: KernelSpec = KernelSpec { name: "conv2d_sg_k1", constants: &[("K", 1.0)], ..SPEC_SG };
+pub static SPEC_SG_K3: KernelSpec = KernelSpec { name: "conv2d_sg_k3", ..SPEC_SG };
+pub static SPEC_SG_K5: KernelSpec = KernelSpec { name: "conv2d_sg_k5", constants: &[("K", 5.0)], ..SPEC_SG };
+pub static SPEC_SG_K7: KernelSpec = KernelSpec { name: "conv2d_sg_k7", constants: &[("K", 7.0)], ..SPEC_SG };
+
+/// Register-blocking variant: 8 pixels x 4 output channels, or x 8 output channels
+/// (`conv2d.wgsl`), or 8 pixels x 8 output channels with the weights shared through subgroup
+/// broadcasts (`conv2d_sg.wgsl`, only where the engine has subgroups).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Variant {
     C4,
     C8,
+    Sg,
 }
 
 impl Variant {
-    /// What `conv2d` picks: C8 where there are at least 8 output channels.
-    pub fn auto(cout: usize) -> Variant {
-        if cout >= 8 {
-            Variant::C8
-        } else {
+    /// What `conv2d` picks: Sg where the engine has subgroups and there are at least 8 output
+    /// channels, else C8 there, else C4.
+    pub fn auto(engine: &Engine, cout: usize) -> Variant {
+        if cout < 8 {
             Variant::C4
+        } else if engine.subgroups() {
+            Variant::Sg
+        } else {
+            Variant::C8
+        }
+    }
+
+    /// The variants this engine can run (Sg needs subgroups).
+    pub fn available(engine: &Engine) -> Vec<Variant> {
+        let mut v = vec![Variant::C4, Variant::C8];
+        if engine.subgroups() {
+            v.push(Variant::Sg);
+        }
+        v
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::C4 => "C4",
+            Variant::C8 => "C8",
+            Variant::Sg => "SG",
         }
     }
 }
@@ -64,7 +103,7 @@ pub fn conv2d(
     relu: bool,
     y: &GpuTensor,
 ) -> Result<()> {
-    conv2d_variant(engine, enc, x, packed, k, relu, y, Variant::auto(y.layout.c))
+    conv2d_variant(engine, enc, x, packed, k, relu, y, Variant::auto(engine, y.layout.c))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -112,6 +151,21 @@ pub fn conv2d_variant(
     let (spec, zper) = match variant {
         Variant::C4 => (&SPEC, cobs),
         Variant::C8 => (&SPEC_C8, cobs.div_ceil(2)),
+        Variant::Sg => {
+            if !engine.subgroups() {
+                return Err(Error::Shape(format!(
+                    "conv2d: variant Sg needs subgroups of >= 8 invocations, which {} lacks",
+                    engine.info.name
+                )));
+            }
+            let spec = match k {
+                1 => &SPEC_SG_K1,
+                3 => &SPEC_SG_K3,
+                5 => &SPEC_SG_K5,
+                _ => &SPEC_SG_K7,
+            };
+            (spec, cobs.div_ceil(2))
+        }
     };
     let grid = [tiles as u32, 1, (xl.n * zper) as u32];
     engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], grid)

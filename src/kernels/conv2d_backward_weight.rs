@@ -49,6 +49,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dBackwardWeightParams>(),
     constants: &[],
+    subgroups: false,
 };
 pub static SPEC_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_k3", constants: &[("KT", 3.0)], ..SPEC };
 pub static SPEC_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_k7", constants: &[("KT", 7.0)], ..SPEC };
@@ -98,6 +99,7 @@ pub static REDUCE_SPEC: KernelSpec = KernelSpec {
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dBackwardWeightReduceParams>(),
     constants: &[],
+    subgroups: false,
 };
 
 /// Number of image chunks for a layer: enough workgroups to fill the device (about 256), never

@@ -26,6 +26,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dPackParams>(),
     constants: &[],
+    subgroups: false,
 };
 
 /// Where one conv layer lives in a flat parameter buffer: `W[cout][cin][k][k]` at `offset`, then

@@ -21,6 +21,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     bindings: &[Binding::Uniform, Binding::ReadWrite],
     params_size: std::mem::size_of::<FmaPeakParams>(),
     constants: &[],
+    subgroups: false,
 };
 
 /// Records `groups` workgroups of 256 invocations x `iters` iterations; returns its FLOPs.

@@ -31,12 +31,19 @@ pub struct KernelSpec {
     pub params_size: usize,
     /// Pipeline-overridable constants: variants of one shader (e.g. `conv2d_c8`).
     pub constants: &'static [(&'static str, f64)],
+    /// Uses subgroup operations: built only where the engine has subgroups of at least 8
+    /// invocations (`Engine::subgroups`); launchers fall back to another variant elsewhere.
+    pub subgroups: bool,
 }
 
 /// Every kernel; the engine builds all of them once.
 pub static ALL: &[&KernelSpec] = &[
     &conv2d::SPEC,
     &conv2d::SPEC_C8,
+    &conv2d::SPEC_SG_K1,
+    &conv2d::SPEC_SG_K3,
+    &conv2d::SPEC_SG_K5,
+    &conv2d::SPEC_SG_K7,
     &conv2d_pack::SPEC,
     &bicubic::SPEC,
     &fma_peak::SPEC,

@@ -26,6 +26,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite, Binding::ReadWrite],
     params_size: std::mem::size_of::<MseParams>(),
     constants: &[],
+    subgroups: false,
 };
 
 /// Number of partial sums (f32) `mse` writes for a tensor of `count` interior elements.

@@ -22,6 +22,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<ReluBackwardParams>(),
     constants: &[],
+    subgroups: false,
 };
 
 pub fn relu_backward(engine: &Engine, enc: &mut wgpu::CommandEncoder, act: &GpuTensor, grad: &GpuTensor) -> Result<()> {

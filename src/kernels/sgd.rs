@@ -21,6 +21,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     bindings: &[Binding::Uniform, Binding::ReadWrite, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<SgdParams>(),
     constants: &[],
+    subgroups: false,
 };
 
 #[allow(clippy::too_many_arguments)]
