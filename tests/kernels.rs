@@ -65,6 +65,10 @@ fn engine_builds_the_subgroup_variant_on_lavapipe() {
     assert_eq!(Variant::auto(e, 1), Variant::C4);
     let sg = Variant::available(e).contains(&Variant::Sg);
     assert_eq!(sg, e.subgroups());
+    assert_eq!(Mapping::available(e).contains(&Mapping::Subgroup), e.subgroups());
+    if e.subgroups() {
+        assert_eq!(Mapping::pick(e, LayerSlot { cin: 64, cout: 32, k: 5, offset: 0 }), Mapping::Subgroup);
+    }
 }
 
 #[test]
@@ -204,7 +208,7 @@ fn check_backward_weight(s: ConvShape, seed: u64) {
     let xt = tensor(Layout::new(s.n, s.cin, s.h, s.w), &x);
     let dyt = tensor(Layout::new(s.n, s.cout, s.h, s.w), &dy);
     let part = e.storage("part", (partial_len(s.n, slot) * 16) as u64).unwrap();
-    for m in [Mapping::UniformChannels, Mapping::Packed] {
+    for m in Mapping::available(e) {
         let sentinel = vec![7.0f32; slot.offset + slot.len() + 3];
         let grad = e.upload("grad", &sentinel).unwrap();
         e.run("test", |enc| conv2d_backward_weight_with(e, enc, &xt, &dyt, slot, &part, &grad, m)).unwrap();
@@ -233,6 +237,12 @@ fn conv2d_backward_weight_matches_cpu_odd_shapes() {
     check_backward_weight(sh(3, 1, 64, 11, 37, 7), 55);
     check_backward_weight(sh(2, 64, 32, 11, 37, 5), 56);
     check_backward_weight(sh(2, 32, 32, 11, 37, 3), 57);
+    // Subgroup mapping edges: channels not a multiple of 8 (odd cobs), widths at every
+    // residue mod 8 (the vec4 column steps), several chunks.
+    check_backward_weight(sh(3, 11, 12, 5, 8, 5), 58);
+    check_backward_weight(sh(2, 9, 20, 4, 6, 3), 59);
+    check_backward_weight(sh(1, 4, 9, 3, 14, 7), 60);
+    check_backward_weight(sh(2, 5, 3, 2, 1, 1), 61);
 }
 
 #[test]

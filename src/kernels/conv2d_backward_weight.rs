@@ -60,23 +60,53 @@ pub static SPEC_K5_PACKED: KernelSpec =
 pub static SPEC_K7_PACKED: KernelSpec =
     KernelSpec { name: "conv2d_backward_weight_k7_packed", constants: &[("KT", 7.0), ("UCO", 0.0)], ..SPEC };
 
-/// How invocations map to work (the shader's UCO constant).
+/// `shaders/conv2d_backward_weight_sg.wgsl`: 8 output channels per invocation, dY shared by
+/// subgroup broadcasts; one pipeline per kernel size. Same params and partials.
+pub static SPEC_SG: KernelSpec = KernelSpec {
+    name: "conv2d_backward_weight_sg",
+    source: include_str!("../../shaders/conv2d_backward_weight_sg.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<Conv2dBackwardWeightParams>(),
+    constants: &[("K", 5.0)],
+    subgroups: true,
+};
+pub static SPEC_SG_K1: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k1", constants: &[("K", 1.0)], ..SPEC_SG };
+pub static SPEC_SG_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k3", constants: &[("K", 3.0)], ..SPEC_SG };
+pub static SPEC_SG_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k7", constants: &[("K", 7.0)], ..SPEC_SG };
+
+/// How invocations map to work: the UCO constant of `conv2d_backward_weight.wgsl`, or its
+/// subgroup variant.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mapping {
     /// One group of 4 output channels per workgroup: dY loads shared by the subgroup.
     UniformChannels,
     /// (channel group, row) pairs packed into lanes: for layers with few rows (C1).
     Packed,
+    /// `conv2d_backward_weight_sg.wgsl`: 8 channels per workgroup, dY broadcast across lanes
+    /// (needs the engine's subgroups).
+    Subgroup,
 }
 
 impl Mapping {
-    /// The default: uniform channels once a workgroup's 64 lanes have rows to work on.
-    pub fn pick(slot: LayerSlot) -> Mapping {
-        if slot.cin * slot.k >= 32 {
-            Mapping::UniformChannels
-        } else {
+    /// The default: one channel group per workgroup once its 64 lanes have rows to work on
+    /// (Subgroup where the engine has subgroups), else packed.
+    pub fn pick(engine: &Engine, slot: LayerSlot) -> Mapping {
+        if slot.cin * slot.k < 32 {
             Mapping::Packed
+        } else if engine.subgroups() {
+            Mapping::Subgroup
+        } else {
+            Mapping::UniformChannels
         }
+    }
+
+    /// The mappings this engine can run.
+    pub fn available(engine: &Engine) -> Vec<Mapping> {
+        let mut v = vec![Mapping::UniformChannels, Mapping::Packed];
+        if engine.subgroups() {
+            v.push(Mapping::Subgroup);
+        }
+        v
     }
 }
 
@@ -84,6 +114,10 @@ impl Mapping {
 /// the plane and are never reduced).
 fn spec_for(k: usize, m: Mapping) -> &'static KernelSpec {
     match (k, m) {
+        (1, Mapping::Subgroup) => &SPEC_SG_K1,
+        (3, Mapping::Subgroup) => &SPEC_SG_K3,
+        (5, Mapping::Subgroup) => &SPEC_SG,
+        (_, Mapping::Subgroup) => &SPEC_SG_K7,
         (1 | 3, Mapping::UniformChannels) => &SPEC_K3,
         (5, Mapping::UniformChannels) => &SPEC,
         (_, Mapping::UniformChannels) => &SPEC_K7,
@@ -127,7 +161,7 @@ pub fn conv2d_backward_weight(
     part: &wgpu::Buffer,
     grad: &wgpu::Buffer,
 ) -> Result<()> {
-    conv2d_backward_weight_with(engine, enc, x, dy, slot, part, grad, Mapping::pick(slot))
+    conv2d_backward_weight_with(engine, enc, x, dy, slot, part, grad, Mapping::pick(engine, slot))
 }
 
 /// [`conv2d_backward_weight`] with a chosen mapping (tests run both).
@@ -166,8 +200,12 @@ pub fn conv2d_backward_weight_with(
         per_chunk: xl.n.div_ceil(c) as u32,
         jcount: jcount as u32,
     };
+    if mapping == Mapping::Subgroup && !engine.subgroups() {
+        return Err(Error::Shape(format!("conv2d_backward_weight: mapping Subgroup needs subgroups, which {} lacks", engine.info.name)));
+    }
     let grid = match mapping {
         Mapping::UniformChannels => [groups(jcount, 64), cobs as u32, c as u32],
+        Mapping::Subgroup => [groups(jcount, 64), cobs.div_ceil(2) as u32, c as u32],
         Mapping::Packed => [groups(cobs * jcount, 64), c as u32, 1],
     };
     engine.dispatch(enc, spec_for(slot.k, mapping), &p, &[&x.buffer, &dy.buffer, part], grid)?;
