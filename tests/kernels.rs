@@ -62,7 +62,7 @@ fn engine_builds_the_subgroup_variant_on_lavapipe() {
         assert!(e.subgroups(), "no subgroup kernels on {} (subgroup_min_size {})", e.describe(), e.info.subgroup_min_size);
         assert_eq!(Variant::auto(e, 32), Variant::Sg);
     }
-    assert_eq!(Variant::auto(e, 1), Variant::C4);
+    assert_eq!(Variant::auto(e, 1), if e.subgroups() { Variant::Sg } else { Variant::C4 });
     let sg = Variant::available(e).contains(&Variant::Sg);
     assert_eq!(sg, e.subgroups());
     assert_eq!(Mapping::available(e).contains(&Mapping::Subgroup), e.subgroups());

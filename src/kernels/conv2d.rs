@@ -62,15 +62,16 @@ pub enum Variant {
 }
 
 impl Variant {
-    /// What `conv2d` picks: Sg where the engine has subgroups and there are at least 8 output
-    /// channels, else C8 there, else C4.
+    /// What `conv2d` picks: Sg where the engine has subgroups (even for c4's single output
+    /// channel it measured faster than C4: 37 vs 48 ms at 640x512 on lavapipe), else C8 for at
+    /// least 8 output channels, else C4.
     pub fn auto(engine: &Engine, cout: usize) -> Variant {
-        if cout < 8 {
-            Variant::C4
-        } else if engine.subgroups() {
+        if engine.subgroups() {
             Variant::Sg
-        } else {
+        } else if cout >= 8 {
             Variant::C8
+        } else {
+            Variant::C4
         }
     }
 
