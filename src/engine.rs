@@ -43,6 +43,9 @@ pub struct Engine {
     /// Subgroup operations available with subgroups of at least 8 invocations (what
     /// `conv2d_sg.wgsl` broadcasts across); see [`Engine::subgroups`].
     subgroups: bool,
+    /// Why the subgroup kernels are not used although the adapter offers subgroups (shown by
+    /// `describe`).
+    fallback_note: Option<String>,
 }
 
 /// Uniform memory for the params of every dispatch of one submission: fixed-size chunks, each a
@@ -114,9 +117,25 @@ impl Engine {
         }));
 
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let pipelines = kernels::ALL.iter().filter(|spec| subgroups || !spec.subgroups).map(|spec| build_pipeline(&device, spec)).collect();
+        let mut pipelines: Vec<Pipeline> =
+            kernels::ALL.iter().filter(|spec| !spec.subgroups).map(|spec| build_pipeline(&device, spec)).collect();
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu { what: "building pipelines".into(), message: e.to_string() });
+        }
+        // The subgroup variants are an optimisation: a driver that advertises subgroups but
+        // rejects these pipelines gets the fallback kernels, not a failed engine.
+        let mut subgroups = subgroups;
+        let mut fallback_note = None;
+        if subgroups {
+            let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+            let sg: Vec<Pipeline> = kernels::ALL.iter().filter(|spec| spec.subgroups).map(|spec| build_pipeline(&device, spec)).collect();
+            match pollster::block_on(scope.pop()) {
+                None => pipelines.extend(sg),
+                Some(e) => {
+                    subgroups = false;
+                    fallback_note = Some(format!("subgroup kernels rejected by the driver ({e}); fallback kernels"));
+                }
+            }
         }
         let arena = Mutex::new(Arena { chunks: Vec::new(), cur: 0 });
         Ok(Engine {
@@ -133,6 +152,7 @@ impl Engine {
             submit: Mutex::new(()),
             recording: false.into(),
             subgroups,
+            fallback_note,
         })
     }
 
@@ -144,10 +164,14 @@ impl Engine {
 
     /// One line for logs: name, backend, driver.
     pub fn describe(&self) -> String {
-        format!(
+        let mut d = format!(
             "{} ({:?}, {:?}, driver {} {})",
             self.info.name, self.info.backend, self.info.device_type, self.info.driver, self.info.driver_info
-        )
+        );
+        if let Some(n) = &self.fallback_note {
+            d += &format!(" [{n}]");
+        }
+        d
     }
 
     /// Largest single storage binding, bytes.

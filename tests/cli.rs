@@ -592,3 +592,29 @@ fn tiny_huge_palette_and_16_bit_rgb_inputs() {
     let o = run(&bmp, &d.path().join("x_out.png"), &[]);
     assert!(!o.status.success() && stderr(&o).contains("x.bmp"), "{}", stderr(&o));
 }
+
+#[test]
+fn subgroup_and_fallback_kernels_enhance_alike() {
+    // The shipped x2 model through the default kernels (SG where the adapter has subgroups) and
+    // through TEN_NO_SUBGROUPS=1 (C8/C4 and the packed/uniform weight-gradient kernels): the
+    // same image within one 8-bit step (f32 sums in another order can round either way).
+    let d = tempfile::tempdir().unwrap();
+    let (a, b) = (d.path().join("a.png"), d.path().join("b.png"));
+    let src = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/camera_256.png");
+    let run = |out: &Path, no_sg: &str| {
+        let o = Command::new(env!("CARGO_BIN_EXE_ten"))
+            .args(["enhance", src, "-o", s(out), "--scale", "2"])
+            .env("TEN_NO_SUBGROUPS", no_sg)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    run(&a, "0");
+    run(&b, "1");
+    let (ia, ib) = (image::open(&a).unwrap().into_luma8(), image::open(&b).unwrap().into_luma8());
+    assert_eq!(ia.dimensions(), (512, 512));
+    let worst = ia.pixels().zip(ib.pixels()).map(|(p, q)| (p[0] as i32 - q[0] as i32).abs()).max().unwrap();
+    assert!(worst <= 1, "SG and fallback outputs differ by {worst} steps");
+    let differing = ia.pixels().zip(ib.pixels()).filter(|(p, q)| p != q).count();
+    assert!(differing * 100 < 512 * 512, "{differing} pixels differ");
+}
