@@ -226,11 +226,13 @@ impl Engine {
         buffers: &[&wgpu::Buffer],
         grid: [u32; 3],
     ) -> Result<()> {
-        let pl = self
-            .pipelines
-            .iter()
-            .find(|p| p.spec.name == spec.name)
-            .ok_or_else(|| Error::Shape(format!("kernel {} not built", spec.name)))?;
+        let pl = self.pipelines.iter().find(|p| p.spec.name == spec.name).ok_or_else(|| {
+            Error::Shape(if spec.subgroups {
+                format!("{}: needs subgroups of >= 8 invocations, which this engine on {} does not use", spec.name, self.info.name)
+            } else {
+                format!("kernel {} not built", spec.name)
+            })
+        })?;
         debug_assert_eq!(std::mem::size_of::<P>(), spec.params_size, "{} params", spec.name);
         if buffers.len() + 1 != spec.bindings.len() {
             return Err(Error::Shape(format!("{}: {} buffers for {} bindings", spec.name, buffers.len(), spec.bindings.len() - 1)));

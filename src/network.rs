@@ -59,17 +59,18 @@ impl Workspace {
         Ok(Workspace { region, lr, acts })
     }
 
-    /// Workspace for the largest region that fits `budget` bytes of device memory.
     /// The largest workspace within `budget` bytes and the adapter's binding limit; an error
     /// (not a crawl through thousands of halo-dominated tiles) when not even a
     /// [`MIN_REGION`]-pixel tile fits.
     pub fn for_budget(engine: &Engine, budget: u64, scale: usize) -> Result<Workspace> {
         let r = max_region(budget, engine.max_binding());
         if r < MIN_REGION {
-            let need = (crate::tiling::workspace_floats(MIN_REGION + 8) as u64 * 4).div_ceil(1 << 20);
+            let need = (crate::tiling::workspace_floats(MIN_REGION) as u64 * 4).div_ceil(1 << 20);
+            let halo = crate::model::RADIUS;
             return Err(Error::Memory(format!(
-                "a memory budget of {} MiB cannot hold a {MIN_REGION}x{MIN_REGION}-pixel tile (the smallest useful one: 33 px plus the network's 7-px halo each side), which needs {need} MiB; raise --memory-budget",
-                budget >> 20
+                "a memory budget of {} MiB cannot hold a {MIN_REGION}x{MIN_REGION}-pixel tile (the smallest useful one: {} px plus the network's {halo}-px halo each side), which needs {need} MiB; raise --memory-budget",
+                budget >> 20,
+                MIN_REGION - 2 * halo
             )));
         }
         Self::new(engine, r, scale)

@@ -233,7 +233,7 @@ fn conv2d_backward_weight_matches_cpu_odd_shapes() {
     check_backward_weight(sh(3, 1, 127, 6, 10, 7), 52);
     check_backward_weight(sh(5, 2, 1, 13, 7, 1), 53);
     check_backward_weight(sh(4, 32, 1, 12, 36, 3), 54);
-    // The TEN layers' shapes (C1..C4) on 37x11 patches: every k with both mappings.
+    // The TEN layers' shapes (C1..C4) on 37x11 patches: every k with every mapping the engine runs.
     check_backward_weight(sh(3, 1, 64, 11, 37, 7), 55);
     check_backward_weight(sh(2, 64, 32, 11, 37, 5), 56);
     check_backward_weight(sh(2, 32, 32, 11, 37, 3), 57);

@@ -153,12 +153,6 @@ pub fn conv2d_variant(
         Variant::C4 => (&SPEC, cobs),
         Variant::C8 => (&SPEC_C8, cobs.div_ceil(2)),
         Variant::Sg => {
-            if !engine.subgroups() {
-                return Err(Error::Shape(format!(
-                    "conv2d: variant Sg needs subgroups of >= 8 invocations, which {} lacks",
-                    engine.info.name
-                )));
-            }
             let spec = match k {
                 1 => &SPEC_SG_K1,
                 3 => &SPEC_SG_K3,

@@ -110,8 +110,8 @@ impl Mapping {
     }
 }
 
-/// The stage-1 pipeline for kernel size `k` (k = 1 runs the k = 3 one: taps 1, 2 read inside
-/// the plane and are never reduced).
+/// The stage-1 pipeline for kernel size `k`. The subgroup shader has one per k; the UCO shader
+/// runs k = 1 with its k = 3 pipeline (taps 1, 2 read inside the plane and are never reduced).
 fn spec_for(k: usize, m: Mapping) -> &'static KernelSpec {
     match (k, m) {
         (1, Mapping::Subgroup) => &SPEC_SG_K1,
@@ -200,9 +200,6 @@ pub fn conv2d_backward_weight_with(
         per_chunk: xl.n.div_ceil(c) as u32,
         jcount: jcount as u32,
     };
-    if mapping == Mapping::Subgroup && !engine.subgroups() {
-        return Err(Error::Shape(format!("conv2d_backward_weight: mapping Subgroup needs subgroups, which {} lacks", engine.info.name)));
-    }
     let grid = match mapping {
         Mapping::UniformChannels => [groups(jcount, 64), cobs as u32, c as u32],
         Mapping::Subgroup => [groups(jcount, 64), cobs.div_ceil(2) as u32, c as u32],
