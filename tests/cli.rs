@@ -480,10 +480,24 @@ fn bench_json_has_every_row() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let rows = v["rows"].as_array().unwrap();
     let variants = v["conv2d_variants"].as_array().unwrap().len();
-    assert_eq!(variants, if v["subgroups"].as_bool().unwrap() { 3 } else { 2 });
-    assert_eq!(rows.len(), 1 + 1 + 4 * variants + 1, "ceiling, bicubic, 4 layers x {variants} variants, whole");
+    assert_eq!(variants, if v["subgroups"].as_bool().unwrap() { 4 } else { 3 });
+    // ROWS (one output channel per invocation) is timed for c4 only.
+    assert_eq!(rows.len(), 1 + 1 + 4 * variants - 3 + 1, "ceiling, bicubic, 4 layers x {variants} variants less 3 ROWS, whole");
     assert!(v["ceiling_gflops"].as_f64().unwrap() > 0.0 && v["frames_per_second"].as_f64().unwrap() > 0.0);
     assert!(v["peak_rss_mib"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn bench_layer_times_only_that_layer() {
+    let o = ten(&["bench", "--size", "40x24", "--runs", "1", "--json", "--layer", "c4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let names: Vec<&str> = v["rows"].as_array().unwrap().iter().map(|r| r["name"].as_str().unwrap()).collect();
+    assert!(names.iter().any(|n| n.contains("c4") && n.contains("ROWS")), "{names:?}");
+    assert!(!names.iter().any(|n| n.contains("c1") || n.contains("c2") || n.contains("c3")), "{names:?}");
+    let o = ten(&["bench", "--size", "40x24", "--layer", "c9"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--layer \"c9\""), "{}", stderr(&o));
 }
 
 #[test]

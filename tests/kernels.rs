@@ -62,7 +62,8 @@ fn engine_builds_the_subgroup_variant_on_lavapipe() {
         assert!(e.subgroups(), "no subgroup kernels on {} (subgroup_min_size {})", e.describe(), e.info.subgroup_min_size);
         assert_eq!(Variant::auto(e, 32), Variant::Sg);
     }
-    assert_eq!(Variant::auto(e, 1), if e.subgroups() { Variant::Sg } else { Variant::C4 });
+    assert_eq!(Variant::auto(e, 1), Variant::Rows);
+    assert_eq!(Variant::auto(e, 2), if e.subgroups() { Variant::Sg } else { Variant::C4 });
     let sg = Variant::available(e).contains(&Variant::Sg);
     assert_eq!(sg, e.subgroups());
     assert_eq!(Mapping::available(e).contains(&Mapping::Subgroup), e.subgroups());
@@ -79,6 +80,18 @@ fn conv2d_matches_cpu_sg_partial_groups_and_narrow_mapping() {
     check_conv2d(sh(1, 2, 9, 1, 1, 3), false, 31);
     check_conv2d(sh(2, 7, 20, 3, 9, 7), true, 32);
     check_conv2d(sh(1, 3, 8, 11, 8, 1), false, 33);
+}
+
+#[test]
+fn conv2d_matches_cpu_rows_bands_and_units() {
+    // The Rows variant's 16-px x 4-row units: widths at and around 16 and 128 (one tile across),
+    // heights not a multiple of 4 or 32, c4's shape on a batch of training-size patches (units
+    // row after row across images), and every kernel size.
+    check_conv2d(sh(1, 32, 1, 33, 129, 3), false, 40);
+    check_conv2d(sh(3, 32, 1, 36, 36, 3), false, 41);
+    check_conv2d(sh(1, 5, 2, 7, 15, 5), true, 42);
+    check_conv2d(sh(2, 3, 1, 5, 17, 7), false, 43);
+    check_conv2d(sh(1, 9, 1, 4, 16, 1), true, 44);
 }
 
 fn sh(n: usize, cin: usize, cout: usize, h: usize, w: usize, k: usize) -> ConvShape {

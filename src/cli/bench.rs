@@ -37,6 +37,10 @@ pub struct Args {
     /// through `ten enhance DIR -o DIR`'s load / compute / save threads, with the shipped model.
     #[arg(long, value_name = "N")]
     frames: Option<usize>,
+    /// Time only these layers' kernels (c1, c2, c3, c4; repeat or comma-separate); the ceiling,
+    /// bicubic and the whole forward are always timed.
+    #[arg(long, value_delimiter = ',', value_name = "NAME")]
+    layer: Vec<String>,
     /// One JSON document instead of the table.
     #[arg(long)]
     json: bool,
@@ -119,6 +123,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if a.train {
         return bench_train(&engine, &a, rep);
     }
+    if let Some(bad) = a.layer.iter().find(|l| !TEN.iter().any(|t| t.name == l.as_str())) {
+        return Err(ten::Error::Usage(format!("--layer {bad:?}: expected one of c1, c2, c3, c4")));
+    }
     let weights = Weights::he_init(a.scale, 1);
     let net = GpuNet::new(&engine, &weights)?;
     let (lw, lh) = (w.div_ceil(s), h.div_ceil(s));
@@ -144,8 +151,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
     for (i, l) in TEN.iter().enumerate() {
         let f = flops(1, l.cin, l.cout, h, w, l.k);
         total += f;
+        if !a.layer.is_empty() && !a.layer.iter().any(|n| n == l.name) {
+            continue;
+        }
         // Every variant, the one `conv2d` picks marked with *, so before/after compare in one run.
-        for v in Variant::available(&engine) {
+        for v in Variant::candidates(&engine, l.cout) {
             let tl = median(&engine, a.runs, |enc| conv2d_variant(&engine, enc, &t[i], &net.packed[i], l.k, l.relu, &t[i + 1], v))?;
             let pick = if Variant::auto(&engine, l.cout) == v { "*" } else { "" };
             let name = format!("conv2d {} {}->{} {}x{} {}{pick}", l.name, l.cin, l.cout, l.k, l.k, v.name());

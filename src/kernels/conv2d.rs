@@ -51,22 +51,41 @@ pub static SPEC_SG_K3: KernelSpec = KernelSpec { name: "conv2d_sg_k3", ..SPEC_SG
 pub static SPEC_SG_K5: KernelSpec = KernelSpec { name: "conv2d_sg_k5", constants: &[("K", 5.0)], ..SPEC_SG };
 pub static SPEC_SG_K7: KernelSpec = KernelSpec { name: "conv2d_sg_k7", constants: &[("K", 7.0)], ..SPEC_SG };
 
+/// `shaders/conv2d_rows.wgsl`: one output channel x 16 px x 4 rows per invocation (for c4's single
+/// output channel), one pipeline per kernel size; same params, packed weights and result.
+pub static SPEC_ROWS: KernelSpec = KernelSpec {
+    name: "conv2d_rows",
+    source: include_str!("../../shaders/conv2d_rows.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<Conv2dParams>(),
+    constants: &[("K", 3.0)],
+    subgroups: false,
+};
+pub static SPEC_ROWS_K1: KernelSpec = KernelSpec { name: "conv2d_rows_k1", constants: &[("K", 1.0)], ..SPEC_ROWS };
+pub static SPEC_ROWS_K3: KernelSpec = KernelSpec { name: "conv2d_rows_k3", ..SPEC_ROWS };
+pub static SPEC_ROWS_K5: KernelSpec = KernelSpec { name: "conv2d_rows_k5", constants: &[("K", 5.0)], ..SPEC_ROWS };
+pub static SPEC_ROWS_K7: KernelSpec = KernelSpec { name: "conv2d_rows_k7", constants: &[("K", 7.0)], ..SPEC_ROWS };
+
 /// Register-blocking variant: 8 pixels x 4 output channels, or x 8 output channels
 /// (`conv2d.wgsl`), or 8 pixels x 8 output channels with the weights shared through subgroup
-/// broadcasts (`conv2d_sg.wgsl`, only where the engine has subgroups).
+/// broadcasts (`conv2d_sg.wgsl`, only where the engine has subgroups), or one output channel x
+/// 16 pixels x 4 rows (`conv2d_rows.wgsl`, for the last layer).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Variant {
     C4,
     C8,
     Sg,
+    Rows,
 }
 
 impl Variant {
-    /// What `conv2d` picks: Sg where the engine has subgroups (even for c4's single output
-    /// channel it measured faster than C4: 37 vs 48 ms at 640x512 on lavapipe), else C8 for at
-    /// least 8 output channels, else C4.
+    /// What `conv2d` picks: Rows for a single output channel (c4 at 640x512 on lavapipe: 10 ms,
+    /// SG 37-41 ms, C4 48-54 ms), else Sg where the engine has subgroups, else C8 for at least 8
+    /// output channels, else C4.
     pub fn auto(engine: &Engine, cout: usize) -> Variant {
-        if engine.subgroups() {
+        if cout == 1 {
+            Variant::Rows
+        } else if engine.subgroups() {
             Variant::Sg
         } else if cout >= 8 {
             Variant::C8
@@ -77,11 +96,17 @@ impl Variant {
 
     /// The variants this engine can run (Sg needs subgroups).
     pub fn available(engine: &Engine) -> Vec<Variant> {
-        let mut v = vec![Variant::C4, Variant::C8];
+        let mut v = vec![Variant::C4, Variant::C8, Variant::Rows];
         if engine.subgroups() {
             v.push(Variant::Sg);
         }
         v
+    }
+
+    /// The available variants worth timing for a layer with `cout` output channels: Rows (one
+    /// output channel per invocation, the input read once per channel) only where cout <= 4.
+    pub fn candidates(engine: &Engine, cout: usize) -> Vec<Variant> {
+        Variant::available(engine).into_iter().filter(|&v| v != Variant::Rows || cout <= 4).collect()
     }
 
     pub fn name(self) -> &'static str {
@@ -89,6 +114,7 @@ impl Variant {
             Variant::C4 => "C4",
             Variant::C8 => "C8",
             Variant::Sg => "SG",
+            Variant::Rows => "ROWS",
         }
     }
 }
@@ -130,6 +156,9 @@ pub fn conv2d_variant(
     if (packed.size() as usize) < need || (x.buffer.size() as usize) < xl.len() * 4 || (y.buffer.size() as usize) < yl.len() * 4 {
         return Err(Error::Shape(format!("conv2d: a buffer is smaller than {xl:?} -> {yl:?}, k {k} needs")));
     }
+    if variant == Variant::Rows {
+        return conv2d_rows(engine, enc, x, packed, k, relu, y, cobs);
+    }
     let xblocks = xl.w.div_ceil(8);
     // 8x8 tiles unless they would leave more than 1/8 of the lanes idle (narrow images).
     let (tx, ty) = (xblocks.div_ceil(8), xl.h.div_ceil(8));
@@ -152,7 +181,7 @@ pub fn conv2d_variant(
     let (spec, zper) = match variant {
         Variant::C4 => (&SPEC, cobs),
         Variant::C8 => (&SPEC_C8, cobs.div_ceil(2)),
-        Variant::Sg => {
+        Variant::Sg | Variant::Rows => {
             let spec = match k {
                 1 => &SPEC_SG_K1,
                 3 => &SPEC_SG_K3,
@@ -164,6 +193,50 @@ pub fn conv2d_variant(
     };
     let grid = [tiles as u32, 1, (xl.n * zper) as u32];
     engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], grid)
+}
+
+/// The Rows launch: units of 16 px x 4 rows, 8x8 units per workgroup unless that leaves more
+/// than 1/8 of the lanes idle (then units row after row over all images), z = output channel.
+#[allow(clippy::too_many_arguments)]
+fn conv2d_rows(
+    engine: &Engine,
+    enc: &mut wgpu::CommandEncoder,
+    x: &GpuTensor,
+    packed: &wgpu::Buffer,
+    k: usize,
+    relu: bool,
+    y: &GpuTensor,
+    cobs: usize,
+) -> Result<()> {
+    let (xl, yl) = (x.layout, y.layout);
+    let (xunits, bands) = (xl.w.div_ceil(16), xl.h.div_ceil(4));
+    let (tx, ty) = (xunits.div_ceil(8), bands.div_ceil(8));
+    let tiled = tx * ty * 64 * 8 <= xunits * bands * 9;
+    let groups_x = if tiled { xl.n * tx * ty } else { groups(xl.n * xunits * bands, 64) as usize };
+    if groups_x > 65535 || yl.c > 65535 {
+        return Err(Error::Shape(format!("conv2d: {xl:?} -> {yl:?} needs {groups_x} x {} workgroups (> 65535)", yl.c)));
+    }
+    let p = Conv2dParams {
+        n: xl.n as u32,
+        cin: xl.c as u32,
+        cout: yl.c as u32,
+        h: xl.h as u32,
+        w: xl.w as u32,
+        k: k as u32,
+        pitch: xl.pitch() as u32,
+        rows: xl.rows() as u32,
+        relu: relu as u32,
+        cobs: cobs as u32,
+        xblocks: xunits as u32,
+        tiles_x: if tiled { tx as u32 } else { 0 },
+    };
+    let spec = match k {
+        1 => &SPEC_ROWS_K1,
+        3 => &SPEC_ROWS_K3,
+        5 => &SPEC_ROWS_K5,
+        _ => &SPEC_ROWS_K7,
+    };
+    engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], [groups_x as u32, 1, yl.c as u32])
 }
 
 /// FLOPs (2 per multiply-add) of one conv2d call.
