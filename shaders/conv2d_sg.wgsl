@@ -17,9 +17,9 @@
 // address is uniform costs a branch and a broadcast, and both cost more than the 64 multiply-adds
 // they feed. So each lane loads ONE weight per tap (lane l: channel 4*(l/4) + l%4 of groups
 // cob/cob+1) and subgroupBroadcast hands all 8 to every lane (a register shuffle), and the input
-// row is 4 vec4 loads for K*8*8 multiply-adds. The kx taps and pixels are loops over constants
-// that Mesa unrolls; the ky loop stays a loop (unrolling it too measured slower: register
-// pressure). Partial blocks (x past W, rows past H) compute on in-range padding or robust reads
+// row is 4 vec4 loads for K*8*8 multiply-adds. The kx taps (in loops of at most 4, see `tap`)
+// and pixels are loops over constants that Mesa unrolls; the ky loop stays a loop (unrolling it
+// too measured slower: register pressure). Partial blocks (x past W, rows past H) compute on in-range padding or robust reads
 // and are not stored, so every lane reaches every subgroupBroadcast.
 //
 // Grid and mapping as conv2d.wgsl: x = tiles, y = 1, z = N*ceil(cobs/2), workgroup 64;
@@ -52,6 +52,19 @@ override K: u32 = 3u;
 @group(0) @binding(1) var<storage, read> x4: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> wt: array<f32>;
 @group(0) @binding(3) var<storage, read_write> y: array<f32>;
+
+// Tap kx of one row: wl is this lane's weight (channel cob*4 + lane of the two groups); the
+// broadcasts give every lane all 8, and 8 pixels x 8 channels take their multiply-add.
+fn tap(kx: u32, wl: f32, v: ptr<function, array<f32, 16>>, a0: ptr<function, array<vec4<f32>, 8>>, a1: ptr<function, array<vec4<f32>, 8>>) {
+    let off = PAD - (K - 1u) / 2u;
+    let w0 = vec4<f32>(subgroupBroadcast(wl, 0u), subgroupBroadcast(wl, 1u), subgroupBroadcast(wl, 2u), subgroupBroadcast(wl, 3u));
+    let w1 = vec4<f32>(subgroupBroadcast(wl, 4u), subgroupBroadcast(wl, 5u), subgroupBroadcast(wl, 6u), subgroupBroadcast(wl, 7u));
+    for (var j = 0u; j < PX; j++) {
+        let xv = vec4<f32>((*v)[j + kx + off]);
+        (*a0)[j] = fma(xv, w0, (*a0)[j]);
+        (*a1)[j] = fma(xv, w1, (*a1)[j]);
+    }
+}
 
 @compute @workgroup_size(64, 1, 1)
 fn main(
@@ -98,15 +111,14 @@ fn main(
                 v[4u * q + 2u] = t.z;
                 v[4u * q + 3u] = t.w;
             }
-            for (var kx = 0u; kx < K; kx++) {
-                let wl = wt[wb + (ky * K + kx) * 4u];
-                let w0 = vec4<f32>(subgroupBroadcast(wl, 0u), subgroupBroadcast(wl, 1u), subgroupBroadcast(wl, 2u), subgroupBroadcast(wl, 3u));
-                let w1 = vec4<f32>(subgroupBroadcast(wl, 4u), subgroupBroadcast(wl, 5u), subgroupBroadcast(wl, 6u), subgroupBroadcast(wl, 7u));
-                for (var j = 0u; j < PX; j++) {
-                    let xv = vec4<f32>(v[j + kx + off]);
-                    a0[j] = fma(xv, w0, a0[j]);
-                    a1[j] = fma(xv, w1, a1[j]);
-                }
+            // The kx taps in two loops of at most 4: Mesa unrolls a loop only below a size limit,
+            // and one loop of 7 taps (c1) stayed a loop, which put v in scratch memory (every
+            // v[j + kx] a per-lane gather; c1 ran at half the speed per FMA of c2).
+            for (var kx = 0u; kx < min(K, 4u); kx++) {
+                tap(kx, wt[wb + (ky * K + kx) * 4u], &v, &a0, &a1);
+            }
+            for (var kx = 4u; kx < K; kx++) {
+                tap(kx, wt[wb + (ky * K + kx) * 4u], &v, &a0, &a1);
             }
         }
         ib += plane4;
