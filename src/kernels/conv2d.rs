@@ -157,31 +157,19 @@ pub fn conv2d_variant(
         return Err(Error::Shape(format!("conv2d: a buffer is smaller than {xl:?} -> {yl:?}, k {k} needs")));
     }
     if variant == Variant::Rows {
-        return conv2d_rows(engine, enc, x, packed, k, relu, y, cobs);
+        return conv2d_rows(engine, enc, x, packed, k, relu, y);
     }
     let xblocks = xl.w.div_ceil(8);
     // 8x8 tiles unless they would leave more than 1/8 of the lanes idle (narrow images).
     let (tx, ty) = (xblocks.div_ceil(8), xl.h.div_ceil(8));
     let tiled = tx * ty * 64 * 8 <= xblocks * xl.h * 9;
     let tiles = if tiled { tx * ty } else { groups(xblocks * xl.h, 64) as usize };
-    let p = Conv2dParams {
-        n: xl.n as u32,
-        cin: xl.c as u32,
-        cout: yl.c as u32,
-        h: xl.h as u32,
-        w: xl.w as u32,
-        k: k as u32,
-        pitch: xl.pitch() as u32,
-        rows: xl.rows() as u32,
-        relu: relu as u32,
-        cobs: cobs as u32,
-        xblocks: xblocks as u32,
-        tiles_x: if tiled { tx as u32 } else { 0 },
-    };
+    let p = params(x, y, k, relu, xblocks, if tiled { tx } else { 0 });
     let (spec, zper) = match variant {
         Variant::C4 => (&SPEC, cobs),
         Variant::C8 => (&SPEC_C8, cobs.div_ceil(2)),
-        Variant::Sg | Variant::Rows => {
+        Variant::Rows => unreachable!("Rows returned above"),
+        Variant::Sg => {
             let spec = match k {
                 1 => &SPEC_SG_K1,
                 3 => &SPEC_SG_K3,
@@ -197,7 +185,6 @@ pub fn conv2d_variant(
 
 /// The Rows launch: units of 16 px x 4 rows, 8x8 units per workgroup unless that leaves more
 /// than 1/8 of the lanes idle (then units row after row over all images), z = output channel.
-#[allow(clippy::too_many_arguments)]
 fn conv2d_rows(
     engine: &Engine,
     enc: &mut wgpu::CommandEncoder,
@@ -206,7 +193,6 @@ fn conv2d_rows(
     k: usize,
     relu: bool,
     y: &GpuTensor,
-    cobs: usize,
 ) -> Result<()> {
     let (xl, yl) = (x.layout, y.layout);
     let (xunits, bands) = (xl.w.div_ceil(16), xl.h.div_ceil(4));
@@ -216,7 +202,21 @@ fn conv2d_rows(
     if groups_x > 65535 || yl.c > 65535 {
         return Err(Error::Shape(format!("conv2d: {xl:?} -> {yl:?} needs {groups_x} x {} workgroups (> 65535)", yl.c)));
     }
-    let p = Conv2dParams {
+    let p = params(x, y, k, relu, xunits, if tiled { tx } else { 0 });
+    let spec = match k {
+        1 => &SPEC_ROWS_K1,
+        3 => &SPEC_ROWS_K3,
+        5 => &SPEC_ROWS_K5,
+        _ => &SPEC_ROWS_K7,
+    };
+    engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], [groups_x as u32, 1, yl.c as u32])
+}
+
+/// The params every conv2d shader reads; `xblocks` counts the mapping's pixel blocks per row
+/// (8 px, or 16 px for Rows) and `tiles_x` its 8x8-block tiles across (0: blocks row after row).
+fn params(x: &GpuTensor, y: &GpuTensor, k: usize, relu: bool, xblocks: usize, tiles_x: usize) -> Conv2dParams {
+    let (xl, yl) = (x.layout, y.layout);
+    Conv2dParams {
         n: xl.n as u32,
         cin: xl.c as u32,
         cout: yl.c as u32,
@@ -226,17 +226,10 @@ fn conv2d_rows(
         pitch: xl.pitch() as u32,
         rows: xl.rows() as u32,
         relu: relu as u32,
-        cobs: cobs as u32,
-        xblocks: xunits as u32,
-        tiles_x: if tiled { tx as u32 } else { 0 },
-    };
-    let spec = match k {
-        1 => &SPEC_ROWS_K1,
-        3 => &SPEC_ROWS_K3,
-        5 => &SPEC_ROWS_K5,
-        _ => &SPEC_ROWS_K7,
-    };
-    engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], [groups_x as u32, 1, yl.c as u32])
+        cobs: yl.c.div_ceil(4) as u32,
+        xblocks: xblocks as u32,
+        tiles_x: tiles_x as u32,
+    }
 }
 
 /// FLOPs (2 per multiply-add) of one conv2d call.
