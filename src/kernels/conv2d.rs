@@ -160,11 +160,8 @@ pub fn conv2d_variant(
         return conv2d_rows(engine, enc, x, packed, k, relu, y);
     }
     let xblocks = xl.w.div_ceil(8);
-    // 8x8 tiles unless they would leave more than 1/8 of the lanes idle (narrow images).
-    let (tx, ty) = (xblocks.div_ceil(8), xl.h.div_ceil(8));
-    let tiled = tx * ty * 64 * 8 <= xblocks * xl.h * 9;
-    let tiles = if tiled { tx * ty } else { groups(xblocks * xl.h, 64) as usize };
-    let p = params(x, y, k, relu, xblocks, if tiled { tx } else { 0 });
+    let (tiles_x, tiles) = tiling(xblocks, xl.h).unwrap_or((0, groups(xblocks * xl.h, 64) as usize));
+    let p = params(x, y, k, relu, xblocks, tiles_x);
     let (spec, zper) = match variant {
         Variant::C4 => (&SPEC, cobs),
         Variant::C8 => (&SPEC_C8, cobs.div_ceil(2)),
@@ -196,20 +193,29 @@ fn conv2d_rows(
 ) -> Result<()> {
     let (xl, yl) = (x.layout, y.layout);
     let (xunits, bands) = (xl.w.div_ceil(16), xl.h.div_ceil(4));
-    let (tx, ty) = (xunits.div_ceil(8), bands.div_ceil(8));
-    let tiled = tx * ty * 64 * 8 <= xunits * bands * 9;
-    let groups_x = if tiled { xl.n * tx * ty } else { groups(xl.n * xunits * bands, 64) as usize };
-    if groups_x > 65535 || yl.c > 65535 {
-        return Err(Error::Shape(format!("conv2d: {xl:?} -> {yl:?} needs {groups_x} x {} workgroups (> 65535)", yl.c)));
-    }
-    let p = params(x, y, k, relu, xunits, if tiled { tx } else { 0 });
+    let (tiles_x, groups_x) = match tiling(xunits, bands) {
+        Some((tx, tiles)) => (tx, xl.n * tiles),
+        None => (0, groups(xl.n * xunits * bands, 64) as usize),
+    };
+    let p = params(x, y, k, relu, xunits, tiles_x);
     let spec = match k {
         1 => &SPEC_ROWS_K1,
         3 => &SPEC_ROWS_K3,
         5 => &SPEC_ROWS_K5,
         _ => &SPEC_ROWS_K7,
     };
-    engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], [groups_x as u32, 1, yl.c as u32])
+    // Engine::dispatch checks the grid against the adapter's limit (a count past u32 saturates
+    // and fails that check).
+    let grid = [groups_x, 1, yl.c].map(|g| u32::try_from(g).unwrap_or(u32::MAX));
+    engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], grid)
+}
+
+/// 8x8-unit workgroup tiles over `across` x `down` units of one image: Some((tiles across, tiles
+/// in the image)), or None where they would leave more than 1/8 of the lanes idle (narrow
+/// images: the launcher then numbers units row after row).
+fn tiling(across: usize, down: usize) -> Option<(usize, usize)> {
+    let (tx, ty) = (across.div_ceil(8), down.div_ceil(8));
+    (tx * ty * 64 * 8 <= across * down * 9).then_some((tx, tx * ty))
 }
 
 /// The params every conv2d shader reads; `xblocks` counts the mapping's pixel blocks per row
