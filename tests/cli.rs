@@ -498,6 +498,9 @@ fn bench_layer_times_only_that_layer() {
     let o = ten(&["bench", "--size", "40x24", "--layer", "c9"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("--layer \"c9\""), "{}", stderr(&o));
+    // --train and --frames time other things: --layer with them is refused, not ignored.
+    let o = ten(&["bench", "--train", "--layer", "c1"]);
+    assert!(!o.status.success() && stderr(&o).contains("cannot be used with"), "{}", stderr(&o));
 }
 
 #[test]

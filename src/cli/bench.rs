@@ -39,7 +39,7 @@ pub struct Args {
     frames: Option<usize>,
     /// Time only these layers' kernels (c1, c2, c3, c4; repeat or comma-separate); the ceiling,
     /// bicubic and the whole forward are always timed.
-    #[arg(long, value_delimiter = ',', value_name = "NAME")]
+    #[arg(long, value_delimiter = ',', value_name = "NAME", conflicts_with_all = ["train", "frames"])]
     layer: Vec<String>,
     /// One JSON document instead of the table.
     #[arg(long)]
