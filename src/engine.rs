@@ -38,8 +38,10 @@ pub struct Engine {
     /// Held by `run` for a whole record-submit-wait, so the arena serves one submission at a time
     /// (so `run` must not be called from inside its own recording closure).
     submit: Mutex<()>,
-    /// True while `run` records: a dispatch outside it would never get its params uploaded.
-    recording: std::sync::atomic::AtomicBool,
+    /// The thread inside `run`'s recording closure, if any: a dispatch from anywhere else would
+    /// never get its params uploaded. A thread id, not a flag, because the engine is shared
+    /// between threads: while one records, another's stray dispatch must still be refused.
+    recording: Mutex<Option<std::thread::ThreadId>>,
     /// Subgroup operations available with subgroups of at least 8 invocations (what
     /// `conv2d_sg.wgsl` broadcasts across); see [`Engine::subgroups`].
     subgroups: bool,
@@ -150,7 +152,7 @@ impl Engine {
             arena,
             staging: Mutex::new(None),
             submit: Mutex::new(()),
-            recording: false.into(),
+            recording: Mutex::new(None),
             subgroups,
             fallback_note,
         })
@@ -244,7 +246,7 @@ impl Engine {
         if grid.contains(&0) {
             return Ok(());
         }
-        if !self.recording.load(std::sync::atomic::Ordering::Relaxed) {
+        if self.recording.lock().map_or(true, |r| *r != Some(std::thread::current().id())) {
             return Err(Error::Shape(format!("{}: dispatch recorded outside Engine::run (its params would never be uploaded)", spec.name)));
         }
         let bytes = bytemuck::bytes_of(params);
@@ -290,6 +292,12 @@ impl Engine {
         Ok(())
     }
 
+    fn set_recording(&self, who: Option<std::thread::ThreadId>) {
+        if let Ok(mut r) = self.recording.lock() {
+            *r = who;
+        }
+    }
+
     fn encoder(&self) -> wgpu::CommandEncoder {
         self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ten") })
     }
@@ -302,9 +310,9 @@ impl Engine {
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let val = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut enc = self.encoder();
-        self.recording.store(true, std::sync::atomic::Ordering::Relaxed);
+        self.set_recording(Some(std::thread::current().id()));
         let out = f(&mut enc);
-        self.recording.store(false, std::sync::atomic::Ordering::Relaxed);
+        self.set_recording(None);
         // Upload the params recorded into the arena; write_buffer lands before this submit and
         // after every earlier one, so the chunks can be refilled by the next run.
         if let Ok(mut arena) = self.arena.lock() {

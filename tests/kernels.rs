@@ -333,6 +333,25 @@ fn dispatch_outside_engine_run_is_an_error_and_params_survive_many_dispatches() 
     let mut enc = e.device.create_command_encoder(&Default::default());
     let err = relu_backward::relu_backward(e, &mut enc, &at, &gt).unwrap_err().to_string();
     assert!(err.contains("outside Engine::run"), "{err}");
+    // Still refused while another thread is inside `run` (the engine is shared between threads;
+    // a plain "recording" flag let this through when tests ran in parallel).
+    let (started_tx, started_rx) = std::sync::mpsc::channel();
+    let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
+    std::thread::scope(|s| {
+        s.spawn(move || {
+            e.run("hold the recording open", |_| {
+                started_tx.send(()).ok();
+                done_rx.recv().ok();
+                Ok(())
+            })
+            .unwrap()
+        });
+        started_rx.recv().unwrap();
+        let stray = relu_backward::relu_backward(e, &mut enc, &at, &gt);
+        done_tx.send(()).unwrap();
+        let err = stray.unwrap_err().to_string();
+        assert!(err.contains("outside Engine::run"), "while another thread records: {err}");
+    });
     // More dispatches in one submission than an arena chunk holds (64 KiB / 256 B = 256), each
     // with its own params: 300 SGD steps with a different learning rate each, so a params slot
     // read by the wrong dispatch changes the result.
