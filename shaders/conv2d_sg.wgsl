@@ -6,7 +6,8 @@
 // PAD = 3 pixels, pitch = align8(W) + 8, rows = H + 6; (n, c, y, x) lives at
 // ((n*C + c)*rows + y + 3)*pitch + x + 3. X is read as vec4s: pitch, rows*pitch and the 8-pixel
 // blocks are multiples of 4 floats, so a block's input row [x0 - p, x0 + 8 + p) lies inside the
-// four aligned vec4s at x0 .. x0 + 15 (p <= 3), and x0 + 15 < pitch. No bounds checks in the loop.
+// four aligned vec4s at x0 .. x0 + 15 (p <= 3), and x0 + 15 < pitch; for K <= 3 it lies in the
+// first three (NV below), and only those are loaded. No bounds checks in the loop.
 //
 // Weights: `conv2d_pack` output read as f32: vec4 index ((cob*Cin + ci)*K + ky)*K + kx holds
 // W[4cob..4cob+3][ci][ky][kx]; then cobs bias vec4s.
@@ -17,7 +18,7 @@
 // address is uniform costs a branch and a broadcast, and both cost more than the 64 multiply-adds
 // they feed. So each lane loads ONE weight per tap (lane l: channel 4*(l/4) + l%4 of groups
 // cob/cob+1) and subgroupBroadcast hands all 8 to every lane (a register shuffle), and the input
-// row is 4 vec4 loads for K*8*8 multiply-adds. The kx taps (in loops of at most 4, see `tap`)
+// row is NV (3 or 4) vec4 loads for K*8*8 multiply-adds. The kx taps (in loops of at most 4, see `tap`)
 // and pixels are loops over constants that Mesa unrolls; the ky loop stays a loop (unrolling it
 // too measured slower: register pressure). Partial blocks (x past W, rows past H) compute on in-range padding or robust reads
 // and are not stored, so every lane reaches every subgroupBroadcast.
@@ -47,6 +48,9 @@ struct Params {
 const PAD: u32 = 3u;
 const PX: u32 = 8u;
 override K: u32 = 3u;
+// Aligned vec4s that hold a block's input row: the window is v[PAD - p, PAD + PX + p), so 3 for
+// K <= 3 (the 4th would be loaded for nothing) and 4 for K = 5, 7.
+override NV: u32 = (PAD - (K - 1u) / 2u + PX + K - 1u + 3u) / 4u;
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> x4: array<vec4<f32>>;
@@ -104,7 +108,7 @@ fn main(
     for (var ci = 0u; ci < cin; ci++) {
         for (var ky = 0u; ky < K; ky++) {
             var v: array<f32, 16>;
-            for (var q = 0u; q < 4u; q++) {
+            for (var q = 0u; q < NV; q++) {
                 let t = x4[ib + ky * pitch4 + q];
                 v[4u * q] = t.x;
                 v[4u * q + 1u] = t.y;
