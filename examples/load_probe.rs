@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use ten::{AdapterChoice, Engine};
 
-const MODES: [&str; 9] = [
+const MODES: [&str; 10] = [
     "computed value (baseline)",
     "SSBO, per-lane address",
     "SSBO, uniform address",
@@ -16,6 +16,7 @@ const MODES: [&str; 9] = [
     "subgroupShuffle, per-lane index",
     "subgroupBroadcast, constant lane",
     "SSBO, consecutive addresses across lanes",
+    "baseline + SSBO store, per-lane address",
 ];
 const ITERS: u32 = 256;
 

@@ -5,7 +5,7 @@
 // from an r32float texture (per-lane coordinates), 4 = the same from rgba32float (4 values per
 // load), 5 = a workgroup-memory load (per-lane address), 6 = subgroupShuffle with a per-lane
 // index, 7 = subgroupBroadcast with a constant lane, 8 = an SSBO load at consecutive addresses
-// across the lanes (x[base + lane]). The loop runs inside a loop, as in every
+// across the lanes (x[base + lane]), 9 = the baseline plus a per-lane SSBO store of each value. The loop runs inside a loop, as in every
 // conv kernel, so lavapipe keeps an execution mask around each load.
 // Grid: groups x 1 x 1, workgroup 64. Bindings: 0 storage read xs, 1 storage read_write out,
 // 2 texture r32float, 3 texture rgba32float.
@@ -33,6 +33,10 @@ fn feed(k: u32, i: u32, lane: u32, sid: u32, a: f32) -> f32 {
         case 6u: { return subgroupShuffle(a, (sid + k + i) & 7u); }
         case 7u: { return subgroupBroadcast(a, 3u); }
         case 8u: { return xs[((i * 8u + k) * 64u + (lane & 63u)) & 65535u]; }
+        case 9u: {
+            out[(lane * 8u + k) % arrayLength(&out)] = a;
+            return f32(i + k);
+        }
         default: { return f32(i + k); }
     }
 }
