@@ -15,8 +15,9 @@
 // 4 columns); subgroupBroadcast hands every lane the 8 channels' values, column by column, so a
 // step of 4 columns is 1 dY load + 1 X load for 4*8*K multiply-adds (the UCO kernel: 5 loads per
 // 4*K). db comes from each lane's own dY sums, gathered by broadcast at the end.
-// Grid: ceil(jcount/64) x ceil(cobs/2) x chunks, workgroup 64, j = wid.x*64 + lane index; lanes
-// past jcount compute a clamped duplicate (they must reach every broadcast) and do not write.
+// Grid: ceil(jcount/WG) x ceil(cobs/2) x chunks, workgroup WG (64, or 8 for layers with few
+// rows), j = wid.x*WG + lane index; lanes past jcount compute a clamped duplicate (they must reach
+// every broadcast) and do not write.
 // Partials as stage 1 of conv2d_backward_weight.wgsl: part[((chunk*cobs + cob)*jcount + j)*8 + kx]
 // (vec4 over co), bias partials at part[chunks*cobs*jcount*8 + chunk*cobs + cob].
 // Bindings: 0 uniform Params, 1 storage read X (vec4), 2 storage read dY (vec4),
@@ -39,6 +40,9 @@ struct Params {
 
 const PAD: u32 = 3u;
 override K: u32 = 5u;
+// Invocations per workgroup: 64, or 8 for layers with at most 8 (ci, ky) rows (TEN's C1 has 7),
+// where 64 would leave 57 lanes computing clamped duplicates.
+override WG: u32 = 64u;
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> x4: array<vec4<f32>>;
@@ -54,7 +58,7 @@ fn bcast_hi(v: f32) -> vec4<f32> {
     return vec4<f32>(subgroupBroadcast(v, 4u), subgroupBroadcast(v, 5u), subgroupBroadcast(v, 6u), subgroupBroadcast(v, 7u));
 }
 
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WG, 1, 1)
 fn main(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(local_invocation_index) li: u32,
@@ -62,7 +66,7 @@ fn main(
 ) {
     let cob8 = wid.y;
     let chunk = wid.z;
-    let jj = wid.x * 64u + li;
+    let jj = wid.x * WG + li;
     let live = jj < P.jcount;
     let j = min(jj, P.jcount - 1u);
     let ci = j / K;

@@ -67,8 +67,11 @@ fn engine_builds_the_subgroup_variant_on_lavapipe() {
     let sg = Variant::available(e).contains(&Variant::Sg);
     assert_eq!(sg, e.subgroups());
     assert_eq!(Mapping::available(e).contains(&Mapping::Subgroup), e.subgroups());
+    assert_eq!(Mapping::available(e).contains(&Mapping::SubgroupNarrow), e.subgroups());
     if e.subgroups() {
         assert_eq!(Mapping::pick(e, LayerSlot { cin: 64, cout: 32, k: 5, offset: 0 }), Mapping::Subgroup);
+        // C1's weight gradient: 7 (ci, ky) rows, so 8-lane workgroups.
+        assert_eq!(Mapping::pick(e, LayerSlot { cin: 1, cout: 64, k: 7, offset: 0 }), Mapping::SubgroupNarrow);
     }
 }
 
@@ -220,8 +223,10 @@ fn check_backward_weight(s: ConvShape, seed: u64) {
     let (dw, db) = cpu::conv2d_backward_weight(&x, &dy, s);
     let xt = tensor(Layout::new(s.n, s.cin, s.h, s.w), &x);
     let dyt = tensor(Layout::new(s.n, s.cout, s.h, s.w), &dy);
-    let part = e.storage("part", (partial_len(s.n, slot) * 16) as u64).unwrap();
     for m in Mapping::available(e) {
+        // Partials poisoned for each mapping, so one that skips a slot cannot pass on what the
+        // previous mapping left there.
+        let part = e.upload("part", &vec![f32::NAN; partial_len(s.n, slot) * 4]).unwrap();
         let sentinel = vec![7.0f32; slot.offset + slot.len() + 3];
         let grad = e.upload("grad", &sentinel).unwrap();
         e.run("test", |enc| conv2d_backward_weight_with(e, enc, &xt, &dyt, slot, &part, &grad, m)).unwrap();

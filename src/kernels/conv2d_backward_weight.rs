@@ -73,6 +73,11 @@ pub static SPEC_SG: KernelSpec = KernelSpec {
 pub static SPEC_SG_K1: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k1", constants: &[("K", 1.0)], ..SPEC_SG };
 pub static SPEC_SG_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k3", constants: &[("K", 3.0)], ..SPEC_SG };
 pub static SPEC_SG_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k7", constants: &[("K", 7.0)], ..SPEC_SG };
+/// The same shader with 8-invocation workgroups (Mapping::SubgroupNarrow), one pipeline per k.
+pub static SPEC_SG8_K1: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg8_k1", constants: &[("K", 1.0), ("WG", 8.0)], ..SPEC_SG };
+pub static SPEC_SG8_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg8_k3", constants: &[("K", 3.0), ("WG", 8.0)], ..SPEC_SG };
+pub static SPEC_SG8_K5: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg8_k5", constants: &[("K", 5.0), ("WG", 8.0)], ..SPEC_SG };
+pub static SPEC_SG8_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg8_k7", constants: &[("K", 7.0), ("WG", 8.0)], ..SPEC_SG };
 
 /// How invocations map to work: the UCO constant of `conv2d_backward_weight.wgsl`, or its
 /// subgroup variant.
@@ -85,13 +90,18 @@ pub enum Mapping {
     /// `conv2d_backward_weight_sg.wgsl`: 8 channels per workgroup, dY broadcast across lanes
     /// (needs the engine's subgroups).
     Subgroup,
+    /// The subgroup shader with workgroups of 8 (one (ci, ky) row per lane): for layers with at
+    /// most 8 rows (C1: 7), where 64-lane workgroups would leave 57 lanes idle.
+    SubgroupNarrow,
 }
 
 impl Mapping {
     /// The default: one channel group per workgroup once its 64 lanes have rows to work on
     /// (Subgroup where the engine has subgroups), else packed.
     pub fn pick(engine: &Engine, slot: LayerSlot) -> Mapping {
-        if slot.cin * slot.k < 32 {
+        if slot.cin * slot.k <= 8 && engine.subgroups() {
+            Mapping::SubgroupNarrow
+        } else if slot.cin * slot.k < 32 {
             Mapping::Packed
         } else if engine.subgroups() {
             Mapping::Subgroup
@@ -105,6 +115,7 @@ impl Mapping {
         let mut v = vec![Mapping::UniformChannels, Mapping::Packed];
         if engine.subgroups() {
             v.push(Mapping::Subgroup);
+            v.push(Mapping::SubgroupNarrow);
         }
         v
     }
@@ -118,6 +129,10 @@ fn spec_for(k: usize, m: Mapping) -> &'static KernelSpec {
         (3, Mapping::Subgroup) => &SPEC_SG_K3,
         (5, Mapping::Subgroup) => &SPEC_SG,
         (_, Mapping::Subgroup) => &SPEC_SG_K7,
+        (1, Mapping::SubgroupNarrow) => &SPEC_SG8_K1,
+        (3, Mapping::SubgroupNarrow) => &SPEC_SG8_K3,
+        (5, Mapping::SubgroupNarrow) => &SPEC_SG8_K5,
+        (_, Mapping::SubgroupNarrow) => &SPEC_SG8_K7,
         (1 | 3, Mapping::UniformChannels) => &SPEC_K3,
         (5, Mapping::UniformChannels) => &SPEC,
         (_, Mapping::UniformChannels) => &SPEC_K7,
@@ -203,6 +218,7 @@ pub fn conv2d_backward_weight_with(
     let grid = match mapping {
         Mapping::UniformChannels => [groups(jcount, 64), cobs as u32, c as u32],
         Mapping::Subgroup => [groups(jcount, 64), cobs.div_ceil(2) as u32, c as u32],
+        Mapping::SubgroupNarrow => [groups(jcount, 8), cobs.div_ceil(2) as u32, c as u32],
         Mapping::Packed => [groups(cobs * jcount, 64), c as u32, 1],
     };
     engine.dispatch(enc, spec_for(slot.k, mapping), &p, &[&x.buffer, &dy.buffer, part], grid)?;
