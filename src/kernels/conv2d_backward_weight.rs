@@ -97,7 +97,7 @@ pub enum Mapping {
 
 impl Mapping {
     /// The default: where the engine has subgroups, 8-lane workgroups for layers with at most 8
-    /// rows (SubgroupNarrow: C1 backward c1 62-87 -> 19-27 ms per training step on lavapipe);
+    /// rows (SubgroupNarrow: C1's weight gradient 62-87 -> 19-27 ms per training step on lavapipe);
     /// else one channel group per workgroup once its 64 lanes have rows to work on (Subgroup
     /// where the engine has subgroups, else UniformChannels), else packed.
     pub fn pick(engine: &Engine, slot: LayerSlot) -> Mapping {
