@@ -85,7 +85,8 @@ pub static SPEC_SG8_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_
 pub enum Mapping {
     /// One group of 4 output channels per workgroup: dY loads shared by the subgroup.
     UniformChannels,
-    /// (channel group, row) pairs packed into lanes: for layers with few rows (C1).
+    /// (channel group, row) pairs packed into lanes: for layers with few rows (C1 where the engine
+    /// has no subgroups).
     Packed,
     /// `conv2d_backward_weight_sg.wgsl`: 8 channels per workgroup, dY broadcast across lanes
     /// (needs the engine's subgroups).
@@ -96,10 +97,9 @@ pub enum Mapping {
 }
 
 impl Mapping {
-    /// The default: where the engine has subgroups, 8-lane workgroups for layers with at most 8
-    /// rows (SubgroupNarrow: C1's weight gradient 62-87 -> 19-27 ms per training step on lavapipe);
-    /// else one channel group per workgroup once its 64 lanes have rows to work on (Subgroup
-    /// where the engine has subgroups, else UniformChannels), else packed.
+    /// The default, by the layer's (ci, ky) row count: at most 8 -> SubgroupNarrow (C1's weight
+    /// gradient 62-87 -> 19-27 ms per training step on lavapipe), under 32 -> Packed, more ->
+    /// Subgroup; without subgroups, Packed under 32 rows and UniformChannels above.
     pub fn pick(engine: &Engine, slot: LayerSlot) -> Mapping {
         if slot.cin * slot.k <= 8 && engine.subgroups() {
             Mapping::SubgroupNarrow
@@ -181,7 +181,7 @@ pub fn conv2d_backward_weight(
     conv2d_backward_weight_with(engine, enc, x, dy, slot, part, grad, Mapping::pick(engine, slot))
 }
 
-/// [`conv2d_backward_weight`] with a chosen mapping (tests run both).
+/// [`conv2d_backward_weight`] with a chosen mapping (tests run every one the engine has).
 #[allow(clippy::too_many_arguments)]
 pub fn conv2d_backward_weight_with(
     engine: &Engine,
