@@ -121,3 +121,26 @@ pub fn decimate(p: &Plane, s: usize) -> Plane {
     }
     Plane::new(ow, oh, d)
 }
+
+/// Adds seeded Gaussian noise of `sigma_levels` 8-bit gray levels (sigma / 255 in [0, 1] units)
+/// to a low-resolution image, clamped to [0, 1] as a sensor's output is: the read noise of an
+/// uncooled LWIR sensor on its low-resolution grid. sigma 0 returns the image unchanged.
+pub fn add_noise(p: &Plane, sigma_levels: f64, seed: u64) -> Plane {
+    use rand::{Rng, SeedableRng};
+    if sigma_levels <= 0.0 {
+        return p.clone();
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let sigma = sigma_levels / 255.0;
+    let data = p
+        .data
+        .iter()
+        .map(|&v| {
+            // Box-Muller: one normal deviate from two uniforms in (0, 1].
+            let (u1, u2): (f64, f64) = (1.0 - rng.random::<f64>(), rng.random::<f64>());
+            let z = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+            (v as f64 + sigma * z).clamp(0.0, 1.0) as f32
+        })
+        .collect();
+    Plane::new(p.w, p.h, data)
+}

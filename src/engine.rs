@@ -254,7 +254,7 @@ impl Engine {
         if bytes.len() as u64 > slot {
             return Err(Error::Shape(format!("{}: params of {} bytes exceed a uniform slot", spec.name, bytes.len())));
         }
-        let mut arena = self.arena.lock().map_err(|_| Error::Shape("uniform arena poisoned".into()))?;
+        let mut arena = self.arena.lock().map_err(|_| Error::Internal("uniform arena lock poisoned".into()))?;
         if arena.chunks.get(arena.cur).is_some_and(|c| c.1.len() as u64 + slot > ARENA_CHUNK) {
             arena.cur += 1;
         }
@@ -306,7 +306,7 @@ impl Engine {
     /// lost device) into an `Error` naming `what`. Work that fails here produced no result.
     pub fn run<T>(&self, what: &str, f: impl FnOnce(&mut wgpu::CommandEncoder) -> Result<T>) -> Result<T> {
         self.check_lost()?;
-        let _one = self.submit.lock().map_err(|_| Error::Shape("submission lock poisoned".into()))?;
+        let _one = self.submit.lock().map_err(|_| Error::Internal("submission lock poisoned".into()))?;
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let val = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut enc = self.encoder();
@@ -356,7 +356,7 @@ impl Engine {
             return Ok(Vec::new());
         }
         let bytes = (len * 4) as u64;
-        let mut cache = self.staging.lock().map_err(|_| Error::Shape("staging buffer poisoned".into()))?;
+        let mut cache = self.staging.lock().map_err(|_| Error::Internal("staging buffer lock poisoned".into()))?;
         if cache.as_ref().is_none_or(|b| b.size() < bytes) {
             *cache = Some(self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("readback"),
@@ -365,7 +365,7 @@ impl Engine {
                 mapped_at_creation: false,
             }));
         }
-        let staging = cache.as_ref().ok_or_else(|| Error::Shape("no staging buffer".into()))?;
+        let staging = cache.as_ref().ok_or_else(|| Error::Internal("no staging buffer".into()))?;
         self.run("reading back", |enc| {
             enc.copy_buffer_to_buffer(buffer, (offset * 4) as u64, staging, 0, bytes);
             Ok(())

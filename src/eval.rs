@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use crate::degrade::{degrade, Degrade};
+use crate::degrade::{add_noise, degrade, Degrade};
 use crate::error::Result;
 use crate::imageio::{self, LoadLimits, Range};
 use crate::metrics::{psnr, ssim};
@@ -28,13 +28,22 @@ impl Row {
     }
 }
 
+/// Noise added to the low-resolution input of `evaluate`: sigma in 8-bit gray levels, and the
+/// seed of image i's noise stream (seed + i).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Noise {
+    pub sigma: f64,
+    pub seed: u64,
+}
+
 /// Evaluates every file; the runner's model decides the scale.
 /// `progress` is told after each image.
-pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, how: Degrade, progress: &dyn Fn(usize)) -> Result<Vec<Row>> {
+pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, how: Degrade, noise: Noise, progress: &dyn Fn(usize)) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
     for (i, f) in files.iter().enumerate() {
         let frame = imageio::load(f, LoadLimits::default(), Range::Full)?;
         let (gt, low) = degrade(&frame.luma, s, how);
+        let low = add_noise(&low, noise.sigma, noise.seed.wrapping_add(i as u64));
         let bic = low.upscale(s);
         let ten = runner.enhance(&low)?;
         rows.push(Row {

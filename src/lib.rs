@@ -22,6 +22,8 @@
 //! # Ok::<(), ten::Error>(())
 //! ```
 
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
 pub mod atomic;
 pub mod batch;
 pub mod cpu;
@@ -42,7 +44,7 @@ pub mod tiling;
 pub mod train;
 
 pub use engine::{AdapterChoice, Engine};
-pub use error::{Error, Result};
+pub use error::{Error, ErrorKind, Result};
 pub use model::Weights;
 pub use plane::Plane;
 pub use runner::{Device, Runner};

@@ -1,6 +1,8 @@
 //! The `ten` binary: parses the command line (clap derive) and hands it to `cli::run`; prints the
 //! error chain on one line and exits non-zero on failure.
 
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
 mod cli;
 
 use std::process::ExitCode;
@@ -28,7 +30,7 @@ fn main() -> ExitCode {
                 src = s.source();
             }
             eprintln!("{msg}");
-            ExitCode::FAILURE
+            ExitCode::from(e.exit_code())
         }
     }
 }

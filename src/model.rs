@@ -39,6 +39,9 @@ pub const TEN: [LayerSpec; 4] = [
 
 /// Receptive radius of the network: 3 + 2 + 1 + 1. Tiles need this much halo.
 pub const RADIUS: usize = 7;
+/// Side of the receptive field, 2 RADIUS + 1: the smallest training patch whose centre pixel
+/// sees only patch pixels.
+pub const RECEPTIVE_FIELD: usize = 2 * RADIUS + 1;
 
 /// Where each layer sits in the flat parameter vector: [w1, b1, w2, b2, w3, b3, w4, b4].
 pub fn slots() -> [LayerSlot; 4] {
@@ -142,8 +145,8 @@ impl Weights {
                 safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), data).map(|v| (n.clone(), v))
             })
             .collect::<std::result::Result<_, _>>()
-            .map_err(|e| Error::Shape(format!("safetensors: {e}")))?;
-        safetensors::serialize(views, Some(meta)).map_err(|e| Error::Shape(format!("safetensors: {e}")))
+            .map_err(|e| Error::Internal(format!("safetensors: {e}")))?;
+        safetensors::serialize(views, Some(meta)).map_err(|e| Error::Internal(format!("safetensors: {e}")))
     }
 
     pub fn save(&self, path: &Path, overwrite: bool, extra: &Extra) -> Result<()> {

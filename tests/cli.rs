@@ -496,8 +496,8 @@ fn bench_layer_times_only_that_layer() {
     assert!(names.iter().any(|n| n.contains("c4") && n.contains("ROWS")), "{names:?}");
     assert!(!names.iter().any(|n| n.contains("c1") || n.contains("c2") || n.contains("c3")), "{names:?}");
     let o = ten(&["bench", "--size", "40x24", "--layer", "c9"]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("--layer \"c9\""), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(2), "a usage error");
+    assert!(stderr(&o).contains("'c9'") && stderr(&o).contains("--layer"), "{}", stderr(&o));
     // --train and --frames time other things: --layer with them is refused, not ignored.
     let o = ten(&["bench", "--train", "--layer", "c1"]);
     assert!(!o.status.success() && stderr(&o).contains("cannot be used with"), "{}", stderr(&o));

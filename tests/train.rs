@@ -93,6 +93,7 @@ fn config(root: &Path, out: &str, epochs: u64, max_steps: Option<u64>, resume: b
         patch: 24,
         sampling: Sampling::Random { per_epoch: 16 * 25, augment: true },
         degrade: Degrade::Bicubic,
+        mix: None,
         loss: Loss::Mean,
         seed: 3,
         checkpoint_every: 0,

@@ -15,14 +15,14 @@ use ten::{AdapterChoice, Plane, Result, Weights};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Output size WxH (the network runs at this size).
-    #[arg(long, default_value = "640x512")]
-    size: String,
-    /// Upscaling factor.
-    #[arg(long, default_value_t = 2)]
+    /// Output size WxH, each side 1..=16384 (the network runs at this size).
+    #[arg(long, default_value = "640x512", value_parser = super::values::size)]
+    size: (usize, usize),
+    /// Upscaling factor, 2..=8.
+    #[arg(long, default_value_t = 2, value_parser = super::values::scale())]
     scale: u32,
-    /// Timed runs per item (the median is printed).
-    #[arg(long, default_value_t = 5)]
+    /// Timed runs per item, 1..=1000 (the median is printed).
+    #[arg(long, default_value_t = 5, value_parser = super::values::usize_in(1, 1000))]
     runs: usize,
     /// Adapter (substring of its name or index).
     #[arg(long)]
@@ -30,16 +30,18 @@ pub struct Args {
     /// Benchmark a training step instead (batch of 36x36 patches).
     #[arg(long)]
     train: bool,
-    /// Training batch size for --train.
-    #[arg(long, default_value_t = 128)]
+    /// Training batch size for --train, 1..=1024.
+    #[arg(long, default_value_t = 128, value_parser = super::values::usize_in(1, 1024))]
     batch: usize,
     /// Benchmark the batch pipeline instead: N synthetic gray PNG frames (input size = --size / s)
-    /// through `ten enhance DIR -o DIR`'s load / compute / save threads, with the shipped model.
-    #[arg(long, value_name = "N")]
+    /// through `ten enhance DIR -o DIR`'s load / compute / save threads, with the shipped model;
+    /// 1..=100000.
+    #[arg(long, value_name = "N", value_parser = super::values::usize_in(1, 100_000))]
     frames: Option<usize>,
     /// Time only these layers' kernels (c1, c2, c3, c4; repeat or comma-separate); the ceiling,
     /// bicubic and the whole forward are always timed.
-    #[arg(long, value_delimiter = ',', value_name = "NAME", conflicts_with_all = ["train", "frames"])]
+    #[arg(long, value_delimiter = ',', value_name = "NAME", conflicts_with_all = ["train", "frames"],
+          value_parser = ["c1", "c2", "c3", "c4"])]
     layer: Vec<String>,
     /// One JSON document instead of the table.
     #[arg(long)]
@@ -89,16 +91,6 @@ fn peak_rss_mib() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
-pub fn parse_size(s: &str) -> Result<(usize, usize)> {
-    let bad = || ten::Error::Usage(format!("--size {s:?}: expected WxH, e.g. 640x512"));
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (usize, usize) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
-    if w == 0 || h == 0 {
-        return Err(bad());
-    }
-    Ok((w, h))
-}
-
 fn median(engine: &Engine, runs: usize, mut f: impl FnMut(&mut wgpu::CommandEncoder) -> Result<()>) -> Result<f64> {
     engine.run("bench warm-up", &mut f)?;
     let mut t = Vec::with_capacity(runs);
@@ -112,7 +104,7 @@ fn median(engine: &Engine, runs: usize, mut f: impl FnMut(&mut wgpu::CommandEnco
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let (w, h) = parse_size(&a.size)?;
+    let (w, h) = a.size;
     let s = a.scale as usize;
     if let Some(n) = a.frames {
         return bench_frames(&a, n, w.div_ceil(s), h.div_ceil(s));

@@ -17,8 +17,8 @@ pub struct Args {
     /// Output file (one input) or directory (several inputs or a directory; created if missing).
     #[arg(short, long)]
     output: PathBuf,
-    /// Upscaling factor; must match the weights.
-    #[arg(short, long, default_value_t = 2)]
+    /// Upscaling factor, 2..=8; must match the weights (shipped: 2, 3, 4).
+    #[arg(short, long, default_value_t = 2, value_parser = super::values::scale())]
     scale: u32,
     /// Weights file (.safetensors) from `ten train` or `ten init-weights` (default: the model
     /// shipped for --scale, built into the binary).
@@ -34,11 +34,13 @@ pub struct Args {
     /// 16-bit value mapping: auto stretches the frame's min..max to 0..1 and back; full is v/65535.
     #[arg(long, value_enum, default_value_t = Range::Auto)]
     range: Range,
-    /// Refuse images with more pixels than this (checked from the header, before decoding).
-    #[arg(long, default_value_t = 100_000_000)]
+    /// Refuse images with more pixels than this (checked from the header, before decoding);
+    /// 1..=10^12.
+    #[arg(long, default_value_t = 100_000_000, value_parser = clap::value_parser!(u64).range(1..=1_000_000_000_000))]
     max_pixels: u64,
-    /// Device memory for one tile's activations, MiB (larger images are tiled).
-    #[arg(long, default_value_t = 512)]
+    /// Device memory for one tile's activations, MiB, 1..=1048576 (larger images are tiled; a
+    /// budget below the smallest tile is refused with the size it needs).
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u64).range(1..=1_048_576))]
     memory_budget: u64,
     /// Replace existing output files.
     #[arg(long)]
@@ -121,6 +123,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     let to_stdout = a.output.as_os_str() == "-";
     let single = stdin || (files.len() == 1 && a.inputs.len() == 1 && !a.inputs[0].is_dir() && !a.output.is_dir());
+    if single && !to_stdout {
+        // A one-file run names its output: an extension ten cannot write is a usage error, found
+        // before any work.
+        imageio::format_for(&a.output).map_err(|e| Error::Usage(format!("-o {e}")))?;
+    }
     if to_stdout && (!single || a.json) {
         return Err(Error::Usage("-o - (standard output) takes exactly one input and no --json".into()));
     }
@@ -185,7 +192,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             }
             Status::Skipped => serde_json::json!({"input": input, "output": output, "status": "skipped"}),
             Status::Failed(e) => {
-                say(format!("failed: {e}"));
+                say(format!("error: {e}"));
                 failed.push(o.job.input.clone());
                 serde_json::json!({"input": input, "status": "failed", "error": e.to_string()})
             }

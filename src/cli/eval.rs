@@ -17,8 +17,8 @@ pub struct Args {
     /// Folder of ground-truth images.
     #[arg(long)]
     data: PathBuf,
-    /// Upscaling factor.
-    #[arg(short, long, default_value_t = 2)]
+    /// Upscaling factor, 2..=8 (shipped models: 2, 3, 4).
+    #[arg(short, long, default_value_t = 2, value_parser = super::values::scale())]
     scale: u32,
     /// Weights (default: the shipped model for --scale).
     #[arg(short, long)]
@@ -27,6 +27,13 @@ pub struct Args {
     /// paper's blur (sigma 0.5 s) and decimation.
     #[arg(long, value_enum, default_value_t = Degrade::Bicubic)]
     degrade: Degrade,
+    /// Gaussian noise added to the low-resolution input, sigma in 8-bit gray levels, 0..=64
+    /// (a raw uncooled LWIR frame has about 1-3); the same noise reaches bicubic and TEN.
+    #[arg(long, default_value_t = 0.0, value_parser = super::values::levels)]
+    noise: f64,
+    /// Seed of the --noise stream (image i uses seed + i), any u64.
+    #[arg(long, default_value_t = 1)]
+    noise_seed: u64,
     /// One JSON document instead of the table.
     #[arg(long)]
     json: bool,
@@ -60,7 +67,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
         );
         b
     });
-    let rows = evaluate(&runner, &files, a.scale as usize, a.degrade, &|i| {
+    let noise = ten::eval::Noise { sigma: a.noise, seed: a.noise_seed };
+    let rows = evaluate(&runner, &files, a.scale as usize, a.degrade, noise, &|i| {
         if let Some(b) = &bar {
             b.set_position(i as u64);
         }
@@ -75,11 +83,13 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if a.json {
         let doc = serde_json::json!({
             "data": a.data.display().to_string(), "scale": a.scale, "degrade": format!("{:?}", a.degrade).to_lowercase(),
+            "noise_sigma_levels": a.noise, "noise_seed": a.noise_seed,
             "images": rows.iter().map(|r| r.json()).collect::<Vec<_>>(), "mean": m.json(),
         });
         println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
     } else {
-        println!("x{} on {} ({:?} degradation)", a.scale, a.data.display(), a.degrade);
+        let noise = if a.noise > 0.0 { format!(", noise sigma {} levels, seed {}", a.noise, a.noise_seed) } else { String::new() };
+        println!("x{} on {} ({:?} degradation{noise})", a.scale, a.data.display(), a.degrade);
         println!("{:<44} {:>9} {:>9} {:>7} {:>8} {:>8}", "image", "PSNR bic", "PSNR TEN", "gain", "SSIM bic", "SSIM TEN");
         for r in rows.iter().chain(std::iter::once(&m)) {
             println!(

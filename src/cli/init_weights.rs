@@ -7,10 +7,10 @@ use ten::{Result, Weights};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Upscaling factor the model is for.
-    #[arg(long, default_value_t = 2)]
+    /// Upscaling factor the model is for, 2..=8.
+    #[arg(long, default_value_t = 2, value_parser = super::values::scale())]
     scale: u32,
-    /// Seed of the ChaCha8 stream the weights are drawn from.
+    /// Seed of the ChaCha8 stream the weights are drawn from (any u64).
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Output file (.safetensors).
@@ -22,9 +22,6 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    if !(2..=8).contains(&a.scale) {
-        return Err(ten::Error::Usage(format!("--scale {} outside 2..8", a.scale)));
-    }
     Weights::he_init(a.scale, a.seed).save(&a.output, a.overwrite, &Vec::new())?;
     Ok(ExitCode::SUCCESS)
 }

@@ -6,6 +6,7 @@ mod enhance;
 mod eval;
 mod init_weights;
 mod train;
+mod values;
 
 use std::process::ExitCode;
 

@@ -24,8 +24,8 @@ pub struct Args {
     /// Folder of validation photos (PSNR after every epoch; best checkpoint chosen on it).
     #[arg(long)]
     val: PathBuf,
-    /// Upscaling factor of the model.
-    #[arg(long, default_value_t = 2)]
+    /// Upscaling factor of the model, 2..=8.
+    #[arg(long, default_value_t = 2, value_parser = super::values::scale())]
     scale: u32,
     /// Run directory: last.safetensors (checkpoint), best.safetensors, log.jsonl.
     #[arg(short, long)]
@@ -46,46 +46,56 @@ pub struct Args {
     /// Optimizer (default: sgd for paper, adam for fast).
     #[arg(long, value_enum)]
     optimizer: Option<OptKind>,
-    /// Base learning rate (default: 1e-3 paper, 5e-4 fast).
-    #[arg(long)]
+    /// Base learning rate, in (0, 1] (default: 1e-3 paper, 5e-4 fast).
+    #[arg(long, value_parser = super::values::rate)]
     lr: Option<f32>,
-    /// Epochs (default: 100 paper, 40 fast); the schedule spans them.
-    #[arg(long)]
+    /// Epochs, 1..=100000 (default: 100 paper, 40 fast); the schedule spans them.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000))]
     epochs: Option<u64>,
-    /// Patches per step (default: 128 paper, 64 fast).
-    #[arg(long)]
+    /// Patches per step, 1..=1024 (default: 128 paper, 64 fast).
+    #[arg(long, value_parser = super::values::usize_in(1, 1024))]
     batch: Option<usize>,
-    /// Random patches per epoch (switches to random sampling).
-    #[arg(long)]
+    /// Random patches per epoch, 1..=10^8, at least one batch (switches to random sampling).
+    #[arg(long, value_parser = super::values::usize_in(1, 100_000_000))]
     patches_per_epoch: Option<usize>,
-    /// Every patch on this grid stride, shuffled per epoch (switches to grid sampling).
-    #[arg(long)]
+    /// Every patch on this grid stride, 1..=4096 px, shuffled per epoch (switches to grid
+    /// sampling).
+    #[arg(long, value_parser = super::values::usize_in(1, 4096))]
     grid_stride: Option<usize>,
     /// How the low-resolution input is made: gaussian (blur sigma 0.5 s, decimate; paper default)
     /// or bicubic (antialiased bicubic downscale; fast default); then bicubic back up.
     #[arg(long, value_enum)]
     degrade: Option<Degrade>,
+    /// Train on a mixture of degradations (bicubic, Gaussian blur of sigma 0.35..0.65 s, noise
+    /// on the low-resolution input): 4 degraded copies of each image; --degrade is then unused
+    /// and validation averages the clean bicubic and Gaussian protocols.
+    #[arg(long)]
+    mix: bool,
+    /// Largest noise sigma of --mix, 8-bit gray levels, 0..=64.
+    #[arg(long, default_value_t = 3.0, value_parser = super::values::levels, requires = "mix")]
+    mix_noise: f64,
     /// Loss convention: mean (mean squared error over pixels; the default) or caffe (Caffe's
     /// EuclideanLoss 1/(2N) sum, the paper's eq. 4; diverges at the paper's lr 1e-3).
     #[arg(long, value_enum)]
     loss: Option<Loss>,
-    /// Coupled L2 weight decay (default: 5e-4 paper, 0 fast).
-    #[arg(long)]
+    /// Coupled L2 weight decay, in [0, 1) (default: 5e-4 paper, 0 fast).
+    #[arg(long, value_parser = super::values::decay)]
     weight_decay: Option<f32>,
-    /// Patch side (ground truth and input).
-    #[arg(long, default_value_t = 36)]
+    /// Patch side (ground truth and input), 15..=256: at least the network's 15-px receptive
+    /// field. Training images smaller than a patch are skipped with a warning.
+    #[arg(long, default_value_t = 36, value_parser = super::values::usize_in(15, 256))]
     patch: usize,
-    /// Seed of the initialisation and of the patch stream.
+    /// Seed of the initialisation and of the patch stream (any u64).
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Also checkpoint every N steps (0: at epoch ends only).
+    /// Also checkpoint every N steps (0: at epoch ends only; any u64).
     #[arg(long, default_value_t = 50)]
     checkpoint_every: u64,
-    /// Validate on centre crops of at most N x N pixels (0: whole images).
-    #[arg(long, default_value_t = 256)]
+    /// Validate on centre crops of at most N x N pixels: 0 (whole images) or 16..=65536.
+    #[arg(long, default_value_t = 256, value_parser = super::values::val_crop)]
     val_crop: usize,
-    /// Stop after this many steps in total (checkpointed).
-    #[arg(long)]
+    /// Stop after this many steps in total (checkpointed), 1..=10^12.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000_000_000))]
     max_steps: Option<u64>,
     /// Adapter: substring of its name or its index in `ten devices`.
     #[arg(long)]
@@ -110,6 +120,9 @@ pub fn config(a: &Args) -> Config {
     c.batch = a.batch.unwrap_or(c.batch);
     c.degrade = a.degrade.unwrap_or(c.degrade);
     c.loss = a.loss.unwrap_or(c.loss);
+    if a.mix {
+        c.mix = Some(ten::train::data::Mix { noise: a.mix_noise, ..Default::default() });
+    }
     if let Some(m) = a.init_mode {
         c.identity_init = m == InitMode::Identity;
     }

@@ -165,7 +165,7 @@ pub fn conv2d_variant(
     let (spec, zper) = match variant {
         Variant::C4 => (&SPEC, cobs),
         Variant::C8 => (&SPEC_C8, cobs.div_ceil(2)),
-        Variant::Rows => unreachable!("Rows returned above"),
+        Variant::Rows => return Err(Error::Internal("conv2d: the Rows variant reached the 8-px launch".into())),
         Variant::Sg => {
             let spec = match k {
                 1 => &SPEC_SG_K1,

@@ -24,25 +24,99 @@ pub struct Pair {
     pub input: Plane,
 }
 
+/// A mixture of degradations for training (`ten train --mix`): real low-resolution sensors blur
+/// more or less than an antialiased bicubic downscale, and raw uncooled-LWIR frames are noisy.
+/// Each image gets `variants` degraded copies: copy 0 is the clean bicubic protocol, copy 1 the
+/// clean Gaussian protocol (sigma 0.5 s); every further copy draws bicubic or Gaussian (sigma
+/// uniform in `blur` x s) with even odds, then noise of sigma uniform in 0..`noise` 8-bit levels
+/// on the low-resolution image. The draws come from (seed, image, copy).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mix {
+    pub variants: usize,
+    pub blur: (f64, f64),
+    pub noise: f64,
+}
+
+impl Default for Mix {
+    /// 4 copies, blur 0.35..0.65 s around the paper's 0.5 s, noise up to 3 levels (an uncooled
+    /// sensor's temporal noise on a frame stretched to 8 bits is 1-3 levels).
+    fn default() -> Mix {
+        Mix { variants: 4, blur: (0.35, 0.65), noise: 3.0 }
+    }
+}
+
+impl Mix {
+    /// The low-resolution copy `j` of ground truth `gt` (already a multiple of s).
+    fn degrade(&self, gt: &Plane, s: usize, seed: u64, img: usize, j: usize) -> Plane {
+        use crate::degrade::{add_noise, decimate, downscale_aa, gaussian_blur, sigma};
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((img as u64) << 20) ^ (j as u64).wrapping_mul(0x2545_F491_4F6C_DD1D));
+        match j {
+            0 => downscale_aa(gt, s),
+            1 => decimate(&gaussian_blur(gt, sigma(s)), s),
+            _ => {
+                let low = if rng.random_bool(0.5) {
+                    downscale_aa(gt, s)
+                } else {
+                    let sg = rng.random_range(self.blur.0..=self.blur.1) * s as f64;
+                    decimate(&gaussian_blur(gt, sg), s)
+                };
+                let n = rng.random_range(0.0..=self.noise.max(0.0));
+                add_noise(&low, n, rng.random())
+            }
+        }
+    }
+}
+
 /// Loads every image of `dir`, optionally centre-cropped to at most `crop` x `crop` (0 = whole).
-pub fn load_pairs(dir: &Path, s: usize, how: Degrade, crop: usize) -> Result<Vec<Pair>> {
-    imageio::image_files(dir)?
-        .iter()
-        .map(|p| {
-            let f = imageio::load(p, LoadLimits::default(), Range::Full)?;
-            let mut hr = f.luma;
-            if crop > 0 && (hr.w > crop || hr.h > crop) {
-                let (cw, ch) = (hr.w.min(crop), hr.h.min(crop));
-                hr = hr.crop((hr.w - cw) / 2, (hr.h - ch) / 2, cw, ch);
+/// Images whose (cropped, multiple-of-s) ground truth is smaller than `min_side` or than 4 s
+/// on a side are left out; they come back as `skipped`, one "name: why" line each. With `mix`,
+/// each image gives `mix.variants` pairs (see [`Mix`]) instead of one degraded by `how`.
+pub fn load_pairs(dir: &Path, s: usize, how: Degrade, crop: usize, min_side: usize, mix: Option<(Mix, u64)>) -> Result<Loaded> {
+    let mut out = Loaded { pairs: Vec::new(), skipped: Vec::new() };
+    for (img, p) in imageio::image_files(dir)?.into_iter().enumerate() {
+        let f = imageio::load(&p, LoadLimits::default(), Range::Full)?;
+        let mut hr = f.luma;
+        if crop > 0 && (hr.w > crop || hr.h > crop) {
+            let (cw, ch) = (hr.w.min(crop), hr.h.min(crop));
+            hr = hr.crop((hr.w - cw) / 2, (hr.h - ch) / 2, cw, ch);
+        }
+        let need = min_side.max(4 * s);
+        if hr.w / s * s < need || hr.h / s * s < need {
+            out.skipped.push(format!("{}: {}x{} is smaller than {need}x{need} (patch or 4 x scale)", p.display(), hr.w, hr.h));
+            continue;
+        }
+        let name: String = p.file_name().unwrap_or_default().to_string_lossy().into();
+        match mix {
+            None => {
+                let (gt, lr) = degrade(&hr, s, how);
+                let input = lr.upscale(s);
+                out.pairs.push(Pair { name, gt, low: lr, input });
             }
-            if hr.w < 4 * s || hr.h < 4 * s {
-                return Err(Error::image(p, format!("{}x{} is too small for x{s}", hr.w, hr.h)));
+            Some((m, seed)) => {
+                let gt = hr.crop(0, 0, hr.w / s * s, hr.h / s * s);
+                for j in 0..m.variants.max(1) {
+                    let low = m.degrade(&gt, s, seed, img, j);
+                    let input = low.upscale(s);
+                    out.pairs.push(Pair { name: format!("{name}#{j}"), gt: gt.clone(), low, input });
+                }
             }
-            let (gt, lr) = degrade(&hr, s, how);
-            let input = lr.upscale(s);
-            Ok(Pair { name: p.file_name().unwrap_or_default().to_string_lossy().into(), gt, low: lr, input })
-        })
-        .collect()
+        }
+    }
+    if out.pairs.is_empty() {
+        return Err(Error::Usage(format!(
+            "{}: no image large enough to train or validate on ({} skipped{})",
+            dir.display(),
+            out.skipped.len(),
+            out.skipped.first().map(|w| format!("; {w}")).unwrap_or_default()
+        )));
+    }
+    Ok(out)
+}
+
+/// What `load_pairs` read: the usable images and one line per image left out.
+pub struct Loaded {
+    pub pairs: Vec<Pair>,
+    pub skipped: Vec<String>,
 }
 
 /// How patches are drawn.

@@ -17,7 +17,7 @@ use crate::kernels::adam::AdamStep;
 use crate::metrics::psnr;
 use crate::model::Weights;
 use crate::network::{enhance, GpuNet, Workspace};
-use data::{load_pairs, patches_per_epoch, producer, Pair, Sampling};
+use data::{load_pairs, patches_per_epoch, producer, Mix, Pair, Sampling};
 use step::{Loss, Opt, Trainer};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -52,6 +52,9 @@ pub struct Config {
     pub patch: usize,
     pub sampling: Sampling,
     pub degrade: Degrade,
+    /// Train on a mixture of degradations instead of `degrade` alone; validation then averages
+    /// the clean bicubic and Gaussian protocols (the mixture's first two copies).
+    pub mix: Option<Mix>,
     pub loss: Loss,
     pub seed: u64,
     pub checkpoint_every: u64,
@@ -87,9 +90,48 @@ impl Config {
     /// A one-line description of the recipe, stored in every checkpoint.
     pub fn recipe(&self) -> String {
         format!(
-            "preset {} init {} opt {:?} lr {} schedule {:?} momentum {} wd {} epochs {} batch {} patch {} sampling {:?} degrade {:?} loss {:?} seed {}",
-            self.preset, if self.identity_init { "identity+he" } else { "he" }, self.opt, self.lr, self.schedule, self.momentum, self.wd, self.epochs, self.batch, self.patch, self.sampling, self.degrade, self.loss, self.seed
+            "preset {} init {} opt {:?} lr {} schedule {:?} momentum {} wd {} epochs {} batch {} patch {} sampling {:?} degrade {} loss {:?} seed {}",
+            self.preset, if self.identity_init { "identity+he" } else { "he" }, self.opt, self.lr, self.schedule, self.momentum, self.wd, self.epochs, self.batch, self.patch, self.sampling,
+            self.mix.map_or(format!("{:?}", self.degrade), |m| format!("{m:?}")), self.loss, self.seed
         )
+    }
+}
+
+impl Config {
+    /// Refuses values that have no meaning (the CLI's parsers refuse them first; this guards
+    /// library callers): each message names the flag, the value and the valid range.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |flag: &str, v: String, range: &str| Err(Error::Usage(format!("--{flag} {v}: outside {range}")));
+        if !(2..=8).contains(&self.scale) {
+            return bad("scale", self.scale.to_string(), "2..=8");
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0 && self.lr <= 1.0) {
+            return bad("lr", self.lr.to_string(), "(0, 1]");
+        }
+        if !(self.wd.is_finite() && (0.0..1.0).contains(&self.wd)) {
+            return bad("weight-decay", self.wd.to_string(), "[0, 1)");
+        }
+        if !(1..=1024).contains(&self.batch) {
+            return bad("batch", self.batch.to_string(), "1..=1024");
+        }
+        if !(crate::model::RECEPTIVE_FIELD..=256).contains(&self.patch) {
+            return bad("patch", self.patch.to_string(), &format!("{}..=256 (the receptive field)", crate::model::RECEPTIVE_FIELD));
+        }
+        if self.epochs == 0 {
+            return bad("epochs", "0".into(), "1..=100000");
+        }
+        match self.sampling {
+            Sampling::Grid { stride: 0 } => return bad("grid-stride", "0".into(), "1..=4096"),
+            Sampling::Random { per_epoch: 0, .. } => return bad("patches-per-epoch", "0".into(), "1..=10^8"),
+            _ => {}
+        }
+        if self.val_crop != 0 && self.val_crop < 16 {
+            return bad("val-crop", self.val_crop.to_string(), "0 or 16..=65536");
+        }
+        if self.max_steps == Some(0) {
+            return bad("max-steps", "0".into(), "1..=10^12");
+        }
+        Ok(())
     }
 }
 
@@ -130,6 +172,7 @@ impl Config {
             patch: 36,
             sampling: if paper { Sampling::Grid { stride: 6 } } else { Sampling::Random { per_epoch: 6400, augment: true } },
             degrade: if paper { Degrade::Gaussian } else { Degrade::Bicubic },
+            mix: None,
             // The mission's "MSE": the mean over pixels. Caffe's 1/(2N) sum convention (the paper's
             // eq. 4) is `--loss caffe`; at lr 1e-3 it diverged within 3 steps here.
             loss: Loss::Mean,
@@ -200,11 +243,17 @@ pub fn validate(engine: &Engine, w: &Weights, val: &[Pair], ws: &Workspace) -> R
 }
 
 pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
+    cfg.validate()?;
     let s = cfg.scale as usize;
-    std::fs::create_dir_all(&cfg.out).map_err(|e| Error::io(&cfg.out, e))?;
     let t_load = Instant::now();
-    let pairs = Arc::new(load_pairs(&cfg.data, s, cfg.degrade, 0)?);
-    let val = load_pairs(&cfg.val, s, cfg.degrade, cfg.val_crop)?;
+    let train = load_pairs(&cfg.data, s, cfg.degrade, 0, cfg.patch, cfg.mix.map(|m| (m, cfg.seed)))?;
+    let val_mix = cfg.mix.map(|m| (Mix { variants: 2, ..m }, cfg.seed));
+    let val = load_pairs(&cfg.val, s, cfg.degrade, cfg.val_crop, 0, val_mix)?;
+    for w in train.skipped.iter().chain(&val.skipped) {
+        eprintln!("warning: skipped {w}");
+    }
+    let (pairs, val) = (Arc::new(train.pairs), val.pairs);
+    std::fs::create_dir_all(&cfg.out).map_err(|e| Error::io(&cfg.out, e))?;
     let ppe = patches_per_epoch(&pairs, cfg.patch, cfg.sampling);
     let steps_per_epoch = (ppe / cfg.batch) as u64;
     if steps_per_epoch == 0 {
@@ -309,7 +358,7 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
         };
         let loss = trainer.step(engine, &b.input, &b.gt, cfg.loss, opt)?;
         if !loss.is_finite() {
-            return Err(Error::Usage(format!("training diverged at step {} (loss {loss}); lower --lr", prog.step)));
+            return Err(Error::Diverged { step: prog.step, loss });
         }
         loss_sum += loss;
         loss_n += 1;

@@ -1,0 +1,70 @@
+//! Value parsers shared by the subcommands: every option that takes a number is checked where it
+//! is parsed, so a value outside its range stops at clap with a one-line error that names the
+//! flag, the value and the range (exit code 2). The ranges are stated in each flag's `--help`.
+
+use clap::builder::{RangedU64ValueParser, TypedValueParser};
+
+/// Scales a model can have: 2..=8 (x1 is not super-resolution; past x8 the 15-px receptive
+/// field sees less than two input pixels).
+pub const SCALES: std::ops::RangeInclusive<i64> = 2..=8;
+
+pub fn scale() -> impl TypedValueParser<Value = u32> {
+    clap::value_parser!(u32).range(SCALES)
+}
+
+/// A u64 in `lo..=hi`, as usize.
+pub fn usize_in(lo: u64, hi: u64) -> impl TypedValueParser<Value = usize> {
+    RangedU64ValueParser::<u64>::new().range(lo..=hi).map(|v| v as usize)
+}
+
+/// A finite float in (0, 1]: learning rates.
+pub fn rate(s: &str) -> Result<f32, String> {
+    let v: f32 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if v.is_finite() && v > 0.0 && v <= 1.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} is outside (0, 1]"))
+    }
+}
+
+/// A finite float in [0, 1): weight decay.
+pub fn decay(s: &str) -> Result<f32, String> {
+    let v: f32 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if v.is_finite() && (0.0..1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is outside [0, 1)"))
+    }
+}
+
+/// Validation crop: 0 (whole images) or 16..=65536 px.
+pub fn val_crop(s: &str) -> Result<usize, String> {
+    let v: usize = s.trim().parse().map_err(|_| format!("{s:?} is not a whole number"))?;
+    if v == 0 || (16..=65536).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is neither 0 (whole images) nor in 16..=65536"))
+    }
+}
+
+/// WxH with each side in 1..=16384: sizes of synthetic frames (`ten bench --size`).
+pub fn size(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("{s:?} is not WxH with each side in 1..=16384, e.g. 640x512");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (usize, usize) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
+    if (1..=16384).contains(&w) && (1..=16384).contains(&h) {
+        Ok((w, h))
+    } else {
+        Err(bad())
+    }
+}
+
+/// Noise sigma in 8-bit gray levels, finite, 0..=64.
+pub fn levels(s: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if v.is_finite() && (0.0..=64.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is outside 0..=64 gray levels"))
+    }
+}

@@ -1,0 +1,70 @@
+//! Noise on the low-resolution input (`ten eval --noise`) and the training mixture (`--mix`):
+//! seeded, of the stated strength, and with the clean protocols as the mixture's first copies.
+
+use std::path::Path;
+
+use ten::degrade::{add_noise, degrade, Degrade};
+use ten::train::data::{load_pairs, Mix};
+use ten::Plane;
+
+fn gray_png(path: &Path, w: u32, h: u32) {
+    image::GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 7 + y * 13 + (x * y) % 11) % 256) as u8])).save(path).unwrap();
+}
+
+#[test]
+fn add_noise_is_seeded_and_has_the_stated_sigma() {
+    let p = Plane::new(301, 207, vec![0.5; 301 * 207]);
+    assert_eq!(add_noise(&p, 0.0, 9), p);
+    let a = add_noise(&p, 2.0, 9);
+    assert_eq!(a, add_noise(&p, 2.0, 9), "same seed, same noise");
+    assert_ne!(a, add_noise(&p, 2.0, 10), "another seed, other noise");
+    let n = a.data.len() as f64;
+    let mean = a.data.iter().map(|&v| v as f64).sum::<f64>() / n;
+    let sd = (a.data.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n).sqrt() * 255.0;
+    assert!((mean - 0.5).abs() < 0.002, "mean {mean}");
+    assert!((sd - 2.0).abs() < 0.1, "sigma {sd} levels, expected 2");
+    // Clamped like a sensor's output.
+    let black = add_noise(&Plane::new(64, 64, vec![0.0; 4096]), 5.0, 1);
+    assert!(black.data.iter().all(|&v| (0.0..=1.0).contains(&v)));
+}
+
+#[test]
+fn mix_gives_clean_protocols_first_then_seeded_noisy_copies() {
+    let d = tempfile::tempdir().unwrap();
+    gray_png(&d.path().join("a.png"), 61, 47);
+    gray_png(&d.path().join("b.png"), 40, 52);
+    let m = Mix::default();
+    let got = load_pairs(d.path(), 3, Degrade::Bicubic, 0, 15, Some((m, 5))).unwrap();
+    assert_eq!(got.pairs.len(), 2 * m.variants);
+    let hr = ten::imageio::load(&d.path().join("a.png"), Default::default(), ten::imageio::Range::Full).unwrap().luma;
+    for (j, how) in [(0, Degrade::Bicubic), (1, Degrade::Gaussian)] {
+        let (gt, low) = degrade(&hr, 3, how);
+        assert_eq!(got.pairs[j].low, low, "copy {j} is the clean {how:?} protocol");
+        assert_eq!(got.pairs[j].gt, gt);
+    }
+    for j in 2..m.variants {
+        assert_ne!(got.pairs[j].low, got.pairs[0].low, "copy {j} is another draw");
+        assert_eq!((got.pairs[j].low.w, got.pairs[j].low.h), (20, 15));
+    }
+    let again = load_pairs(d.path(), 3, Degrade::Bicubic, 0, 15, Some((m, 5))).unwrap();
+    assert!(again.pairs.iter().zip(&got.pairs).all(|(a, b)| a.low == b.low), "seeded");
+}
+
+#[test]
+fn eval_noise_lowers_bicubic_psnr_and_is_reported() {
+    let d = tempfile::tempdir().unwrap();
+    // A smooth ramp: bicubic is near-perfect on it, so the noise dominates the error.
+    image::GrayImage::from_fn(64, 48, |x, y| image::Luma([(x * 3 + y * 2) as u8])).save(d.path().join("a.png")).unwrap();
+    let run = |noise: &str| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_ten"))
+            .args(["eval", "--data", d.path().to_str().unwrap(), "--device", "cpu", "--json", "--quiet", "--noise", noise])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["noise_sigma_levels"].as_f64(), Some(noise.parse().unwrap()));
+        v["mean"]["psnr_bicubic"].as_f64().unwrap()
+    };
+    let (clean, noisy) = (run("0"), run("4"));
+    assert!(noisy < clean - 0.5, "noise 4 levels: bicubic {noisy:.2} dB vs clean {clean:.2} dB");
+}
