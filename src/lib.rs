@@ -39,6 +39,7 @@ pub mod network;
 pub mod plane;
 pub mod render;
 pub mod runner;
+pub mod stream;
 pub mod tensor;
 pub mod tiling;
 pub mod train;

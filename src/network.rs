@@ -93,6 +93,11 @@ impl Workspace {
     /// Runs bicubic + the network on `region` (output coordinates) of the image upscaled from
     /// `lr`; returns the region's output, row-major.
     pub fn forward_region(&self, engine: &Engine, net: &GpuNet, lr: &Plane, region: Rect) -> Result<Vec<f32>> {
+        self.run_region(engine, net, lr, region, true)
+    }
+
+    /// `forward_region`, or with `convs` false the bicubic kernel alone (its output read back).
+    fn run_region(&self, engine: &Engine, net: &GpuNet, lr: &Plane, region: Rect, convs: bool) -> Result<Vec<f32>> {
         let s = net.scale;
         if region.w > self.region || region.h > self.region {
             return Err(Error::Shape(format!("tile {region:?} larger than the workspace ({})", self.region)));
@@ -111,25 +116,54 @@ impl Workspace {
                 enc.clear_buffer(b, 0, None);
             }
             bicubic(engine, enc, &self.lr, lr.w, lr.h, crop, s, region.x, region.y, &t[0])?;
-            for (i, l) in TEN.iter().enumerate() {
-                conv2d(engine, enc, &t[i], &net.packed[i], l.k, l.relu, &t[i + 1])?;
+            if convs {
+                for (i, l) in TEN.iter().enumerate() {
+                    conv2d(engine, enc, &t[i], &net.packed[i], l.k, l.relu, &t[i + 1])?;
+                }
             }
             Ok(())
         })?;
-        let out = engine.read(&self.acts[4], 0, lay(1).len())?;
+        let out = engine.read(&self.acts[if convs { 4 } else { 0 }], 0, lay(1).len())?;
         Ok(lay(1).unpad(&out))
     }
 }
 
-/// Enhances `lr` by the model's scale on the GPU, tile by tile.
+/// Low-resolution pixels of edge replication added around an image before the network runs
+/// (and the s-times-larger band cropped from its output): ceil(RADIUS / s), so that no output
+/// pixel's receptive field reaches the zero padding of the convolutions. Bicubic already
+/// replicates edges, so the upscaled interior is unchanged; the network then sees a flat
+/// continuation at the image border instead of a step to black, and a flat frame stays flat
+/// up to its border.
+pub fn border(s: usize) -> usize {
+    crate::model::RADIUS.div_ceil(s.max(1))
+}
+
+/// Enhances `lr` by the model's scale on the GPU, tile by tile (see [`border`]).
 pub fn enhance(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Result<Plane> {
+    let p = border(net.scale);
+    let out = enhance_padded(engine, net, ws, &lr.pad_edges(p))?;
+    let q = p * net.scale;
+    Ok(out.crop(q, q, out.w - 2 * q, out.h - 2 * q))
+}
+
+/// The bicubic upscale alone on the GPU (`--method bicubic`), through the same tiles and
+/// kernel as [`enhance`]; bicubic replicates edges itself, so no border is added.
+pub fn upscale_bicubic(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Result<Plane> {
+    tiled(engine, net, ws, lr, false)
+}
+
+fn enhance_padded(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Result<Plane> {
+    tiled(engine, net, ws, lr, true)
+}
+
+fn tiled(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, convs: bool) -> Result<Plane> {
     let s = net.scale;
     let (w, h) = (lr.w * s, lr.h * s);
     let core = ws.region.saturating_sub(2 * crate::model::RADIUS).max(1);
     let mut out = Plane::zeros(w, h);
     for t in plan(w, h, core) {
         let r = t.region;
-        let v = ws.forward_region(engine, net, lr, r)?;
+        let v = ws.run_region(engine, net, lr, r, convs)?;
         for y in 0..t.core.h {
             let sy = t.core.y + y - r.y;
             let sx = t.core.x - r.x;
@@ -140,14 +174,16 @@ pub fn enhance(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Res
     Ok(out)
 }
 
-/// The same network on the CPU reference (whole image, no tiling).
+/// The same network on the CPU reference (whole image, no tiling, the same [`border`]).
 pub fn enhance_cpu(w: &Weights, lr: &Plane) -> Plane {
     let s = w.scale as usize;
-    let up = lr.upscale(s);
+    let p = border(s);
+    let up = lr.pad_edges(p).upscale(s);
     let mut x = up.data;
     for (i, l) in TEN.iter().enumerate() {
         let (wt, b) = w.layer(i);
         x = crate::cpu::conv2d(&x, wt, b, crate::cpu::ConvShape { n: 1, cin: l.cin, cout: l.cout, h: up.h, w: up.w, k: l.k }, l.relu);
     }
-    Plane::new(up.w, up.h, x)
+    let q = p * s;
+    Plane::new(up.w, up.h, x).crop(q, q, up.w - 2 * q, up.h - 2 * q)
 }

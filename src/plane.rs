@@ -26,6 +26,19 @@ impl Plane {
         }
         Plane::new(w, h, d)
     }
+    /// The plane with `p` pixels added on every side, each a copy of the nearest edge pixel.
+    pub fn pad_edges(&self, p: usize) -> Plane {
+        let (w, h) = (self.w + 2 * p, self.h + 2 * p);
+        let mut d = Vec::with_capacity(w * h);
+        for y in 0..h {
+            let sy = y.saturating_sub(p).min(self.h.saturating_sub(1));
+            for x in 0..w {
+                let sx = x.saturating_sub(p).min(self.w.saturating_sub(1));
+                d.push(self.data[sy * self.w + sx]);
+            }
+        }
+        Plane { w, h, data: d }
+    }
     /// Bicubic upscale by s on the CPU (OpenCV INTER_CUBIC).
     pub fn upscale(&self, s: usize) -> Plane {
         Plane::new(self.w * s, self.h * s, crate::cpu::bicubic(&self.data, 1, self.w, self.h, s))

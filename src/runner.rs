@@ -4,7 +4,7 @@
 use crate::engine::{AdapterChoice, Engine};
 use crate::error::Result;
 use crate::model::Weights;
-use crate::network::{enhance, enhance_cpu, GpuNet, Workspace};
+use crate::network::{enhance, enhance_cpu, upscale_bicubic, GpuNet, Workspace};
 use crate::plane::Plane;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -15,6 +15,15 @@ pub enum Device {
     Gpu,
     /// The plain CPU reference (slow, exact).
     Cpu,
+}
+
+/// What upscales: the network (bicubic, then TEN) or bicubic alone, the baseline people
+/// compare against, through the same pipeline, kernel and writers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Method {
+    #[default]
+    Ten,
+    Bicubic,
 }
 
 pub enum Runner {
@@ -64,6 +73,15 @@ impl Runner {
         match self {
             Runner::Gpu { net, .. } => net.scale,
             Runner::Cpu { weights } => weights.scale as usize,
+        }
+    }
+
+    /// Upscales one plane (values in [0, 1]) by the model's scale with `method`.
+    pub fn upscale(&self, lr: &Plane, method: Method) -> Result<Plane> {
+        match (method, self) {
+            (Method::Ten, _) => self.enhance(lr),
+            (Method::Bicubic, Runner::Gpu { engine, net, ws }) => upscale_bicubic(engine, net, ws, lr),
+            (Method::Bicubic, Runner::Cpu { weights }) => Ok(lr.upscale(weights.scale as usize)),
         }
     }
 

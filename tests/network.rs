@@ -58,3 +58,20 @@ fn identity_init_starts_at_bicubic() {
     let mse: f64 = bic.data.iter().zip(&out.data).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>() / bic.data.len() as f64;
     assert!(mse < 1e-4, "identity init MSE vs bicubic {mse}");
 }
+
+/// `--method bicubic` on the GPU: the bicubic kernel alone through the same tiles (a workspace
+/// small enough to tile a 37x23 x3 output) equals the CPU bicubic.
+#[test]
+fn upscale_bicubic_matches_cpu_bicubic_through_tiles() {
+    let e = engine();
+    for (s, w, h) in [(2usize, 37usize, 23usize), (3, 37, 23), (4, 5, 3)] {
+        let weights = Weights::he_init(s as u32, 3);
+        let lr = lowres(40 + s as u64, w, h);
+        let net = GpuNet::new(e, &weights).unwrap();
+        let ws = Workspace::new(e, 48, s).unwrap();
+        let gpu = ten::network::upscale_bicubic(e, &net, &ws, &lr).unwrap();
+        let cpu = lr.upscale(s);
+        assert_eq!((gpu.w, gpu.h), (cpu.w, cpu.h));
+        assert_close(&format!("bicubic method x{s} {w}x{h}"), &cpu.data, &gpu.data, 1e-5, 1e-5);
+    }
+}

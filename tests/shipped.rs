@@ -51,3 +51,38 @@ fn shipped_models_beat_bicubic_on_gpu_and_cpu() {
         }
     }
 }
+
+/// A flat frame stays flat up to its border: every output pixel equals the frame's interior
+/// value within 0.05 gray levels (the border no longer sees the convolutions' zero padding), at
+/// every shipped scale, for black, mid-gray and white, on the GPU and the CPU. The interior is
+/// within half a level of mid-gray and white; black comes out at the model's own offset (0.9 to
+/// 2.3 levels today), held here below 2.5 levels until a retrained model removes it.
+#[test]
+fn flat_frames_stay_flat_up_to_the_border() {
+    let e = common::engine();
+    for s in [2u32, 3, 4] {
+        let w = Weights::shipped(s).unwrap().unwrap();
+        let net = GpuNet::new(e, &w).unwrap();
+        let ws = Workspace::new(e, 300, s as usize).unwrap();
+        for (level, max_offset) in [(0u8, 2.5f32), (128, 0.5), (255, 0.5)] {
+            let v = level as f32 / 255.0;
+            let low = ten::Plane::new(23, 17, vec![v; 23 * 17]);
+            for (dev, out) in [("GPU", enhance(e, &net, &ws, &low).unwrap()), ("CPU reference", enhance_cpu(&w, &low))] {
+                assert_eq!((out.w, out.h), (23 * s as usize, 17 * s as usize));
+                let at = |i: usize| out.data[i].clamp(0.0, 1.0) * 255.0;
+                let centre = at(out.h / 2 * out.w + out.w / 2);
+                let offset = (centre - level as f32).abs();
+                assert!(offset <= max_offset, "x{s} {dev}, flat {level}: interior at {centre:.3}, more than {max_offset} levels off");
+                let (i, worst) =
+                    (0..out.data.len()).map(|i| (i, (at(i) - centre).abs())).fold((0, 0.0f32), |a, b| if b.1 > a.1 { b } else { a });
+                assert!(
+                    worst <= 0.05,
+                    "x{s} {dev}, flat {level}: pixel ({}, {}) at {:.3} differs from the interior ({centre:.3}) by {worst:.3} levels",
+                    i % out.w,
+                    i / out.w,
+                    at(i)
+                );
+            }
+        }
+    }
+}

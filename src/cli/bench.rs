@@ -38,6 +38,9 @@ pub struct Args {
     /// 1..=100000.
     #[arg(long, value_name = "N", value_parser = super::values::usize_in(1, 100_000))]
     frames: Option<usize>,
+    /// With --frames: what upscales (bicubic: the host pipeline's ceiling, negligible compute).
+    #[arg(long, value_enum, default_value_t = ten::runner::Method::Ten, requires = "frames")]
+    method: ten::runner::Method,
     /// Time only these layers' kernels (c1, c2, c3, c4; repeat or comma-separate); the ceiling,
     /// bicubic and the whole forward are always timed.
     #[arg(long, value_delimiter = ',', value_name = "NAME", conflicts_with_all = ["train", "frames"],
@@ -242,11 +245,11 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         depth: 2,
     };
     // Warm-up on the first frame (pipeline caches, tile workspace), then the timed batch.
-    batch::run(runner.scale(), |p| runner.enhance(p), &jobs[..1], &opts, |_| {});
+    batch::run(runner.scale(), |p| runner.upscale(p, a.method), &jobs[..1], &opts, |_| {});
     let mut failures = Vec::new();
     let st = batch::run(
         runner.scale(),
-        |p| runner.enhance(p),
+        |p| runner.upscale(p, a.method),
         &jobs,
         &opts,
         |o| {

@@ -7,6 +7,8 @@ use std::process::ExitCode;
 use ten::batch::{self, Job, Status};
 use ten::imageio::{self, LoadLimits, Range};
 use ten::render::Colormap;
+use ten::runner::Method;
+use ten::stream::{RawSpec, StreamRange};
 use ten::{AdapterChoice, Device, Error, Result, Runner, Weights};
 
 #[derive(clap::Args, Debug)]
@@ -24,6 +26,10 @@ pub struct Args {
     /// shipped for --scale, built into the binary).
     #[arg(short, long)]
     weights: Option<PathBuf>,
+    /// What upscales: ten (bicubic, then the network) or bicubic alone (the baseline, through
+    /// the same pipeline and writers).
+    #[arg(long, value_enum, default_value_t = Method::Ten)]
+    method: Method,
     /// Where to run: auto (GPU if found, else CPU), gpu, cpu (the reference loops).
     #[arg(long, value_enum, default_value_t = Device::Auto)]
     device: Device,
@@ -31,9 +37,17 @@ pub struct Args {
     /// (default: WGPU_ADAPTER_NAME, else the high-performance adapter).
     #[arg(long)]
     adapter: Option<String>,
-    /// 16-bit value mapping: auto stretches the frame's min..max to 0..1 and back; full is v/65535.
-    #[arg(long, value_enum, default_value_t = Range::Auto)]
-    range: Range,
+    /// 16-bit value mapping: auto stretches the frame's min..max to 0..1 and back (for --raw
+    /// streams: a running min..max that widens at once and narrows by 5 % of the gap per frame,
+    /// so it does not flicker); full is v/65535; fixed:LO:HI maps LO..HI counts to 0..1 (--raw
+    /// only).
+    #[arg(long, default_value = "auto", value_parser = |s: &str| s.parse::<StreamRange>())]
+    range: StreamRange,
+    /// Read a raw frame stream instead of image files: frames of WxH:gray8 or WxH:gray16le back
+    /// to back (the one input: `-` for stdin, or a file), written back to back in the same
+    /// format at s times the size to -o (`-` for stdout, or a file written atomically).
+    #[arg(long, value_name = "WxH:FMT", value_parser = |s: &str| s.parse::<RawSpec>())]
+    raw: Option<RawSpec>,
     /// Refuse images with more pixels than this (checked from the header, before decoding);
     /// 1..=10^12.
     #[arg(long, default_value_t = 100_000_000, value_parser = clap::value_parser!(u64).range(1..=1_000_000_000_000))]
@@ -115,6 +129,14 @@ pub fn load_weights(path: &Option<PathBuf>, scale: u32) -> Result<Weights> {
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let weights = load_weights(&a.weights, a.scale)?;
+    if let Some(spec) = a.raw {
+        return run_stream(&a, spec, weights);
+    }
+    let range = match a.range {
+        StreamRange::Full => Range::Full,
+        StreamRange::Running => Range::Auto,
+        StreamRange::Fixed { .. } => return Err(Error::Usage("--range fixed:LO:HI applies to --raw streams only".into())),
+    };
     let stdin = a.inputs.len() == 1 && a.inputs[0].as_os_str() == "-";
     let mut files = if stdin { a.inputs.clone() } else { collect_inputs(&a.inputs)? };
     if let Some(sh) = &a.shard {
@@ -154,7 +176,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         .collect();
     let opts = batch::Options {
         limits: LoadLimits { max_pixels: a.max_pixels },
-        range: a.range,
+        range,
         overwrite: a.overwrite,
         skip_existing: a.skip_existing,
         compare: a.compare,
@@ -174,7 +196,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let mut failed = Vec::new();
     let stats = batch::run(
         runner.scale(),
-        |p| runner.enhance(p),
+        |p| runner.upscale(p, a.method),
         &jobs,
         &opts,
         |o| {
@@ -231,4 +253,57 @@ pub fn run(a: Args) -> Result<ExitCode> {
         }
     }
     Ok(if stats.failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+/// `--raw`: one stream in, one stream out (see `ten::stream`).
+fn run_stream(a: &Args, spec: RawSpec, weights: Weights) -> Result<ExitCode> {
+    if a.inputs.len() != 1 || a.inputs[0].is_dir() {
+        return Err(Error::Usage("--raw takes exactly one input: `-` (standard input) or a raw file".into()));
+    }
+    if a.compare || a.colormap.is_some() || a.json || a.shard.is_some() || a.skip_existing {
+        return Err(Error::Usage("--raw streams take none of --compare, --colormap, --json, --shard, --skip-existing".into()));
+    }
+    let source = if a.inputs[0].as_os_str() == "-" { "standard input".to_string() } else { a.inputs[0].display().to_string() };
+    let input: Box<dyn std::io::Read + Send> = if a.inputs[0].as_os_str() == "-" {
+        Box::new(std::io::stdin())
+    } else {
+        Box::new(std::fs::File::open(&a.inputs[0]).map_err(|e| Error::io(&a.inputs[0], e))?)
+    };
+    let to_stdout = a.output.as_os_str() == "-";
+    if !to_stdout {
+        ten::atomic::refuse_existing(&a.output, a.overwrite)?;
+    }
+    let runner = Runner::new(a.device, &AdapterChoice { name: a.adapter.clone() }, weights, a.memory_budget << 20)?;
+    if !a.quiet {
+        eprintln!("ten: {}", runner.describe());
+    }
+    let s = runner.scale();
+    let method = a.method;
+    let t0 = std::time::Instant::now();
+    let stats = if to_stdout {
+        ten::stream::run(&source, input, std::io::stdout(), spec, a.range, s, a.queue as usize, |p| runner.upscale(p, method))?
+    } else {
+        // A temporary file beside the output, renamed over it only when the whole stream went
+        // through: a failed stream leaves nothing.
+        let dir = a.output.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+        let tmp = tempfile::Builder::new().suffix(".tmp").tempfile_in(dir).map_err(|e| Error::io(dir, e))?;
+        let file = tmp.reopen().map_err(|e| Error::io(tmp.path(), e))?;
+        let stats = ten::stream::run(&source, input, file, spec, a.range, s, a.queue as usize, |p| runner.upscale(p, method))?;
+        let kept = if a.overwrite { tmp.persist(&a.output) } else { tmp.persist_noclobber(&a.output) };
+        kept.map_err(|e| Error::io(&a.output, e.error))?;
+        stats
+    };
+    if !a.quiet {
+        let secs = t0.elapsed().as_secs_f64();
+        eprintln!(
+            "summary: {} frames {}x{} -> {}x{} in {secs:.1} s ({:.2} frames/s)",
+            stats.frames,
+            spec.w,
+            spec.h,
+            spec.w * s,
+            spec.h * s,
+            stats.frames as f64 / secs.max(1e-9)
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,0 +1,286 @@
+//! Raw frame streams (`ten enhance --raw WxH:FMT - -o -`): frames of one size and pixel format
+//! back to back on a reader (stdin, e.g. `ffmpeg -f rawvideo -pix_fmt gray16le -`), enhanced
+//! frames of the same format back to back on a writer (stdout), in order.
+//!
+//! Three stages as in [`crate::batch`]: a reader thread reads and maps values, the calling
+//! thread upscales (it owns the GPU queue), a writer thread quantises and writes; bounded queues
+//! of `depth` frames between them keep memory flat whatever the stream's length. A short last
+//! frame is an error naming it (frames count from 1), raised after every complete frame was
+//! written, and so is a stream of no frame at all; a writer that
+//! fails (a downstream reader gone: broken pipe) stops the stream with an error naming the
+//! frame.
+//!
+//! Value mapping (`StreamRange`): gray8 is always v/255. gray16le: `Full` is v/65535,
+//! `Fixed { lo, hi }` maps lo..hi counts to 0..1 (and back), `Running` (the default for 16-bit
+//! streams) follows the stream's own min..max: it widens at once to any frame's min or max, so
+//! no value clips, and narrows by `RUNNING_DECAY` of the gap per frame, so the stretch changes
+//! smoothly (a per-frame stretch would flicker as one hot pixel comes and goes).
+
+use std::io::{Read, Write};
+use std::sync::mpsc::sync_channel;
+
+use crate::error::{Error, Result};
+use crate::plane::Plane;
+
+/// Share of the gap between the running range and a frame's own range closed per frame when
+/// the frame's range is narrower: about 60 frames (2 s at 30 frames/s) to follow a scene change.
+pub const RUNNING_DECAY: f32 = 0.05;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PixFmt {
+    Gray8,
+    Gray16le,
+}
+
+impl PixFmt {
+    pub fn bytes(self) -> usize {
+        match self {
+            PixFmt::Gray8 => 1,
+            PixFmt::Gray16le => 2,
+        }
+    }
+    fn max(self) -> f32 {
+        match self {
+            PixFmt::Gray8 => 255.0,
+            PixFmt::Gray16le => 65535.0,
+        }
+    }
+}
+
+/// The shape of one raw frame: `WxH:gray8` or `WxH:gray16le`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RawSpec {
+    pub w: usize,
+    pub h: usize,
+    pub fmt: PixFmt,
+}
+
+impl std::str::FromStr for RawSpec {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<RawSpec, String> {
+        let bad = || format!("{s:?} is not WxH:gray8 or WxH:gray16le with each side in 1..=65535, e.g. 320x256:gray16le");
+        let (size, fmt) = s.split_once(':').ok_or_else(bad)?;
+        let (w, h) = size.split_once(['x', 'X']).ok_or_else(bad)?;
+        let (w, h): (usize, usize) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
+        let fmt = match fmt.trim() {
+            "gray8" | "gray" => PixFmt::Gray8,
+            "gray16le" => PixFmt::Gray16le,
+            _ => return Err(bad()),
+        };
+        if !(1..=65535).contains(&w) || !(1..=65535).contains(&h) {
+            return Err(bad());
+        }
+        Ok(RawSpec { w, h, fmt })
+    }
+}
+
+/// How 16-bit stream values map to the network's 0..1 (see the module header).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StreamRange {
+    Full,
+    Fixed { lo: u16, hi: u16 },
+    Running,
+}
+
+impl std::str::FromStr for StreamRange {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<StreamRange, String> {
+        match s.trim() {
+            "full" => Ok(StreamRange::Full),
+            "auto" | "running" => Ok(StreamRange::Running),
+            t => {
+                let bad = || format!("{s:?} is not auto, full or fixed:LO:HI with 0 <= LO < HI <= 65535");
+                let rest = t.strip_prefix("fixed:").ok_or_else(bad)?;
+                let (lo, hi) = rest.split_once(':').ok_or_else(bad)?;
+                let (lo, hi): (u16, u16) = (lo.trim().parse().map_err(|_| bad())?, hi.trim().parse().map_err(|_| bad())?);
+                if lo >= hi {
+                    return Err(bad());
+                }
+                Ok(StreamRange::Fixed { lo, hi })
+            }
+        }
+    }
+}
+
+/// The running min..max of `StreamRange::Running`, in counts.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunningRange {
+    state: Option<(f32, f32)>,
+}
+
+impl RunningRange {
+    /// Takes one frame's min and max; returns the lo..hi to map it with (at least 1 count wide).
+    pub fn update(&mut self, fmin: f32, fmax: f32) -> (f32, f32) {
+        let (lo, hi) = match self.state {
+            None => (fmin, fmax),
+            Some((lo, hi)) => (
+                if fmin < lo { fmin } else { lo + RUNNING_DECAY * (fmin - lo) },
+                if fmax > hi { fmax } else { hi + RUNNING_DECAY * (fmax - hi) },
+            ),
+        };
+        self.state = Some((lo, hi));
+        (lo, if hi - lo < 1.0 { lo + 1.0 } else { hi })
+    }
+}
+
+/// What a stream did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StreamStats {
+    pub frames: u64,
+}
+
+/// A frame on its way: number, values in 0..1, and the counts lo..hi they map back to.
+struct Item {
+    n: u64,
+    plane: Plane,
+    lo: f32,
+    hi: f32,
+}
+
+/// Reads whole frames; Ok(None) at a clean end, an error for a short frame.
+fn read_frame(r: &mut impl Read, buf: &mut [u8], n: u64, source: &str) -> Result<Option<()>> {
+    let mut got = 0;
+    while got < buf.len() {
+        match r.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(k) => got += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(Error::io(source, e)),
+        }
+    }
+    match got {
+        0 => Ok(None),
+        g if g == buf.len() => Ok(Some(())),
+        g => Err(Error::Image {
+            path: source.into(),
+            reason: format!("frame {} is short: {g} of {} bytes (the stream ended mid-frame)", n + 1, buf.len()),
+        }),
+    }
+}
+
+/// Raw values of one frame, as counts.
+fn counts(buf: &[u8], fmt: PixFmt) -> Vec<f32> {
+    match fmt {
+        PixFmt::Gray8 => buf.iter().map(|&b| b as f32).collect(),
+        PixFmt::Gray16le => buf.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]]) as f32).collect(),
+    }
+}
+
+/// v / max through `imageio` (the conversion image files get).
+fn direct(buf: &[u8], spec: RawSpec) -> Result<Plane> {
+    let (w, h) = (spec.w as u32, spec.h as u32);
+    let img = match spec.fmt {
+        PixFmt::Gray8 => image::GrayImage::from_raw(w, h, buf.to_vec()).map(image::DynamicImage::ImageLuma8),
+        PixFmt::Gray16le => {
+            let v: Vec<u16> = buf.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect();
+            image::ImageBuffer::from_raw(w, h, v).map(image::DynamicImage::ImageLuma16)
+        }
+    };
+    img.map(|img| crate::imageio::from_dynamic(img, crate::imageio::Range::Full).luma)
+        .ok_or_else(|| Error::Internal(format!("stream: {} bytes for a {spec:?} frame", buf.len())))
+}
+
+/// Runs the stream: frames from `input` (named `source` in errors) through `upscale` (scale
+/// `s`) to `output`.
+#[allow(clippy::too_many_arguments)]
+pub fn run<R, W>(
+    source: &str,
+    input: R,
+    output: W,
+    spec: RawSpec,
+    range: StreamRange,
+    s: usize,
+    depth: usize,
+    mut upscale: impl FnMut(&Plane) -> Result<Plane>,
+) -> Result<StreamStats>
+where
+    R: Read + Send + 'static,
+    W: Write + Send + 'static,
+{
+    let depth = depth.max(1);
+    let (to_compute, from_reader) = sync_channel::<Result<Item>>(depth);
+    let (to_writer, from_compute) = sync_channel::<Item>(depth);
+    let frame_bytes = spec.w * spec.h * spec.fmt.bytes();
+    let src = source.to_string();
+    // The reader is not joined: it may sit in a read of a stream that never ends after a later
+    // stage failed; the process ends it.
+    std::thread::spawn(move || {
+        let mut input = input;
+        let mut buf = vec![0u8; frame_bytes];
+        let mut running = RunningRange::default();
+        let full = spec.fmt.max();
+        for n in 0u64.. {
+            let item = match read_frame(&mut input, &mut buf, n, &src) {
+                Ok(None) => return,
+                Err(e) => Err(e),
+                Ok(Some(())) => {
+                    let v = counts(&buf, spec.fmt);
+                    let (lo, hi) = match (spec.fmt, range) {
+                        (PixFmt::Gray8, _) | (_, StreamRange::Full) => (0.0, full),
+                        (_, StreamRange::Fixed { lo, hi }) => (lo as f32, hi as f32),
+                        (_, StreamRange::Running) => {
+                            let fmin = v.iter().cloned().fold(f32::INFINITY, f32::min);
+                            let fmax = v.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+                            running.update(fmin, fmax)
+                        }
+                    };
+                    if lo == 0.0 && hi == full {
+                        // The file path's own conversion, so a stream gives the bytes single-file
+                        // runs give.
+                        direct(&buf, spec).map(|plane| Item { n, plane, lo, hi })
+                    } else {
+                        Ok(Item { n, plane: Plane::new(spec.w, spec.h, v.iter().map(|&c| (c - lo) / (hi - lo)).collect()), lo, hi })
+                    }
+                }
+            };
+            let end = item.is_err();
+            if to_compute.send(item).is_err() || end {
+                return;
+            }
+        }
+    });
+    let writer = std::thread::spawn(move || -> Result<u64> {
+        let mut out = std::io::BufWriter::new(output);
+        let mut written = 0u64;
+        let mut bytes = Vec::new();
+        for it in from_compute {
+            bytes.clear();
+            let full = spec.fmt.max();
+            for &v in &it.plane.data {
+                let c = (it.lo + v * (it.hi - it.lo)).round().clamp(0.0, full);
+                match spec.fmt {
+                    PixFmt::Gray8 => bytes.push(c as u8),
+                    PixFmt::Gray16le => bytes.extend_from_slice(&(c as u16).to_le_bytes()),
+                }
+            }
+            out.write_all(&bytes).and_then(|_| out.flush()).map_err(|e| Error::io(format!("standard output (frame {})", it.n + 1), e))?;
+            written += 1;
+        }
+        Ok(written)
+    });
+    let mut failed = None;
+    for item in from_reader {
+        let item = match item {
+            Ok(it) => it,
+            Err(e) => {
+                failed = Some(e);
+                break;
+            }
+        };
+        let up = upscale(&item.plane)?;
+        if up.w != spec.w * s || up.h != spec.h * s {
+            return Err(Error::Internal(format!("stream: frame {} came out {}x{}", item.n + 1, up.w, up.h)));
+        }
+        if to_writer.send(Item { plane: up, ..item }).is_err() {
+            break;
+        }
+    }
+    drop(to_writer);
+    let written = writer.join().map_err(|_| Error::Internal("stream writer thread panicked".into()))??;
+    match failed {
+        Some(e) => Err(e),
+        // Zero frames is what a failed upstream (a wrong path given to ffmpeg) sends: an error.
+        None if written == 0 => Err(Error::Image { path: source.into(), reason: "the stream holds no frame".into() }),
+        None => Ok(StreamStats { frames: written }),
+    }
+}

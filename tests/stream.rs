@@ -1,0 +1,193 @@
+//! Raw frame streams through real pipes (`ten enhance --raw WxH:FMT - -o -`): the same bytes as
+//! single-file runs, short and empty streams, a downstream reader that goes away, and
+//! `--method bicubic`.
+
+use std::io::{Read, Write};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use ten::stream::{RawSpec, RunningRange, StreamRange, RUNNING_DECAY};
+
+const W: usize = 29;
+const H: usize = 17;
+
+fn frame16(n: usize) -> Vec<u16> {
+    (0..W * H).map(|i| 7000 + ((i % W) * 31 + (i / W) * 17 + n * 5) as u16 % 300).collect()
+}
+
+fn bytes16(v: &[u16]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// Runs `ten args` with `input` piped in; returns (exit code, stdout, stderr).
+fn piped(args: &[&str], input: Vec<u8>) -> (Option<i32>, Vec<u8>, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ten"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let feeder = std::thread::spawn(move || {
+        let _ = stdin.write_all(&input);
+    });
+    let o = child.wait_with_output().unwrap();
+    feeder.join().unwrap();
+    (o.status.code(), o.stdout, String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+fn single_file_16(dir: &Path, n: usize, extra: &[&str]) -> Vec<u16> {
+    let inp = dir.join(format!("f{n}.png"));
+    let out = dir.join(format!("o{n}.png"));
+    image::ImageBuffer::<image::Luma<u16>, _>::from_raw(W as u32, H as u32, frame16(n)).unwrap().save(&inp).unwrap();
+    let mut args = vec!["enhance", inp.to_str().unwrap(), "-o", out.to_str().unwrap(), "--range", "full", "--quiet", "--overwrite"];
+    args.extend_from_slice(extra);
+    let o = Command::new(env!("CARGO_BIN_EXE_ten")).args(&args).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    image::open(&out).unwrap().into_luma16().into_raw()
+}
+
+#[test]
+fn n_frames_through_a_pipe_equal_n_single_file_runs_byte_for_byte() {
+    let d = tempfile::tempdir().unwrap();
+    let n = 4;
+    for extra in [&[][..], &["--method", "bicubic"][..]] {
+        let input: Vec<u8> = (0..n).flat_map(|k| bytes16(&frame16(k))).collect();
+        let spec = format!("{W}x{H}:gray16le");
+        let mut args = vec!["enhance", "--raw", &spec, "-", "-o", "-", "--range", "full", "--quiet"];
+        args.extend_from_slice(extra);
+        let (code, out, err) = piped(&args, input);
+        assert_eq!(code, Some(0), "{err}");
+        let per = 2 * W * H * 4;
+        assert_eq!(out.len(), n * per, "{n} frames of {}x{} x 2 bytes", 2 * W, 2 * H);
+        for k in 0..n {
+            let want = bytes16(&single_file_16(d.path(), k, extra));
+            let got = &out[k * per..(k + 1) * per];
+            if let Some(i) = (0..per).find(|&i| got[i] != want[i]) {
+                panic!("{extra:?} frame {k}: first differing byte {i}: stream {} vs file {}", got[i], want[i]);
+            }
+        }
+    }
+}
+
+#[test]
+fn gray8_stream_writes_gray8_frames_of_s_times_the_size() {
+    let input: Vec<u8> = (0..3 * W * H).map(|i| (i * 7 % 251) as u8).collect();
+    let (code, out, err) = piped(&["enhance", "--raw", &format!("{W}x{H}:gray8"), "-", "-o", "-", "--scale", "3", "--quiet"], input);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(out.len(), 3 * 9 * W * H);
+}
+
+#[test]
+fn a_short_last_frame_is_named_after_the_complete_frames_are_written() {
+    let mut input: Vec<u8> = (0..2).flat_map(|k| bytes16(&frame16(k))).collect();
+    input.extend_from_slice(&bytes16(&frame16(2))[..100]);
+    let (code, out, err) = piped(&["enhance", "--raw", &format!("{W}x{H}:gray16le"), "-", "-o", "-", "--quiet"], input);
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(out.len(), 2 * 2 * W * H * 4, "the two complete frames were written");
+    assert!(err.contains("frame 3 is short") && err.contains("100 of"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
+
+#[test]
+fn an_empty_stream_is_an_error() {
+    let (code, out, err) = piped(&["enhance", "--raw", &format!("{W}x{H}:gray16le"), "-", "-o", "-", "--quiet"], Vec::new());
+    assert_eq!(code, Some(1), "{err}");
+    assert!(out.is_empty());
+    assert!(err.contains("no frame"), "{err}");
+}
+
+#[test]
+fn a_reader_that_goes_away_ends_the_stream_with_an_error_not_a_hang() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ten"))
+        .args(["enhance", "--raw", &format!("{W}x{H}:gray16le"), "-", "-o", "-", "--quiet", "--method", "bicubic"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    // An endless upstream, as a camera is.
+    std::thread::spawn(move || {
+        let f = bytes16(&frame16(0));
+        while stdin.write_all(&f).is_ok() {}
+    });
+    let mut stdout = child.stdout.take().unwrap();
+    let mut first = vec![0u8; 100];
+    stdout.read_exact(&mut first).unwrap();
+    drop(stdout);
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        if t0.elapsed() > Duration::from_secs(60) {
+            child.kill().unwrap();
+            panic!("ten still running 60 s after its reader went away");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(err.contains("standard output") && err.to_lowercase().contains("broken pipe"), "{err}");
+}
+
+#[test]
+fn a_stream_to_a_file_is_atomic() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("big.raw");
+    let mut input = bytes16(&frame16(0));
+    input.extend_from_slice(&[1, 2, 3]);
+    let args = ["enhance", "--raw", &format!("{W}x{H}:gray16le"), "-", "-o", out.to_str().unwrap(), "--quiet"];
+    let (code, _, err) = piped(&args, input);
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0, "a failed stream leaves no file");
+    let (code, _, err) = piped(&args, bytes16(&frame16(0)));
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(std::fs::metadata(&out).unwrap().len() as usize, 2 * W * H * 4);
+}
+
+#[test]
+fn raw_spec_and_range_parse_and_refuse() {
+    assert_eq!("320x256:gray16le".parse::<RawSpec>().unwrap(), RawSpec { w: 320, h: 256, fmt: ten::stream::PixFmt::Gray16le });
+    for bad in ["320x256", "0x256:gray8", "320x256:rgb24", "x:gray8", ""] {
+        assert!(bad.parse::<RawSpec>().is_err(), "{bad:?}");
+    }
+    assert_eq!("fixed:100:900".parse::<StreamRange>().unwrap(), StreamRange::Fixed { lo: 100, hi: 900 });
+    for bad in ["fixed:900:100", "fixed:1", "fixed:0:70000", "sometimes"] {
+        assert!(bad.parse::<StreamRange>().is_err(), "{bad:?}");
+    }
+}
+
+/// The running range widens at once (nothing clips) and narrows by RUNNING_DECAY of the gap per
+/// frame (no flicker when a hot pixel comes and goes).
+#[test]
+fn running_range_widens_at_once_and_narrows_slowly() {
+    let mut r = RunningRange::default();
+    assert_eq!(r.update(7000.0, 7300.0), (7000.0, 7300.0));
+    assert_eq!(r.update(7000.0, 9000.0), (7000.0, 9000.0), "a hot pixel widens at once");
+    let (_, hi) = r.update(7000.0, 7300.0);
+    assert!((hi - (9000.0 - RUNNING_DECAY * 1700.0)).abs() < 1e-3, "then narrows by {RUNNING_DECAY} of the gap: {hi}");
+    for _ in 0..200 {
+        r.update(7000.0, 7300.0);
+    }
+    let (lo, hi) = r.update(7000.0, 7300.0);
+    assert!((lo - 7000.0).abs() < 1e-3 && (hi - 7300.0).abs() < 0.5, "{lo}..{hi}");
+    assert_eq!(RunningRange::default().update(5.0, 5.0), (5.0, 6.0), "a flat frame maps 1 count wide");
+}
+
+#[test]
+fn fixed_range_is_refused_for_files() {
+    let d = tempfile::tempdir().unwrap();
+    let inp = d.path().join("a.png");
+    image::GrayImage::from_fn(8, 8, |x, _| image::Luma([x as u8])).save(&inp).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_ten"))
+        .args(["enhance", inp.to_str().unwrap(), "-o", d.path().join("b.png").to_str().unwrap(), "--range", "fixed:0:100"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--raw"));
+}
