@@ -1,10 +1,10 @@
-//! Batch enhancement as a three-stage pipeline: a loader thread reads and decodes, the calling
-//! thread runs the network (it owns the GPU queue), a saver thread assembles, encodes and writes.
+//! Batch enhancement as a three-stage pipeline: loader threads read and decode, the calling
+//! thread runs the network (it owns the GPU queue), saver threads assemble, encode and write.
 //! Bounded queues between the stages (like `-j load:proc:save` in the ncnn tools) keep at most
 //! `depth` frames waiting on each side, so memory stays bounded and the GPU is fed while the
 //! previous frame is encoded and the next one decoded.
 //!
-//! Results come back in input order (one loader, one saver, FIFO queues). Every job ends as
+//! Results come back in input order (several loaders and savers, see [`run`]). Every job ends as
 //! done, skipped or failed; a failure never stops the batch and never leaves a partial output
 //! (writes are atomic, see [`crate::atomic`]).
 
@@ -45,8 +45,32 @@ pub struct Options {
     pub compare: bool,
     /// Also write `OUT_STEM.<map>.png`.
     pub colormap: Option<Colormap>,
-    /// Frames that may wait between two stages (>= 1).
+    /// Frames that may wait in each queue between two stages (>= 1).
     pub depth: usize,
+    /// Loader (read and decode) and saver (encode and write) threads (>= 1 each).
+    pub loaders: usize,
+    pub savers: usize,
+}
+
+/// Default loader and saver threads for `cores` CPU cores: the compute thread keeps one core,
+/// and encoding a PNG costs about 7x its decoding, so savers get most of the rest. 2 cores:
+/// 1:1; 8 cores: 1:6; 16 cores: 2:13.
+pub fn default_jobs(cores: usize) -> (usize, usize) {
+    let spare = cores.saturating_sub(1).max(1);
+    let loaders = (spare / 6).clamp(1, 4);
+    (loaders, spare.saturating_sub(loaders).clamp(1, 16))
+}
+
+/// Parses `--jobs LOAD:SAVE` (each 1..=64).
+pub fn parse_jobs(s: &str) -> std::result::Result<(usize, usize), String> {
+    let bad = || format!("{s:?} is not LOAD:SAVE with each in 1..=64, e.g. 2:4");
+    let (l, sv) = s.split_once(':').ok_or_else(bad)?;
+    let (l, sv): (usize, usize) = (l.trim().parse().map_err(|_| bad())?, sv.trim().parse().map_err(|_| bad())?);
+    if (1..=64).contains(&l) && (1..=64).contains(&sv) {
+        Ok((l, sv))
+    } else {
+        Err(bad())
+    }
 }
 
 #[derive(Debug)]
@@ -154,8 +178,13 @@ fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane, s: usize) -> Result<
 }
 
 /// Runs every job through load -> `enhance` (an s-times upscaler of the luma plane, e.g.
-/// [`crate::Runner::enhance`]) -> save; `report` sees each outcome in input order, on the saver
-/// thread, as soon as it is final.
+/// [`crate::Runner::enhance`]) -> save; `report` sees each outcome in input order, as soon as it
+/// and every earlier one are final.
+///
+/// `o.loaders` loader threads and `o.savers` saver threads share the work round-robin: job i is
+/// loaded by loader i % L and saved by saver i % S, each stage reads its inputs from those
+/// threads' queues in the same rotation, so the order holds and every queue stays bounded by
+/// `depth` without a reorder buffer.
 pub fn run(
     s: usize,
     mut enhance: impl FnMut(&Plane) -> Result<Plane>,
@@ -164,50 +193,75 @@ pub fn run(
     report: impl FnMut(&Outcome) + Send,
 ) -> Stats {
     let depth = o.depth.max(1);
+    let (nl, ns) = (o.loaders.max(1), o.savers.max(1));
     let t0 = Instant::now();
-    let (to_gpu, from_loader): (SyncSender<Item<Frame>>, Receiver<Item<Frame>>) = sync_channel(depth);
     type Computed = (Frame, Plane, f64);
-    let (to_saver, from_gpu): (SyncSender<Item<Computed>>, Receiver<Item<Computed>>) = sync_channel(depth);
     let mut stats = std::thread::scope(|scope| {
-        let loader = scope.spawn(move || {
-            let mut busy = Duration::ZERO;
-            for (index, job) in jobs.iter().enumerate() {
-                let t = Instant::now();
-                let data = precheck(job, o).and_then(|_| load(job, o).map_err(Status::Failed));
-                busy += t.elapsed();
-                if to_gpu.send(Item { index, job: job.clone(), data }).is_err() {
-                    break;
+        let mut from_loaders = Vec::new();
+        let mut loaders = Vec::new();
+        for k in 0..nl {
+            let (tx, rx): (SyncSender<Item<Frame>>, Receiver<Item<Frame>>) = sync_channel(depth);
+            from_loaders.push(rx);
+            loaders.push(scope.spawn(move || {
+                let mut busy = Duration::ZERO;
+                for (index, job) in jobs.iter().enumerate().skip(k).step_by(nl) {
+                    let t = Instant::now();
+                    let data = precheck(job, o).and_then(|_| load(job, o).map_err(Status::Failed));
+                    busy += t.elapsed();
+                    if tx.send(Item { index, job: job.clone(), data }).is_err() {
+                        break;
+                    }
                 }
-            }
-            busy
-        });
-        let saver = scope.spawn(move || {
+                busy
+            }));
+        }
+        let mut to_savers = Vec::new();
+        let mut outcome_rx = Vec::new();
+        let mut savers = Vec::new();
+        for _ in 0..ns {
+            let (tx, rx): (SyncSender<Item<Computed>>, Receiver<Item<Computed>>) = sync_channel(depth);
+            let (otx, orx) = sync_channel::<(Outcome, Duration)>(depth);
+            to_savers.push(tx);
+            outcome_rx.push(orx);
+            savers.push(scope.spawn(move || {
+                for it in rx {
+                    let t = Instant::now();
+                    let status = match it.data {
+                        Ok((frame, luma, secs)) => {
+                            let (width, height) = (luma.w, luma.h);
+                            match save(&it.job, o, &frame, luma, s) {
+                                Ok(()) => Status::Done { width, height, compute_seconds: secs },
+                                Err(e) => Status::Failed(e),
+                            }
+                        }
+                        Err(st) => st,
+                    };
+                    if otx.send((Outcome { index: it.index, job: it.job, status }, t.elapsed())).is_err() {
+                        break;
+                    }
+                }
+            }));
+        }
+        // The reporter takes the savers' outcomes in input order.
+        let n = jobs.len();
+        let reporter = scope.spawn(move || {
             let mut report = report;
             let mut st = Stats::default();
-            for it in from_gpu {
-                let t = Instant::now();
-                let status = match it.data {
-                    Ok((frame, luma, secs)) => {
-                        let (width, height) = (luma.w, luma.h);
-                        match save(&it.job, o, &frame, luma, s) {
-                            Ok(()) => Status::Done { width, height, compute_seconds: secs },
-                            Err(e) => Status::Failed(e),
-                        }
-                    }
-                    Err(st) => st,
-                };
-                st.save += t.elapsed();
-                match status {
+            for i in 0..n {
+                let Ok((out, busy)) = outcome_rx[i % ns].recv() else { break };
+                st.save += busy;
+                match out.status {
                     Status::Done { .. } => st.done += 1,
                     Status::Skipped => st.skipped += 1,
                     Status::Failed(_) => st.failed += 1,
                 }
-                report(&Outcome { index: it.index, job: it.job, status });
+                report(&out);
             }
             st
         });
         let mut compute = Duration::ZERO;
-        for it in from_loader {
+        for i in 0..n {
+            let Ok(it) = from_loaders[i % nl].recv() else { break };
             let data = it.data.and_then(|frame| {
                 let t = Instant::now();
                 let r = enhance(&frame.luma);
@@ -215,14 +269,17 @@ pub fn run(
                 compute += dt;
                 r.map(|luma| (frame, luma, dt.as_secs_f64())).map_err(Status::Failed)
             });
-            if to_saver.send(Item { index: it.index, job: it.job, data }).is_err() {
+            if to_savers[i % ns].send(Item { index: it.index, job: it.job, data }).is_err() {
                 break;
             }
         }
-        drop(to_saver);
+        drop(to_savers);
         // A panicking stage is a bug; re-raise it rather than report a partial batch as done.
-        let load = loader.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
-        let mut st = saver.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+        let load = loaders.into_iter().map(|l| l.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).sum();
+        for sv in savers {
+            sv.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+        }
+        let mut st = reporter.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
         st.load = load;
         st.compute = compute;
         st

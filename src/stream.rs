@@ -180,23 +180,30 @@ fn direct(buf: &[u8], spec: RawSpec) -> Result<Plane> {
         .ok_or_else(|| Error::Internal(format!("stream: {} bytes for a {spec:?} frame", buf.len())))
 }
 
-/// Runs the stream: frames from `input` (named `source` in errors) through `upscale` (scale
-/// `s`) to `output`.
-#[allow(clippy::too_many_arguments)]
+/// A stream's settings: the frame shape, the value mapping, the upscaler's scale, and the
+/// frames each queue between two stages may hold.
+#[derive(Clone, Copy, Debug)]
+pub struct StreamOptions {
+    pub spec: RawSpec,
+    pub range: StreamRange,
+    pub scale: usize,
+    pub depth: usize,
+}
+
+/// Runs the stream: frames from `input` (named `source` in errors) through `upscale` to
+/// `output`.
 pub fn run<R, W>(
     source: &str,
     input: R,
     output: W,
-    spec: RawSpec,
-    range: StreamRange,
-    s: usize,
-    depth: usize,
+    o: StreamOptions,
     mut upscale: impl FnMut(&Plane) -> Result<Plane>,
 ) -> Result<StreamStats>
 where
     R: Read + Send + 'static,
     W: Write + Send + 'static,
 {
+    let StreamOptions { spec, range, scale: s, depth } = o;
     let depth = depth.max(1);
     let (to_compute, from_reader) = sync_channel::<Result<Item>>(depth);
     let (to_writer, from_compute) = sync_channel::<Item>(depth);

@@ -1,6 +1,7 @@
 //! Tiles for images larger than one pass: each tile's core is extended by the network's receptive
 //! radius (7 px) on every side that is inside the image, so the core of every tile equals the
-//! untiled result; image borders keep the zero padding the untiled network sees.
+//! untiled result; image borders keep the zero padding the untiled network sees (network::enhance
+//! adds an edge-replicated border first, so that padding lies outside every output pixel's view).
 
 use crate::kernels::bicubic::Rect;
 use crate::model::RADIUS;

@@ -25,7 +25,17 @@ fn write_inputs(dir: &Path) -> Vec<PathBuf> {
 }
 
 fn opts(depth: usize, skip_existing: bool) -> Options {
-    Options { limits: LoadLimits::default(), range: Range::Auto, overwrite: false, skip_existing, compare: false, colormap: None, depth }
+    Options {
+        limits: LoadLimits::default(),
+        range: Range::Auto,
+        overwrite: false,
+        skip_existing,
+        compare: false,
+        colormap: None,
+        depth,
+        loaders: 1,
+        savers: 1,
+    }
 }
 
 #[test]
@@ -37,8 +47,12 @@ fn batch_pipeline_equals_one_image_at_a_time_and_keeps_order() {
     let ws = Workspace::new(e, 32, 2).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let inputs = write_inputs(dir.path());
-    for depth in [1, 3] {
-        let out = dir.path().join(format!("out{depth}"));
+    // Several loaders and savers (round-robin) must keep the order and the bytes too.
+    for (depth, nl, ns) in [(1, 1, 1), (3, 1, 1), (1, 3, 2), (2, 2, 3)] {
+        let o_run = Options { loaders: nl, savers: ns, ..opts(depth, false) };
+        let o_skip = Options { loaders: nl, savers: ns, ..opts(depth, true) };
+        let depth = format!("{depth} jobs {nl}:{ns}");
+        let out = dir.path().join(format!("out{}", depth.replace([' ', ':'], "_")));
         std::fs::create_dir(&out).unwrap();
         let jobs: Vec<Job> = inputs.iter().map(|f| Job { input: f.clone(), output: out.join(f.file_name().unwrap()) }).collect();
         let mut seen = Vec::new();
@@ -46,7 +60,7 @@ fn batch_pipeline_equals_one_image_at_a_time_and_keeps_order() {
             2,
             |p| enhance(e, &net, &ws, p),
             &jobs,
-            &opts(depth, false),
+            &o_run,
             |o| {
                 seen.push((o.index, matches!(o.status, Status::Done { .. }), format!("{:?}", o.status)));
             },
@@ -68,7 +82,7 @@ fn batch_pipeline_equals_one_image_at_a_time_and_keeps_order() {
             }
             let frame = imageio::load(f, LoadLimits::default(), Range::Auto).unwrap();
             let luma = enhance(e, &net, &ws, &frame.luma).unwrap();
-            let alone = dir.path().join(format!("alone{depth}_{}", f.file_name().unwrap().to_string_lossy()));
+            let alone = dir.path().join(format!("alone{}_{}", depth.replace([' ', ':'], "_"), f.file_name().unwrap().to_string_lossy()));
             imageio::save(&alone, &imageio::assemble(&frame, luma, 2), false).unwrap();
             let (a, b) = (std::fs::read(&alone).unwrap(), std::fs::read(&jobs[i].output).unwrap());
             assert!(a == b, "depth {depth}: {} differs from the one-image result", jobs[i].output.display());
@@ -79,7 +93,7 @@ fn batch_pipeline_equals_one_image_at_a_time_and_keeps_order() {
             2,
             |p| enhance(e, &net, &ws, p),
             &jobs,
-            &opts(depth, true),
+            &o_skip,
             |o| {
                 statuses.push(matches!(o.status, Status::Skipped));
             },
@@ -123,4 +137,16 @@ fn batch_compute_failure_fails_that_image_only() {
     assert!(failed[1].1.contains("simulated device fault"), "{failed:?}");
     assert!(!jobs[3].output.exists(), "no image written for the failed dispatch");
     assert!(jobs[4].output.exists(), "the batch went on after the fault");
+}
+
+#[test]
+fn default_jobs_and_jobs_parsing() {
+    assert_eq!(batch::default_jobs(1), (1, 1));
+    assert_eq!(batch::default_jobs(2), (1, 1));
+    assert_eq!(batch::default_jobs(8), (1, 6));
+    assert_eq!(batch::default_jobs(16), (2, 13));
+    assert_eq!(batch::parse_jobs("2:4"), Ok((2, 4)));
+    for bad in ["0:1", "1:0", "2", "65:1", "a:b", ""] {
+        assert!(batch::parse_jobs(bad).is_err(), "{bad:?}");
+    }
 }

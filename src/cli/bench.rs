@@ -38,6 +38,9 @@ pub struct Args {
     /// 1..=100000.
     #[arg(long, value_name = "N", value_parser = super::values::usize_in(1, 100_000))]
     frames: Option<usize>,
+    /// With --frames: loader and saver threads, LOAD:SAVE (default from the core count).
+    #[arg(long, value_name = "LOAD:SAVE", value_parser = ten::batch::parse_jobs, requires = "frames")]
+    jobs: Option<(usize, usize)>,
     /// With --frames: what upscales (bicubic: the host pipeline's ceiling, negligible compute).
     #[arg(long, value_enum, default_value_t = ten::runner::Method::Ten, requires = "frames")]
     method: ten::runner::Method,
@@ -235,6 +238,7 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         img.save(&f).map_err(|e| Error::image(&f, e.to_string()))?;
         jobs.push(Job { input: f, output: out.join(format!("f{i:04}.png")) });
     }
+    let threads = a.jobs.unwrap_or_else(|| ten::batch::default_jobs(std::thread::available_parallelism().map_or(2, |n| n.get())));
     let opts = Options {
         limits: Default::default(),
         range: ten::imageio::Range::Auto,
@@ -243,6 +247,8 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         compare: false,
         colormap: None,
         depth: 2,
+        loaders: threads.0,
+        savers: threads.1,
     };
     // Warm-up on the first frame (pipeline caches, tile workspace), then the timed batch.
     batch::run(runner.scale(), |p| runner.upscale(p, a.method), &jobs[..1], &opts, |_| {});
@@ -264,7 +270,13 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     let mut rep = Report { json: a.json, rows: Vec::new() };
     let k = jobs.len() as f64;
     let fl = TEN.iter().map(|l| flops(1, l.cin, l.cout, lh * runner.scale(), lw * runner.scale(), l.k)).sum::<f64>();
-    rep.line(format!("batch of {} frames {lw}x{lh} -> x{} (load, compute and save on three threads)", jobs.len(), a.scale));
+    rep.line(format!(
+        "batch of {} frames {lw}x{lh} -> x{} (loaders:savers {}:{}, compute on the main thread)",
+        jobs.len(),
+        a.scale,
+        threads.0,
+        threads.1
+    ));
     rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "per frame", "ms", "GFLOP", "GFLOP/s", ""));
     rep.row("load (read + decode), busy", st.load.as_secs_f64() / k, None, None);
     rep.row("compute (upload, network, read)", st.compute.as_secs_f64() / k, Some(fl), None);

@@ -77,6 +77,10 @@ pub struct Args {
     /// threads so decoding and encoding overlap the network).
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
     queue: u64,
+    /// Loader and saver threads, LOAD:SAVE, each 1..=64 (default from the core count: 1:1 on 2
+    /// cores, 1:6 on 8, 2:13 on 16); results keep input order.
+    #[arg(long, value_name = "LOAD:SAVE", value_parser = ten::batch::parse_jobs)]
+    jobs: Option<(usize, usize)>,
     /// Print one JSON document (per-file results and the summary) on stdout.
     #[arg(long)]
     json: bool,
@@ -174,6 +178,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
             Job { input: f.clone(), output }
         })
         .collect();
+    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let threads = a.jobs.unwrap_or_else(|| batch::default_jobs(cores));
     let opts = batch::Options {
         limits: LoadLimits { max_pixels: a.max_pixels },
         range,
@@ -182,6 +188,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
         compare: a.compare,
         colormap: a.colormap,
         depth: a.queue as usize,
+        loaders: threads.0,
+        savers: threads.1,
     };
     let bar = (!a.quiet && jobs.len() > 1 && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
         let b = indicatif::ProgressBar::new(jobs.len() as u64);
@@ -279,16 +287,17 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Weights) -> Result<ExitCode> {
     }
     let s = runner.scale();
     let method = a.method;
+    let opts = ten::stream::StreamOptions { spec, range: a.range, scale: s, depth: a.queue as usize };
     let t0 = std::time::Instant::now();
     let stats = if to_stdout {
-        ten::stream::run(&source, input, std::io::stdout(), spec, a.range, s, a.queue as usize, |p| runner.upscale(p, method))?
+        ten::stream::run(&source, input, std::io::stdout(), opts, |p| runner.upscale(p, method))?
     } else {
         // A temporary file beside the output, renamed over it only when the whole stream went
         // through: a failed stream leaves nothing.
         let dir = a.output.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
         let tmp = tempfile::Builder::new().suffix(".tmp").tempfile_in(dir).map_err(|e| Error::io(dir, e))?;
         let file = tmp.reopen().map_err(|e| Error::io(tmp.path(), e))?;
-        let stats = ten::stream::run(&source, input, file, spec, a.range, s, a.queue as usize, |p| runner.upscale(p, method))?;
+        let stats = ten::stream::run(&source, input, file, opts, |p| runner.upscale(p, method))?;
         let kept = if a.overwrite { tmp.persist(&a.output) } else { tmp.persist_noclobber(&a.output) };
         kept.map_err(|e| Error::io(&a.output, e.error))?;
         stats
