@@ -94,6 +94,8 @@ fn config(root: &Path, out: &str, epochs: u64, max_steps: Option<u64>, resume: b
         sampling: Sampling::Random { per_epoch: 16 * 25, augment: true },
         degrade: Degrade::Bicubic,
         mix: None,
+        init_shipped: false,
+        validate_first: false,
         loss: Loss::Mean,
         seed: 3,
         checkpoint_every: 0,
@@ -162,4 +164,40 @@ fn paper_preset_is_the_papers_recipe() {
         let got = c.lr_at(0, epoch, 1);
         assert!((got - lr).abs() <= 1e-9 + 1e-5 * lr, "epoch {epoch}: lr {got}, expected {lr}");
     }
+}
+
+/// `--preset adapt`: the run starts from the shipped model (its epoch-0 validation is the shipped
+/// model's own, computed here independently) and its best checkpoint is never below that.
+#[test]
+fn adapt_starts_from_the_shipped_model_and_never_ends_below_it() {
+    let e = engine();
+    let d = tempfile::tempdir().unwrap();
+    let (data, val) = (d.path().join("data"), d.path().join("val"));
+    write_images(&data, 3, 21, 48);
+    write_images(&val, 2, 22, 48);
+    let mut c = Config::preset(train::Preset::Adapt, 2, data, val.clone(), d.path().join("run"));
+    c.epochs = 2;
+    c.sampling = Sampling::Random { per_epoch: 64, augment: true };
+    c.batch = 16;
+    c.quiet = true;
+    assert!(c.mix.is_some() && c.init_shipped && c.validate_first);
+    train::run(e, &c).unwrap();
+    let log = std::fs::read_to_string(d.path().join("run").join("log.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = log.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 3, "epoch 0, 1, 2: {log}");
+    assert_eq!(lines[0]["epoch"].as_u64(), Some(0));
+
+    let shipped = Weights::shipped(2).unwrap().unwrap();
+    let mix = ten::train::data::Mix { variants: 2, ..Default::default() };
+    let pairs = ten::train::data::load_pairs(&val, 2, Degrade::Bicubic, c.val_crop, 0, Some((mix, c.seed))).unwrap().pairs;
+    let ws = ten::network::Workspace::new(e, 80, 2).unwrap();
+    let (pb, pm) = train::validate(e, &shipped, &pairs, &ws).unwrap();
+    let got = (lines[0]["val_psnr_bicubic"].as_f64().unwrap(), lines[0]["val_psnr_model"].as_f64().unwrap());
+    assert!((got.0 - pb).abs() < 1e-9 && (got.1 - pm).abs() < 1e-9, "epoch 0 {got:?} vs the shipped model {:?}", (pb, pm));
+
+    let best = Weights::load(&d.path().join("run").join("best.safetensors")).unwrap();
+    let best_gain: f64 = best.meta["best_val_gain_db"].parse().unwrap();
+    let max_gain = lines.iter().map(|l| l["val_gain_db"].as_f64().unwrap()).fold(f64::NEG_INFINITY, f64::max);
+    assert!(best_gain >= pm - pb - 1e-4, "best {best_gain} below the starting model's {}", pm - pb);
+    assert!((best_gain - max_gain).abs() < 1e-4, "best {best_gain} is the best epoch {max_gain}");
 }

@@ -46,10 +46,10 @@ pub struct Args {
     /// Optimizer (default: sgd for paper, adam for fast).
     #[arg(long, value_enum)]
     optimizer: Option<OptKind>,
-    /// Base learning rate, in (0, 1] (default: 1e-3 paper, 5e-4 fast).
+    /// Base learning rate, in (0, 1] (default: 1e-3 paper, 5e-4 fast, 5e-5 adapt).
     #[arg(long, value_parser = super::values::rate)]
     lr: Option<f32>,
-    /// Epochs, 1..=100000 (default: 100 paper, 40 fast); the schedule spans them.
+    /// Epochs, 1..=100000 (default: 100 paper, 40 fast, 10 adapt); the schedule spans them.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000))]
     epochs: Option<u64>,
     /// Patches per step, 1..=1024 (default: 128 paper, 64 fast).
@@ -71,8 +71,9 @@ pub struct Args {
     /// and validation averages the clean bicubic and Gaussian protocols.
     #[arg(long)]
     mix: bool,
-    /// Largest noise sigma of --mix, 8-bit gray levels, 0..=64.
-    #[arg(long, default_value_t = 3.0, value_parser = super::values::levels, requires = "mix")]
+    /// Largest noise sigma of the degradation mixture (--mix, and the adapt preset), 8-bit gray
+    /// levels, 0..=64.
+    #[arg(long, default_value_t = 3.0, value_parser = super::values::levels)]
     mix_noise: f64,
     /// Loss convention: mean (mean squared error over pixels; the default) or caffe (Caffe's
     /// EuclideanLoss 1/(2N) sum, the paper's eq. 4; diverges at the paper's lr 1e-3).
@@ -120,7 +121,7 @@ pub fn config(a: &Args) -> Config {
     c.batch = a.batch.unwrap_or(c.batch);
     c.degrade = a.degrade.unwrap_or(c.degrade);
     c.loss = a.loss.unwrap_or(c.loss);
-    if a.mix {
+    if a.mix || c.mix.is_some() {
         c.mix = Some(ten::train::data::Mix { noise: a.mix_noise, ..Default::default() });
     }
     if let Some(m) = a.init_mode {

@@ -62,6 +62,11 @@ pub struct Config {
     pub init: Option<PathBuf>,
     /// Start from `Weights::identity_init` instead of plain He.
     pub identity_init: bool,
+    /// Without `init`: start from the shipped model of `scale`.
+    pub init_shipped: bool,
+    /// Score `val` before the first step (epoch 0 in the log) and count that model as the best
+    /// so far.
+    pub validate_first: bool,
     pub max_steps: Option<u64>,
     pub resume: bool,
     pub command: String,
@@ -146,12 +151,19 @@ pub enum Preset {
     /// batch 64, 6400 random 36x36 patches per epoch with flips/transposes, 40 epochs, bicubic
     /// degradation, mean squared error.
     Fast,
+    /// Camera adaptation (self-supervised: each frame is its own ground truth): starts from the
+    /// shipped model of --scale (or --init), Adam lr 5e-5 (no warm-up, cosine to 1 %), batch 64,
+    /// 3200 random patches per epoch with flips/transposes, 10 epochs, the degradation mixture
+    /// (--mix), mean squared error; --val is scored before the first step, so best.safetensors
+    /// is never worse on it than the model the run started from.
+    Adapt,
 }
 
 impl Config {
     /// The preset's full recipe; callers override fields afterwards.
     pub fn preset(p: Preset, scale: u32, data: PathBuf, val: PathBuf, out: PathBuf) -> Config {
         let paper = p == Preset::Paper;
+        let adapt = p == Preset::Adapt;
         Config {
             scale,
             data,
@@ -159,20 +171,36 @@ impl Config {
             out,
             preset: format!("{p:?}").to_lowercase(),
             opt: if paper { OptKind::Sgd } else { OptKind::Adam },
-            lr: if paper { 1e-3 } else { 5e-4 },
+            lr: if paper {
+                1e-3
+            } else if adapt {
+                5e-5
+            } else {
+                5e-4
+            },
             schedule: if paper {
                 Schedule::Step { every: 30, gamma: 0.1, until: 60 }
             } else {
-                Schedule::Cosine { floor: 0.01, warmup: 100 }
+                Schedule::Cosine { floor: 0.01, warmup: if adapt { 0 } else { 100 } }
             },
             momentum: 0.9,
             wd: if paper { 5e-4 } else { 0.0 },
-            epochs: if paper { 100 } else { 40 },
+            epochs: if paper {
+                100
+            } else if adapt {
+                10
+            } else {
+                40
+            },
             batch: if paper { 128 } else { 64 },
             patch: 36,
-            sampling: if paper { Sampling::Grid { stride: 6 } } else { Sampling::Random { per_epoch: 6400, augment: true } },
+            sampling: if paper {
+                Sampling::Grid { stride: 6 }
+            } else {
+                Sampling::Random { per_epoch: if adapt { 3200 } else { 6400 }, augment: true }
+            },
             degrade: if paper { Degrade::Gaussian } else { Degrade::Bicubic },
-            mix: None,
+            mix: adapt.then(Mix::default),
             // The mission's "MSE": the mean over pixels. Caffe's 1/(2N) sum convention (the paper's
             // eq. 4) is `--loss caffe`; at lr 1e-3 it diverged within 3 steps here.
             loss: Loss::Mean,
@@ -181,6 +209,8 @@ impl Config {
             val_crop: 256,
             init: None,
             identity_init: !paper,
+            init_shipped: adapt,
+            validate_first: adapt,
             max_steps: None,
             resume: false,
             command: String::new(),
@@ -298,6 +328,12 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
                 w.scale = cfg.scale;
                 w
             }
+            None if cfg.init_shipped => {
+                let mut w = Weights::shipped(cfg.scale)
+                    .ok_or_else(|| Error::Usage(format!("no shipped x{} model to start from; give --init", cfg.scale)))??;
+                w.meta.insert("init".into(), format!("from the shipped x{} model", cfg.scale));
+                w
+            }
             None if cfg.identity_init => Weights::identity_init(cfg.scale, cfg.seed),
             None => Weights::he_init(cfg.scale, cfg.seed),
         };
@@ -333,6 +369,19 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
         .append(true)
         .open(cfg.out.join("log.jsonl"))
         .map_err(|e| Error::io(cfg.out.join("log.jsonl"), e))?;
+    if cfg.validate_first && prog.step == 0 {
+        // Epoch 0: the starting model on --val, the best so far until an epoch beats it.
+        let (pb, pm) = validate(engine, &weights, &val, &ws)?;
+        let line = serde_json::json!({
+            "epoch": 0, "step": 0, "lr": 0.0, "train_loss": null,
+            "val_psnr_bicubic": pb, "val_psnr_model": pm, "val_gain_db": pm - pb, "seconds": 0.0,
+        });
+        writeln!(log, "{line}").map_err(|e| Error::io(cfg.out.join("log.jsonl"), e))?;
+        println!("{line}");
+        prog.best_gain = pm - pb;
+        save(&mut weights, &prog, &[("val_psnr_bicubic", format!("{pb:.4}")), ("val_psnr_model", format!("{pm:.4}"))])?;
+        weights.save(&best_path(&cfg.out), true, &Vec::new())?;
+    }
     let rx = producer(pairs.clone(), cfg.patch, cfg.batch, cfg.sampling, cfg.seed, prog.epoch, prog.next_batch);
     let t0 = Instant::now();
     let step0 = prog.step;
