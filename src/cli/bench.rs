@@ -38,7 +38,8 @@ pub struct Args {
     /// 1..=100000.
     #[arg(long, value_name = "N", value_parser = super::values::usize_in(1, 100_000))]
     frames: Option<usize>,
-    /// With --frames: loader and saver threads, LOAD:SAVE (default from the core count).
+    /// With --frames: loader and saver threads, LOAD:SAVE, each 1..=64 (default from the core
+    /// count).
     #[arg(long, value_name = "LOAD:SAVE", value_parser = ten::batch::parse_jobs, requires = "frames")]
     jobs: Option<(usize, usize)>,
     /// With --frames: what upscales (bicubic: the host pipeline's ceiling, negligible compute).

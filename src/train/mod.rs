@@ -92,11 +92,21 @@ impl Config {
         }
     }
 
+    /// Where the weights of a fresh run come from, for the recipe line.
+    fn init_name(&self) -> String {
+        match (&self.init, self.init_shipped, self.identity_init) {
+            (Some(p), _, _) => format!("file:{}", p.display()),
+            (None, true, _) => format!("shipped-x{}", self.scale),
+            (None, false, true) => "identity+he".into(),
+            (None, false, false) => "he".into(),
+        }
+    }
+
     /// A one-line description of the recipe, stored in every checkpoint.
     pub fn recipe(&self) -> String {
         format!(
             "preset {} init {} opt {:?} lr {} schedule {:?} momentum {} wd {} epochs {} batch {} patch {} sampling {:?} degrade {} loss {:?} seed {}",
-            self.preset, if self.identity_init { "identity+he" } else { "he" }, self.opt, self.lr, self.schedule, self.momentum, self.wd, self.epochs, self.batch, self.patch, self.sampling,
+            self.preset, self.init_name(), self.opt, self.lr, self.schedule, self.momentum, self.wd, self.epochs, self.batch, self.patch, self.sampling,
             self.mix.map_or(format!("{:?}", self.degrade), |m| format!("{m:?}")), self.loss, self.seed
         )
     }
@@ -292,8 +302,9 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
     let total_steps = steps_per_epoch * cfg.epochs;
     let manifest = manifest_hash(&cfg.data)?;
     eprintln!(
-        "train: {} images ({}), {} val, {ppe} patches/epoch = {steps_per_epoch} steps, {} epochs; loaded in {:.1}s",
-        pairs.len(),
+        "train: {} images{} ({}), {} validation pairs, {ppe} patches/epoch = {steps_per_epoch} steps, {} epochs; loaded in {:.1}s",
+        pairs.len() / cfg.mix.map_or(1, |m| m.variants.max(1)),
+        cfg.mix.map_or(String::new(), |m| format!(" x {} degraded copies", m.variants)),
         manifest,
         val.len(),
         cfg.epochs,
