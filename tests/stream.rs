@@ -20,15 +20,14 @@ fn bytes16(v: &[u16]) -> Vec<u8> {
     v.iter().flat_map(|x| x.to_le_bytes()).collect()
 }
 
+/// `ten args` with stdin, stdout and stderr piped.
+fn spawn(args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_ten")).args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap()
+}
+
 /// Runs `ten args` with `input` piped in; returns (exit code, stdout, stderr).
 fn piped(args: &[&str], input: Vec<u8>) -> (Option<i32>, Vec<u8>, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ten"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn(args);
     let mut stdin = child.stdin.take().unwrap();
     let feeder = std::thread::spawn(move || {
         let _ = stdin.write_all(&input);
@@ -101,13 +100,7 @@ fn an_empty_stream_is_an_error() {
 
 #[test]
 fn a_reader_that_goes_away_ends_the_stream_with_an_error_not_a_hang() {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ten"))
-        .args(["enhance", "--raw", &format!("{W}x{H}:gray16le"), "-", "-o", "-", "--quiet", "--method", "bicubic"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn(&["enhance", "--raw", &format!("{W}x{H}:gray16le"), "-", "-o", "-", "--quiet", "--method", "bicubic"]);
     let mut stdin = child.stdin.take().unwrap();
     // An endless upstream, as a camera is.
     std::thread::spawn(move || {
