@@ -111,10 +111,13 @@ impl Workspace {
         let lay = |c: usize| Layout::new(1, c, region.h, region.w);
         let t = self.tensors(region.w, region.h);
         engine.run("forward pass", |enc| {
-            // Borders must be zero for this tile's layout: clear, then write interiors only. Only
-            // the bytes this tile's layout spans: clearing whole workspace buffers made every
-            // tile of a small or strip-shaped image cost a full-size tile.
-            for (b, &c) in self.acts.iter().zip(&[1usize, 64, 32, 32, 1]) {
+            // The borders of every conv input must be zero for this tile's layout: clear, then
+            // write interiors only. Only the bytes this tile's layout spans (clearing whole
+            // workspace buffers made every tile of a small or strip-shaped image cost a
+            // full-size tile), only the conv inputs (the output's border is never read), and
+            // for bicubic alone only its own output.
+            let inputs = if convs { 4 } else { 1 };
+            for (b, &c) in self.acts.iter().zip(&[1usize, 64, 32, 32]).take(inputs) {
                 enc.clear_buffer(b, 0, Some(lay(c).bytes().min(b.size())));
             }
             bicubic(engine, enc, &self.lr, lr.w, lr.h, crop, s, region.x, region.y, &t[0])?;

@@ -42,6 +42,13 @@ pub struct Args {
     /// count).
     #[arg(long, value_name = "LOAD:SAVE", value_parser = ten::batch::parse_jobs, requires = "frames")]
     jobs: Option<(usize, usize)>,
+    /// With --frames: bit depth of the synthetic gray frames, 8 or 16.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u8).range(8..=16), requires = "frames")]
+    bits: u8,
+    /// With --frames: send the frames as one raw stream (`ten enhance --raw`: read, upscale,
+    /// write to a sink) instead of as PNG files.
+    #[arg(long, requires = "frames")]
+    raw_stream: bool,
     /// With --frames: what upscales (bicubic: the host pipeline's ceiling, negligible compute).
     #[arg(long, value_enum, default_value_t = ten::runner::Method::Ten, requires = "frames")]
     method: ten::runner::Method,
@@ -226,17 +233,28 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     };
     let runner = Runner::new(Device::Gpu, &AdapterChoice { name: a.adapter.clone() }, weights, 512 << 20)?;
     eprintln!("ten: {}", runner.describe());
+    if ![8, 16].contains(&a.bits) {
+        return Err(Error::Usage(format!("--bits {}: expected 8 or 16", a.bits)));
+    }
+    let value = |i: usize, x: u32, y: u32| ((x as f32 * 0.11 + i as f32).sin() * (y as f32 * 0.07).cos() * 0.4 + 0.5).clamp(0.0, 1.0);
+    if a.raw_stream {
+        return bench_stream(a, &runner, n, lw, lh, &value);
+    }
     let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
     let out = dir.path().join("out");
     std::fs::create_dir(&out).map_err(|e| Error::io(&out, e))?;
     let mut jobs = Vec::new();
     for i in 0..n.max(1) {
         let f = dir.path().join(format!("f{i:04}.png"));
-        let img = image::GrayImage::from_fn(lw as u32, lh as u32, |x, y| {
-            let v = ((x as f32 * 0.11 + i as f32).sin() * (y as f32 * 0.07).cos() * 100.0 + 128.0) as u8;
-            image::Luma([v])
-        });
-        img.save(&f).map_err(|e| Error::image(&f, e.to_string()))?;
+        let saved = if a.bits == 16 {
+            image::ImageBuffer::<image::Luma<u16>, _>::from_fn(lw as u32, lh as u32, |x, y| {
+                image::Luma([(value(i, x, y) * 65535.0) as u16])
+            })
+            .save(&f)
+        } else {
+            image::GrayImage::from_fn(lw as u32, lh as u32, |x, y| image::Luma([(value(i, x, y) * 255.0) as u8])).save(&f)
+        };
+        saved.map_err(|e| Error::image(&f, e.to_string()))?;
         jobs.push(Job { input: f, output: out.join(format!("f{i:04}.png")) });
     }
     let threads = a.jobs.unwrap_or_else(|| ten::batch::default_jobs(std::thread::available_parallelism().map_or(2, |n| n.get())));
@@ -271,18 +289,22 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     let mut rep = Report { json: a.json, rows: Vec::new() };
     let k = jobs.len() as f64;
     let fl = TEN.iter().map(|l| flops(1, l.cin, l.cout, lh * runner.scale(), lw * runner.scale(), l.k)).sum::<f64>();
+    // Bicubic alone: no network FLOPs to rate.
+    let fl = (a.method == ten::runner::Method::Ten).then_some(fl);
     rep.line(format!(
-        "batch of {} frames {lw}x{lh} -> x{} (loaders:savers {}:{}, compute on the main thread)",
+        "batch of {} {}-bit PNG frames {lw}x{lh} -> x{}, {:?} (loaders:savers {}:{}, compute on the main thread)",
         jobs.len(),
+        a.bits,
         a.scale,
+        a.method,
         threads.0,
         threads.1
     ));
     rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "per frame", "ms", "GFLOP", "GFLOP/s", ""));
     rep.row("load (read + decode), busy", st.load.as_secs_f64() / k, None, None);
-    rep.row("compute (upload, network, read)", st.compute.as_secs_f64() / k, Some(fl), None);
+    rep.row("compute (upload, network, read)", st.compute.as_secs_f64() / k, fl, None);
     rep.row("save (encode + atomic write), busy", st.save.as_secs_f64() / k, None, None);
-    rep.row("wall (pipelined)", st.wall.as_secs_f64() / k, Some(fl), None);
+    rep.row("wall (pipelined)", st.wall.as_secs_f64() / k, fl, None);
     let serial = (st.load + st.compute + st.save).as_secs_f64() / k;
     rep.line(format!(
         "frames/s: {:.2} pipelined (stages one after another would give {:.2}); GPU queue idle {:.1}% of the run",
@@ -291,7 +313,59 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         100.0 * st.gpu_idle_share()
     ));
     rep.finish(serde_json::json!({"adapter": runner.describe(), "frames": jobs.len(), "input_width": lw, "input_height": lh,
+        "bits": a.bits, "method": format!("{:?}", a.method).to_lowercase(), "loaders": threads.0, "savers": threads.1,
         "scale": a.scale, "frames_per_second": st.frames_per_second(), "serial_frames_per_second": 1.0 / serial,
         "gpu_idle_share": st.gpu_idle_share()}));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--frames N --raw-stream`: N synthetic frames as one in-memory raw stream through
+/// `ten::stream` (read and map, upscale, quantise and write to a sink): the stream path's rate.
+fn bench_stream(
+    a: &Args,
+    runner: &ten::Runner,
+    n: usize,
+    lw: usize,
+    lh: usize,
+    value: &dyn Fn(usize, u32, u32) -> f32,
+) -> Result<ExitCode> {
+    use ten::stream::{PixFmt, RawSpec, StreamOptions, StreamRange};
+    let fmt = if a.bits == 16 { PixFmt::Gray16le } else { PixFmt::Gray8 };
+    let mut bytes = Vec::with_capacity(n * lw * lh * fmt.bytes());
+    for i in 0..n.max(1) {
+        for y in 0..lh as u32 {
+            for x in 0..lw as u32 {
+                match fmt {
+                    PixFmt::Gray8 => bytes.push((value(i, x, y) * 255.0) as u8),
+                    PixFmt::Gray16le => bytes.extend_from_slice(&((value(i, x, y) * 65535.0) as u16).to_le_bytes()),
+                }
+            }
+        }
+    }
+    let o = StreamOptions { spec: RawSpec { w: lw, h: lh, fmt }, range: StreamRange::Running, scale: runner.scale(), depth: 2 };
+    let first = bytes[..lw * lh * fmt.bytes()].to_vec();
+    // Warm-up on one frame, then the timed stream.
+    ten::stream::run("bench", std::io::Cursor::new(first), std::io::sink(), o, |p| runner.upscale(p, a.method))?;
+    let mut compute = std::time::Duration::ZERO;
+    let t0 = Instant::now();
+    let st = ten::stream::run("bench", std::io::Cursor::new(bytes), std::io::sink(), o, |p| {
+        let t = Instant::now();
+        let r = runner.upscale(p, a.method);
+        compute += t.elapsed();
+        r
+    })?;
+    let wall = t0.elapsed().as_secs_f64();
+    let k = st.frames.max(1) as f64;
+    let mut rep = Report { json: a.json, rows: Vec::new() };
+    rep.line(format!(
+        "raw stream of {} {}-bit frames {lw}x{lh} -> x{}, {:?} (read, compute, write on three threads)",
+        st.frames, a.bits, a.scale, a.method
+    ));
+    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "per frame", "ms", "GFLOP", "GFLOP/s", ""));
+    rep.row("compute (upload, kernels, read)", compute.as_secs_f64() / k, None, None);
+    rep.row("wall (pipelined)", wall / k, None, None);
+    rep.line(format!("frames/s: {:.2}; compute busy {:.1}% of the run", k / wall, 100.0 * compute.as_secs_f64() / wall));
+    rep.finish(serde_json::json!({"adapter": runner.describe(), "frames": st.frames, "input_width": lw, "input_height": lh,
+        "bits": a.bits, "method": format!("{:?}", a.method).to_lowercase(), "raw_stream": true, "frames_per_second": k / wall}));
     Ok(ExitCode::SUCCESS)
 }
