@@ -133,6 +133,9 @@ pub fn load_weights(path: &Option<PathBuf>, scale: u32) -> Result<Weights> {
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let weights = load_weights(&a.weights, a.scale)?;
+    if a.compare && a.method == Method::Bicubic {
+        return Err(Error::Usage("--compare puts bicubic beside TEN; with --method bicubic there is nothing to compare".into()));
+    }
     if let Some(spec) = a.raw {
         return run_stream(&a, spec, weights);
     }
