@@ -220,25 +220,27 @@ where
             let item = match read_frame(&mut input, &mut buf, n, &src) {
                 Ok(None) => return,
                 Err(e) => Err(e),
-                Ok(Some(())) => {
-                    let v = counts(&buf, spec.fmt);
-                    let (lo, hi) = match (spec.fmt, range) {
-                        (PixFmt::Gray8, _) | (_, StreamRange::Full) => (0.0, full),
-                        (_, StreamRange::Fixed { lo, hi }) => (lo as f32, hi as f32),
-                        (_, StreamRange::Running) => {
-                            let fmin = v.iter().cloned().fold(f32::INFINITY, f32::min);
-                            let fmax = v.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
-                            running.update(fmin, fmax)
+                // v / max: the file path's own conversion, so a stream gives the bytes
+                // single-file runs give; the counts are only read when a range stretches them.
+                Ok(Some(())) => match (spec.fmt, range) {
+                    (PixFmt::Gray8, _) | (_, StreamRange::Full) => direct(&buf, spec).map(|plane| Item { n, plane, lo: 0.0, hi: full }),
+                    (_, r) => {
+                        let v = counts(&buf, spec.fmt);
+                        let (lo, hi) = match r {
+                            StreamRange::Fixed { lo, hi } => (lo as f32, hi as f32),
+                            _ => {
+                                let fmin = v.iter().cloned().fold(f32::INFINITY, f32::min);
+                                let fmax = v.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+                                running.update(fmin, fmax)
+                            }
+                        };
+                        if lo == 0.0 && hi == full {
+                            direct(&buf, spec).map(|plane| Item { n, plane, lo, hi })
+                        } else {
+                            Ok(Item { n, plane: Plane::new(spec.w, spec.h, v.iter().map(|&c| (c - lo) / (hi - lo)).collect()), lo, hi })
                         }
-                    };
-                    if lo == 0.0 && hi == full {
-                        // The file path's own conversion, so a stream gives the bytes single-file
-                        // runs give.
-                        direct(&buf, spec).map(|plane| Item { n, plane, lo, hi })
-                    } else {
-                        Ok(Item { n, plane: Plane::new(spec.w, spec.h, v.iter().map(|&c| (c - lo) / (hi - lo)).collect()), lo, hi })
                     }
-                }
+                },
             };
             let end = item.is_err();
             if to_compute.send(item).is_err() || end {

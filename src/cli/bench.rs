@@ -129,9 +129,6 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if a.train {
         return bench_train(&engine, &a, rep);
     }
-    if let Some(bad) = a.layer.iter().find(|l| !TEN.iter().any(|t| t.name == l.as_str())) {
-        return Err(ten::Error::Usage(format!("--layer {bad:?}: expected one of c1, c2, c3, c4")));
-    }
     let weights = Weights::he_init(a.scale, 1);
     let net = GpuNet::new(&engine, &weights)?;
     let (lw, lh) = (w.div_ceil(s), h.div_ceil(s));
