@@ -22,9 +22,9 @@ const ITERS: u32 = 256;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let groups: u32 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(2048);
-    let e = Engine::new(&AdapterChoice::default())?;
+    let e = Engine::new(&AdapterChoice::default(), ten::kernels::ALL)?;
     println!("{}", e.describe());
-    let d = &e.device;
+    let d = e.device();
     let xs = e.upload("xs", &(0..65536).map(|i| i as f32 * 1e-3).collect::<Vec<_>>())?;
     let out = e.storage("out", groups as u64 * 64 * 4)?;
     let tex = |format, bpp: u32| {
@@ -39,7 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             view_formats: &[],
         });
         let data: Vec<f32> = (0..256 * 256 * bpp / 4).map(|i| (i % 977) as f32 * 1e-3).collect();
-        e.queue.write_texture(
+        e.queue().write_texture(
             t.as_image_copy(),
             bytemuck::cast_slice(&data),
             wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(256 * bpp), rows_per_image: None },
@@ -119,7 +119,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 pass.dispatch_workgroups(groups, 1, 1);
             }
             let t = Instant::now();
-            e.queue.submit([enc.finish()]);
+            e.queue().submit([enc.finish()]);
             e.wait()?;
             best = best.min(t.elapsed().as_secs_f64());
         }

@@ -5,7 +5,8 @@
 
 use crate::plane::Plane;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Degrade {
     Bicubic,
     Gaussian,

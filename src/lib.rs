@@ -36,6 +36,7 @@ pub mod kernels;
 pub mod metrics;
 pub mod model;
 pub mod network;
+pub mod op;
 pub mod plane;
 pub mod render;
 pub mod runner;

@@ -15,7 +15,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
-use crate::kernels::conv2d_pack::LayerSlot;
+use crate::op::Filter;
 
 pub const FORMAT_VERSION: &str = "1";
 
@@ -23,43 +23,71 @@ pub const FORMAT_VERSION: &str = "1";
 #[derive(Clone, Copy, Debug)]
 pub struct LayerSpec {
     pub name: &'static str,
-    pub cin: usize,
-    pub cout: usize,
-    pub k: usize,
+    pub f: Filter,
     pub relu: bool,
 }
 
-/// C1(64, 7x7) - ReLU - C2(32, 5x5) - ReLU - C3(32, 3x3) - ReLU - C4(1, 3x3).
+/// C1(64, 7x7) - ReLU - C2(32, 5x5) - ReLU - C3(32, 3x3) - ReLU - C4(1, 3x3): the one place the
+/// architecture is written. The GPU and CPU forward passes, the training step, the weights
+/// format, tiling's halo and the workspace sizes all derive from it.
 pub const TEN: [LayerSpec; 4] = [
-    LayerSpec { name: "c1", cin: 1, cout: 64, k: 7, relu: true },
-    LayerSpec { name: "c2", cin: 64, cout: 32, k: 5, relu: true },
-    LayerSpec { name: "c3", cin: 32, cout: 32, k: 3, relu: true },
-    LayerSpec { name: "c4", cin: 32, cout: 1, k: 3, relu: false },
+    LayerSpec { name: "c1", f: Filter::new(1, 64, 7), relu: true },
+    LayerSpec { name: "c2", f: Filter::new(64, 32, 5), relu: true },
+    LayerSpec { name: "c3", f: Filter::new(32, 32, 3), relu: true },
+    LayerSpec { name: "c4", f: Filter::new(32, 1, 3), relu: false },
 ];
 
-/// Receptive radius of the network: 3 + 2 + 1 + 1. Tiles need this much halo.
-pub const RADIUS: usize = 7;
+/// Layers of the network.
+pub const LAYERS: usize = TEN.len();
+
+/// Receptive radius of the network, the sum of the layers' radii (3 + 2 + 1 + 1). Tiles need
+/// this much halo.
+pub const RADIUS: usize = {
+    let (mut r, mut i) = (0, 0);
+    while i < TEN.len() {
+        r += TEN[i].f.k / 2;
+        i += 1;
+    }
+    r
+};
 /// Side of the receptive field, 2 RADIUS + 1: the smallest training patch whose centre pixel
 /// sees only patch pixels.
 pub const RECEPTIVE_FIELD: usize = 2 * RADIUS + 1;
 
+/// Channels of the activations the forward pass holds: the input, each layer's output.
+pub fn channels() -> [usize; LAYERS + 1] {
+    let mut c = [TEN[0].f.cin; LAYERS + 1];
+    for (i, l) in TEN.iter().enumerate() {
+        c[i + 1] = l.f.cout;
+    }
+    c
+}
+
+/// Where one conv layer lives in a flat parameter buffer: `W[cout][cin][k][k]` at `offset`, then
+/// `b[cout]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LayerSlot {
+    pub f: Filter,
+    pub offset: usize,
+}
+
 /// Where each layer sits in the flat parameter vector: [w1, b1, w2, b2, w3, b3, w4, b4].
-pub fn slots() -> [LayerSlot; 4] {
+pub fn slots() -> [LayerSlot; LAYERS] {
     let mut off = 0;
     TEN.map(|l| {
-        let s = LayerSlot { cin: l.cin, cout: l.cout, k: l.k, offset: off };
-        off += s.len();
+        let s = LayerSlot { f: l.f, offset: off };
+        off += l.f.len();
         s
     })
 }
 
 pub fn param_count() -> usize {
-    slots().iter().map(|s| s.len()).sum()
+    TEN.iter().map(|l| l.f.len()).sum()
 }
 
 /// Multiply-adds per output pixel: 63,840.
 pub fn macs_per_pixel() -> usize {
-    TEN.iter().map(|l| l.cin * l.cout * l.k * l.k).sum()
+    TEN.iter().map(|l| l.f.macs()).sum()
 }
 
 /// A model: its scale, flat parameters and metadata.
@@ -79,8 +107,8 @@ impl Weights {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut params = vec![0.0f32; param_count()];
         for s in slots() {
-            let std = (2.0 / (s.cin * s.k * s.k) as f64).sqrt();
-            for v in &mut params[s.offset..s.offset + s.weights()] {
+            let std = (2.0 / (s.f.cin * s.f.k * s.f.k) as f64).sqrt();
+            for v in &mut params[s.offset..s.offset + s.f.weights()] {
                 *v = (normal(&mut rng) * std) as f32;
             }
         }
@@ -97,21 +125,22 @@ impl Weights {
     pub fn identity_init(scale: u32, seed: u64) -> Weights {
         let mut w = Self::he_init(scale, seed);
         for (i, s) in slots().iter().enumerate() {
-            let kk = s.k * s.k;
-            let centre = (s.k / 2) * s.k + s.k / 2;
+            let f = s.f;
+            let kk = f.k * f.k;
+            let centre = (f.k / 2) * f.k + f.k / 2;
             // Output channel 0 of this layer reads only input channel 0's centre tap.
-            for ci in 0..s.cin {
+            for ci in 0..f.cin {
                 for t in 0..kk {
                     w.params[s.offset + ci * kk + t] = if ci == 0 && t == centre { 1.0 } else { 0.0 };
                 }
             }
-            w.params[s.offset + s.weights()] = match i {
+            w.params[s.offset + f.weights()] = match i {
                 0 => 1.0,
                 3 => -1.0,
                 _ => 0.0,
             };
             if i == 3 {
-                for v in &mut w.params[s.offset + kk..s.offset + s.weights()] {
+                for v in &mut w.params[s.offset + kk..s.offset + f.weights()] {
                     *v *= 0.01;
                 }
             }
@@ -122,7 +151,8 @@ impl Weights {
 
     pub fn layer(&self, i: usize) -> (&[f32], &[f32]) {
         let s = slots()[i];
-        (&self.params[s.offset..s.offset + s.weights()], &self.params[s.offset + s.weights()..s.offset + s.len()])
+        let f = s.f;
+        (&self.params[s.offset..s.offset + f.weights()], &self.params[s.offset + f.weights()..s.offset + f.len()])
     }
 
     pub fn to_bytes(&self, extra: &Extra) -> Result<Vec<u8>> {
@@ -133,8 +163,9 @@ impl Weights {
         let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
         for (i, s) in slots().iter().enumerate() {
             let (w, b) = self.layer(i);
-            owned.push((format!("{}.weight", TEN[i].name), vec![s.cout, s.cin, s.k, s.k], bytemuck::cast_slice(w).to_vec()));
-            owned.push((format!("{}.bias", TEN[i].name), vec![s.cout], bytemuck::cast_slice(b).to_vec()));
+            let f = s.f;
+            owned.push((format!("{}.weight", TEN[i].name), vec![f.cout, f.cin, f.k, f.k], bytemuck::cast_slice(w).to_vec()));
+            owned.push((format!("{}.bias", TEN[i].name), vec![f.cout], bytemuck::cast_slice(b).to_vec()));
         }
         for (name, v) in extra {
             owned.push((name.clone(), vec![v.len()], bytemuck::cast_slice(v).to_vec()));
@@ -197,8 +228,9 @@ impl Weights {
         for (i, s) in slots().iter().enumerate() {
             let wn = format!("{}.weight", TEN[i].name);
             let bn = format!("{}.bias", TEN[i].name);
-            params.extend(read(&wn, &[s.cout, s.cin, s.k, s.k])?);
-            params.extend(read(&bn, &[s.cout])?);
+            let f = s.f;
+            params.extend(read(&wn, &[f.cout, f.cin, f.k, f.k])?);
+            params.extend(read(&bn, &[f.cout])?);
             known.push(wn);
             known.push(bn);
         }

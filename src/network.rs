@@ -2,15 +2,63 @@
 //! sized once for the largest tile and reused for every tile and frame, and the tiled
 //! `enhance` of a low-resolution plane (bicubic + C1..C4 in one submission per tile).
 
-use crate::engine::Engine;
+use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
-use crate::kernels::bicubic::{bicubic, source_crop, Rect};
+use crate::kernels::bicubic::{bicubic, source_crop};
 use crate::kernels::conv2d::conv2d;
-use crate::kernels::conv2d_pack::{conv2d_pack, packed_len};
-use crate::model::{slots, Weights, TEN};
+use crate::kernels::conv2d_pack::conv2d_pack;
+use crate::model::{channels, slots, Weights, LAYERS, TEN};
+use crate::op::{BicubicShape, Conv2dShape};
 use crate::plane::Plane;
-use crate::tensor::{GpuTensor, Layout};
+use crate::tensor::{GpuTensor, Layout, Rect};
 use crate::tiling::{max_region, plan, MIN_REGION};
+
+/// One packed-weights buffer per layer, sized for `conv2d`.
+pub fn packed_buffers(engine: &Engine) -> Result<Vec<wgpu::Buffer>> {
+    TEN.iter().map(|l| engine.storage("packed", (l.f.packed_len() * 16) as u64)).collect()
+}
+
+/// The activations of a forward pass over `layout(c)`-shaped tensors: the input, then each
+/// layer's output.
+pub fn activations(engine: &Engine, layout: impl Fn(usize) -> Layout) -> Result<Vec<GpuTensor>> {
+    channels().iter().map(|&c| Ok(GpuTensor { buffer: engine.storage("activation", layout(c).bytes())?, layout: layout(c) })).collect()
+}
+
+/// Records the packing of every layer of the flat `params` into `packed`.
+pub fn pack(rec: &mut Recorder, params: &wgpu::Buffer, packed: &[wgpu::Buffer]) -> Result<()> {
+    for (s, p) in slots().iter().zip(packed) {
+        conv2d_pack(rec, params, *s, false, p)?;
+    }
+    Ok(())
+}
+
+/// Records layer `i` of the forward pass: `acts[i]` -> `acts[i + 1]`.
+pub fn forward_layer(rec: &mut Recorder, packed: &[wgpu::Buffer], acts: &[GpuTensor], i: usize) -> Result<()> {
+    let (l, x, y, p) = match (TEN.get(i), acts.get(i), acts.get(i + 1), packed.get(i)) {
+        (Some(l), Some(x), Some(y), Some(p)) => (l, x, y, p),
+        _ => return Err(Error::Shape(format!("forward: no layer {i} among {} activations", acts.len()))),
+    };
+    conv2d(rec, x, p, l.f.k, l.relu, y)
+}
+
+/// Records the whole forward pass, `acts[0]` -> `acts[LAYERS]`, keeping every activation (the
+/// training step reads them back through its backward pass). The one GPU forward pass: tiles
+/// and training steps both record it.
+pub fn forward(rec: &mut Recorder, packed: &[wgpu::Buffer], acts: &[GpuTensor]) -> Result<()> {
+    (0..LAYERS).try_for_each(|i| forward_layer(rec, packed, acts, i))
+}
+
+/// The forward pass on the CPU reference over `n` plain h x w inputs: every activation, input
+/// first (the training reference keeps them all; inference takes the last).
+pub fn forward_cpu(params: &[f32], input: Vec<f32>, n: usize, h: usize, w: usize) -> Vec<Vec<f32>> {
+    let mut acts = vec![input];
+    for (l, s) in TEN.iter().zip(slots()) {
+        let (wt, b) = (&params[s.offset..s.offset + l.f.weights()], &params[s.offset + l.f.weights()..s.offset + l.f.len()]);
+        let y = crate::cpu::conv2d(&acts[acts.len() - 1], wt, b, Conv2dShape::new(n, h, w, l.f), l.relu);
+        acts.push(y);
+    }
+    acts
+}
 
 /// Model weights resident on the device, packed for conv2d.
 pub struct GpuNet {
@@ -22,20 +70,9 @@ pub struct GpuNet {
 impl GpuNet {
     pub fn new(engine: &Engine, w: &Weights) -> Result<GpuNet> {
         let params = engine.upload("params", &w.params)?;
-        let packed =
-            TEN.iter().map(|l| engine.storage("packed", (packed_len(l.cin, l.cout, l.k) * 16) as u64)).collect::<Result<Vec<_>>>()?;
-        Self::repack(engine, &params, &packed)?;
+        let packed = packed_buffers(engine)?;
+        engine.run("packing weights", |rec| pack(rec, &params, &packed))?;
         Ok(GpuNet { scale: w.scale as usize, params, packed })
-    }
-
-    /// Re-packs after the flat parameters changed (training).
-    pub fn repack(engine: &Engine, params: &wgpu::Buffer, packed: &[wgpu::Buffer]) -> Result<()> {
-        engine.run("packing weights", |enc| {
-            for (s, p) in slots().iter().zip(packed) {
-                conv2d_pack(engine, enc, params, *s, false, p)?;
-            }
-            Ok(())
-        })
     }
 }
 
@@ -49,9 +86,7 @@ pub struct Workspace {
 impl Workspace {
     /// `region`: side of the largest tile region; `scale`: the model's scale.
     pub fn new(engine: &Engine, region: usize, scale: usize) -> Result<Workspace> {
-        let chans = [1usize, 64, 32, 32, 1];
-        let acts =
-            chans.iter().map(|&c| engine.storage("activation", Layout::new(1, c, region, region).bytes())).collect::<Result<Vec<_>>>()?;
+        let acts = activations(engine, |c| Layout::new(1, c, region, region))?.into_iter().map(|t| t.buffer).collect();
         // A region of r output pixels reads source taps floor((d+0.5)/s-0.5)-1 ..= +2 over its
         // span: at most ceil(r/s) + 4 per side (found by tests/tiling.rs; r/s + 4 was short).
         let lr_side = region.div_ceil(scale) + 5;
@@ -76,10 +111,10 @@ impl Workspace {
         Self::new(engine, r, scale)
     }
 
-    /// The five activation tensors (input, C1..C3 outputs, output) viewing the shared buffers
-    /// with the layout of a w x h tile.
+    /// The activation tensors (input, each layer's output) viewing the shared buffers with the
+    /// layout of a w x h tile.
     pub fn tensors(&self, w: usize, h: usize) -> Vec<GpuTensor> {
-        [1usize, 64, 32, 32, 1]
+        channels()
             .iter()
             .zip(&self.acts)
             .map(|(&c, b)| GpuTensor { buffer: b.clone(), layout: Layout::new(1, c, h, w) })
@@ -110,25 +145,24 @@ impl Workspace {
         engine.write(&self.lr, 0, &data);
         let lay = |c: usize| Layout::new(1, c, region.h, region.w);
         let t = self.tensors(region.w, region.h);
-        engine.run("forward pass", |enc| {
+        engine.run("forward pass", |rec| {
             // The borders of every conv input must be zero for this tile's layout: clear, then
             // write interiors only. Only the bytes this tile's layout spans (clearing whole
             // workspace buffers made every tile of a small or strip-shaped image cost a
             // full-size tile), only the conv inputs (the output's border is never read), and
             // for bicubic alone only its own output.
-            let inputs = if convs { 4 } else { 1 };
-            for (b, &c) in self.acts.iter().zip(&[1usize, 64, 32, 32]).take(inputs) {
-                enc.clear_buffer(b, 0, Some(lay(c).bytes().min(b.size())));
+            let inputs = if convs { LAYERS } else { 1 };
+            for (b, &c) in self.acts.iter().zip(&channels()).take(inputs) {
+                rec.clear(b, lay(c).bytes());
             }
-            bicubic(engine, enc, &self.lr, lr.w, lr.h, crop, s, region.x, region.y, &t[0])?;
+            let shape = BicubicShape { src_w: lr.w, src_h: lr.h, crop, scale: s, dst: (region.x, region.y) };
+            bicubic(rec, &self.lr, &shape, &t[0])?;
             if convs {
-                for (i, l) in TEN.iter().enumerate() {
-                    conv2d(engine, enc, &t[i], &net.packed[i], l.k, l.relu, &t[i + 1])?;
-                }
+                forward(rec, &net.packed, &t)?;
             }
             Ok(())
         })?;
-        let out = engine.read(&self.acts[if convs { 4 } else { 0 }], 0, lay(1).len())?;
+        let out = engine.read(&self.acts[if convs { LAYERS } else { 0 }], 0, lay(1).len())?;
         Ok(lay(1).unpad(&out))
     }
 }
@@ -184,11 +218,8 @@ pub fn enhance_cpu(w: &Weights, lr: &Plane) -> Plane {
     let s = w.scale as usize;
     let p = border(s);
     let up = lr.pad_edges(p).upscale(s);
-    let mut x = up.data;
-    for (i, l) in TEN.iter().enumerate() {
-        let (wt, b) = w.layer(i);
-        x = crate::cpu::conv2d(&x, wt, b, crate::cpu::ConvShape { n: 1, cin: l.cin, cout: l.cout, h: up.h, w: up.w, k: l.k }, l.relu);
-    }
+    let (uw, uh) = (up.w, up.h);
+    let out = forward_cpu(&w.params, up.data, 1, uh, uw).pop().unwrap_or_default();
     let q = p * s;
-    Plane::new(up.w, up.h, x).crop(q, q, up.w - 2 * q, up.h - 2 * q)
+    Plane::new(uw, uh, out).crop(q, q, uw - 2 * q, uh - 2 * q)
 }

@@ -5,7 +5,8 @@ use image::{Rgb, RgbImage};
 
 use crate::plane::Plane;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Colormap {
     Gray,
     /// Perceptually uniform black - purple - orange - yellow (matplotlib's inferno, polynomial fit).

@@ -7,7 +7,8 @@ use crate::model::Weights;
 use crate::network::{enhance, enhance_cpu, upscale_bicubic, GpuNet, Workspace};
 use crate::plane::Plane;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Device {
     /// The GPU if an adapter is found, else the CPU reference (with a warning).
     Auto,
@@ -19,7 +20,8 @@ pub enum Device {
 
 /// What upscales: the network (bicubic, then TEN) or bicubic alone, the baseline people
 /// compare against, through the same pipeline, kernel and writers.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Method {
     #[default]
     Ten,
@@ -28,21 +30,19 @@ pub enum Method {
 
 pub enum Runner {
     Gpu { engine: Box<Engine>, net: GpuNet, ws: Workspace },
-    Cpu { weights: Weights },
+    /// The CPU reference; `fallback` says why, when `Device::Auto` found no usable GPU.
+    Cpu { weights: Weights, fallback: Option<String> },
 }
 
 impl Runner {
     /// `budget`: device memory for one tile's activations, bytes.
     pub fn new(device: Device, choice: &AdapterChoice, weights: Weights, budget: u64) -> Result<Runner> {
         if device == Device::Cpu {
-            return Ok(Runner::Cpu { weights });
+            return Ok(Runner::Cpu { weights, fallback: None });
         }
-        match Engine::new(choice) {
+        match Engine::new(choice, crate::kernels::ALL) {
             Ok(engine) => Self::on(Box::new(engine), weights, budget),
-            Err(e) if device == Device::Auto => {
-                eprintln!("warning: {e}; using the CPU reference");
-                Ok(Runner::Cpu { weights })
-            }
+            Err(e) if device == Device::Auto => Ok(Runner::Cpu { weights, fallback: Some(e.to_string()) }),
             Err(e) => Err(e),
         }
     }
@@ -51,6 +51,14 @@ impl Runner {
         let net = GpuNet::new(&engine, &weights)?;
         let ws = Workspace::for_budget(&engine, budget, net.scale)?;
         Ok(Runner::Gpu { engine, net, ws })
+    }
+
+    /// Why a `Device::Auto` runner fell back to the CPU reference, if it did (the CLI warns).
+    pub fn fallback(&self) -> Option<&str> {
+        match self {
+            Runner::Cpu { fallback, .. } => fallback.as_deref(),
+            Runner::Gpu { .. } => None,
+        }
     }
 
     pub fn describe(&self) -> String {
@@ -72,7 +80,7 @@ impl Runner {
     pub fn scale(&self) -> usize {
         match self {
             Runner::Gpu { net, .. } => net.scale,
-            Runner::Cpu { weights } => weights.scale as usize,
+            Runner::Cpu { weights, .. } => weights.scale as usize,
         }
     }
 
@@ -81,7 +89,7 @@ impl Runner {
         match (method, self) {
             (Method::Ten, _) => self.enhance(lr),
             (Method::Bicubic, Runner::Gpu { engine, net, ws }) => upscale_bicubic(engine, net, ws, lr),
-            (Method::Bicubic, Runner::Cpu { weights }) => Ok(lr.upscale(weights.scale as usize)),
+            (Method::Bicubic, Runner::Cpu { weights, .. }) => Ok(lr.upscale(weights.scale as usize)),
         }
     }
 
@@ -89,7 +97,7 @@ impl Runner {
     pub fn enhance(&self, lr: &Plane) -> Result<Plane> {
         match self {
             Runner::Gpu { engine, net, ws } => enhance(engine, net, ws, lr),
-            Runner::Cpu { weights } => Ok(enhance_cpu(weights, lr)),
+            Runner::Cpu { weights, .. } => Ok(enhance_cpu(weights, lr)),
         }
     }
 }

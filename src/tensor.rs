@@ -1,5 +1,6 @@
 //! Activation tensors: the padded N x C x H x W layout every conv kernel reads and writes, host
-//! conversions to and from plain NCHW, and `GpuTensor` (a buffer with its layout).
+//! conversions to and from plain NCHW, `GpuTensor` (a buffer with its layout), and `Rect` (a
+//! window of an image: tiles, crops).
 
 /// Zero border, in pixels, kept around every activation plane. 3 = the radius of the largest
 /// kernel (7x7), so no conv kernel needs bounds checks in its inner loop.
@@ -81,4 +82,13 @@ impl Layout {
 pub struct GpuTensor {
     pub buffer: wgpu::Buffer,
     pub layout: Layout,
+}
+
+/// A rectangle of an image: origin and size, in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rect {
+    pub x: usize,
+    pub y: usize,
+    pub w: usize,
+    pub h: usize,
 }

@@ -3,9 +3,8 @@
 //! untiled result; image borders keep the zero padding the untiled network sees (network::enhance
 //! adds an edge-replicated border first, so that padding lies outside every output pixel's view).
 
-use crate::kernels::bicubic::Rect;
-use crate::model::RADIUS;
-use crate::tensor::Layout;
+use crate::model::{channels, RADIUS};
+use crate::tensor::{Layout, Rect};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Tile {
@@ -32,10 +31,10 @@ pub fn plan(w: usize, h: usize, core: usize) -> Vec<Tile> {
     tiles
 }
 
-/// Floats of device memory one forward pass over a region x region tile holds: the input and
-/// output planes, the 64- and two 32-channel activations.
+/// Floats of device memory one forward pass over a region x region tile holds: every
+/// activation, the input and output planes included.
 pub fn workspace_floats(region: usize) -> usize {
-    Layout::new(1, 1 + 64 + 32 + 32 + 1, region, region).len()
+    Layout::new(1, channels().iter().sum(), region, region).len()
 }
 
 /// The smallest tile region `Workspace::for_budget` accepts: a 33-px core plus the halo each
@@ -48,7 +47,8 @@ pub fn max_region(budget: u64, max_binding: u64) -> usize {
     let mut r = 2 * RADIUS + 1;
     while {
         let n = r + 8;
-        (workspace_floats(n) as u64) * 4 <= budget && (Layout::new(1, 64, n, n).bytes()) <= max_binding
+        let widest = channels().into_iter().max().unwrap_or(1);
+        (workspace_floats(n) as u64) * 4 <= budget && (Layout::new(1, widest, n, n).bytes()) <= max_binding
     } {
         r += 8;
     }

@@ -4,9 +4,10 @@
 mod common;
 
 use common::rand_vec;
-use ten::cpu::{self, ConvShape};
+use ten::cpu;
+use ten::op::{Conv2dShape, Filter, SgdStep};
 use ten::model::{param_count, slots, Weights};
-use ten::train::reference;
+use ten::train::reference::{self, Batch};
 use ten::train::step::{Loss, Opt};
 
 /// <r, y> in f64.
@@ -27,15 +28,15 @@ fn check_fd(what: &str, analytic: &[f32], at: &[f32], eps: f32, loss: impl Fn(&[
     }
 }
 
-const S: ConvShape = ConvShape { n: 2, cin: 3, cout: 4, h: 5, w: 7, k: 3 };
+const S: Conv2dShape = Conv2dShape { n: 2, h: 5, w: 7, f: Filter::new(3, 4, 3) };
 
 #[test]
 fn conv2d_backward_input_matches_finite_differences() {
-    for s in [S, ConvShape { k: 5, ..S }, ConvShape { k: 1, n: 1, ..S }] {
-        let x = rand_vec(1, s.n * s.cin * s.h * s.w, -1.0, 1.0);
-        let w = rand_vec(2, s.cout * s.cin * s.k * s.k, -0.5, 0.5);
-        let b = rand_vec(3, s.cout, -0.5, 0.5);
-        let r = rand_vec(4, s.n * s.cout * s.h * s.w, -1.0, 1.0);
+    for s in [S, Conv2dShape { f: Filter::new(3, 4, 5), ..S }, Conv2dShape { n: 1, f: Filter::new(3, 4, 1), ..S }] {
+        let x = rand_vec(1, s.input().count(), -1.0, 1.0);
+        let w = rand_vec(2, s.f.weights(), -0.5, 0.5);
+        let b = rand_vec(3, s.f.cout, -0.5, 0.5);
+        let r = rand_vec(4, s.output().count(), -1.0, 1.0);
         let loss = |x: &[f32]| dot(&r, &cpu::conv2d(x, &w, &b, s, false));
         let dx = cpu::conv2d_backward_input(&r, &w, s);
         // The loss is linear in x: a large step is exact up to f32 rounding of O(1) sums.
@@ -46,11 +47,11 @@ fn conv2d_backward_input_matches_finite_differences() {
 
 #[test]
 fn conv2d_backward_weight_matches_finite_differences() {
-    for s in [S, ConvShape { k: 7, h: 8, w: 9, ..S }] {
-        let x = rand_vec(5, s.n * s.cin * s.h * s.w, -1.0, 1.0);
-        let w = rand_vec(6, s.cout * s.cin * s.k * s.k, -0.5, 0.5);
-        let b = rand_vec(7, s.cout, -0.5, 0.5);
-        let r = rand_vec(8, s.n * s.cout * s.h * s.w, -1.0, 1.0);
+    for s in [S, Conv2dShape { h: 8, w: 9, f: Filter::new(3, 4, 7), ..S }] {
+        let x = rand_vec(5, s.input().count(), -1.0, 1.0);
+        let w = rand_vec(6, s.f.weights(), -0.5, 0.5);
+        let b = rand_vec(7, s.f.cout, -0.5, 0.5);
+        let r = rand_vec(8, s.output().count(), -1.0, 1.0);
         let (dw, db) = cpu::conv2d_backward_weight(&x, &r, s);
         let eps = 0.25f32;
         check_fd(&format!("dW {s:?}"), &dw, &w, eps, |p| dot(&r, &cpu::conv2d(&x, p, &b, s, false)), 1e-4, 1e-4);
@@ -87,18 +88,19 @@ fn network_gradient_matches_finite_differences() {
     let w = Weights::he_init(2, 13);
     let x = rand_vec(14, n * p * p, 0.0, 1.0);
     let g = rand_vec(15, n * p * p, 0.0, 1.0);
-    let opt = Opt::Sgd { lr: 0.0, momentum: 0.0, wd: 0.0 };
+    let opt = Opt::Sgd(SgdStep { lr: 0.0, momentum: 0.0, wd: 0.0 });
+    let batch = Batch { input: &x, gt: &g, n, p };
     let loss = |params: &[f32]| {
         let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
-        reference::step(params, &mut m, &mut v, &x, &g, n, p, Loss::Mean, opt).0
+        reference::step(params, &mut m, &mut v, batch, Loss::Mean, opt).0
     };
     let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
-    let (_, grad, _) = reference::step(&w.params, &mut m, &mut v, &x, &g, n, p, Loss::Mean, opt);
+    let (_, grad, _) = reference::step(&w.params, &mut m, &mut v, batch, Loss::Mean, opt);
     let gmax = grad.iter().fold(0.0f32, |a, b| a.max(b.abs())) as f64;
     // 8 parameters of every layer, weights and biases, spread over each slot.
     for s in slots() {
         for j in 0..8 {
-            let i = s.offset + (j * 7919) % s.len();
+            let i = s.offset + (j * 7919) % s.f.len();
             let eps = 1e-3f32;
             let (mut a, mut b) = (w.params.clone(), w.params.clone());
             a[i] += eps;

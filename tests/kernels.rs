@@ -5,14 +5,18 @@
 mod common;
 
 use common::{assert_close, engine, rand_vec, read, tensor, zeros};
-use ten::cpu::{self, ConvShape};
-use ten::kernels::bicubic::{bicubic, source_crop, Rect};
-use ten::kernels::conv2d::{conv2d_variant, Variant};
+use std::collections::HashSet;
+
+use ten::cpu;
+use ten::kernels::bicubic::{bicubic, source_crop};
+use ten::kernels::conv2d::{conv2d_variant, plan, Launch, Variant};
 use ten::kernels::conv2d_backward_input::{conv2d_backward_input, scratch_len};
 use ten::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
-use ten::kernels::conv2d_pack::{conv2d_pack, packed_len, LayerSlot};
+use ten::kernels::conv2d_pack::conv2d_pack;
 use ten::kernels::{adam, mse, relu_backward, sgd};
-use ten::tensor::Layout;
+use ten::model::LayerSlot;
+use ten::op::{AdamStep, BicubicShape, Conv2dShape, Filter, SgdStep};
+use ten::tensor::{Layout, Rect};
 
 /// f32 accumulation on the GPU vs f64 on the CPU: rounding grows like sqrt(terms) (values are
 /// O(1)), so the tolerance is 2e-6 * sqrt(terms) absolute plus 1e-5 relative. An indexing error
@@ -22,34 +26,66 @@ fn tol(terms: usize) -> f32 {
 }
 
 /// Flat parameter buffer holding one layer at `offset` (sentinels before it), as training has.
-fn layer_params(seed: u64, s: ConvShape, offset: usize) -> (LayerSlot, Vec<f32>, Vec<f32>, Vec<f32>) {
-    let slot = LayerSlot { cin: s.cin, cout: s.cout, k: s.k, offset };
-    let w = rand_vec(seed, slot.weights(), -0.5, 0.5);
-    let b = rand_vec(seed + 1, s.cout, -0.5, 0.5);
+fn layer_params(seed: u64, s: Conv2dShape, offset: usize) -> (LayerSlot, Vec<f32>, Vec<f32>, Vec<f32>) {
+    let slot = LayerSlot { f: s.f, offset };
+    let w = rand_vec(seed, s.f.weights(), -0.5, 0.5);
+    let b = rand_vec(seed + 1, s.f.cout, -0.5, 0.5);
     let mut flat = vec![9.0f32; offset];
     flat.extend(&w);
     flat.extend(&b);
     (slot, flat, w, b)
 }
 
-fn check_conv2d(s: ConvShape, relu: bool, seed: u64) {
+/// Runs every variant the engine has on `s` against the CPU; returns the (variant, launch
+/// mapping) pairs it ran, so a test can assert which mappings its shapes take.
+fn check_conv2d(s: Conv2dShape, relu: bool, seed: u64) -> Vec<(Variant, Launch)> {
     let e = engine();
+    let f = s.f;
     let (slot, flat, w, b) = layer_params(seed, s, 3);
-    let x = rand_vec(seed + 2, s.n * s.cin * s.h * s.w, -1.0, 1.0);
+    let x = rand_vec(seed + 2, s.input().count(), -1.0, 1.0);
     let expected = cpu::conv2d(&x, &w, &b, s, relu);
-    let xt = tensor(Layout::new(s.n, s.cin, s.h, s.w), &x);
+    let xt = tensor(s.input(), &x);
     let params = e.upload("params", &flat).unwrap();
-    let packed = e.storage("packed", (packed_len(s.cin, s.cout, s.k) * 16) as u64).unwrap();
+    let packed = e.storage("packed", (f.packed_len() * 16) as u64).unwrap();
     // Every selectable variant, whatever `conv2d` would pick for this shape (Sg where the engine
     // has subgroups: `engine_builds_the_subgroup_variant_on_lavapipe` makes sure CI has them).
+    let mut ran = Vec::new();
     for v in Variant::available(e) {
-        let yt = zeros(Layout::new(s.n, s.cout, s.h, s.w));
-        e.run("test", |enc| {
-            conv2d_pack(e, enc, &params, slot, false, &packed)?;
-            conv2d_variant(e, enc, &xt, &packed, s.k, relu, &yt, v)
+        let yt = zeros(s.output());
+        e.run("test", |rec| {
+            conv2d_pack(rec, &params, slot, false, &packed)?;
+            conv2d_variant(rec, &xt, &packed, f.k, relu, &yt, v)
         })
         .unwrap();
-        assert_close(&format!("conv2d {v:?} {s:?} relu {relu}"), &expected, &read(&yt), tol(s.cin * s.k * s.k), 1e-5);
+        let launch = plan(&s, relu, v).launch;
+        assert_close(&format!("conv2d {v:?} {launch:?} {s:?} relu {relu}"), &expected, &read(&yt), tol(f.cin * f.k * f.k), 1e-5);
+        ran.push((v, launch));
+    }
+    ran
+}
+
+#[test]
+fn conv2d_matches_cpu_every_launch_mapping() {
+    // Every variant under both unit mappings: 8x8-unit workgroup tiles (with N > 1, so the
+    // per-image tile offset is exercised) and units row after row. 8-px variants tile A and B
+    // (16 and 32 rows of 16 blocks) and not C; Rows (16 px x 4 rows) tiles B only.
+    let cases = [(sh(2, 3, 12, 16, 128, 3), true, 45), (sh(2, 5, 1, 32, 128, 5), false, 46), (sh(3, 4, 9, 5, 20, 7), true, 47)];
+    let expect = |v: Variant, i: usize| match (v, i) {
+        (Variant::Rows, 1) => Launch::Tiled,
+        (Variant::Rows, _) | (_, 2) => Launch::RowAfterRow,
+        _ => Launch::Tiled,
+    };
+    let mut seen = HashSet::new();
+    for (i, (s, relu, seed)) in cases.into_iter().enumerate() {
+        for (v, launch) in check_conv2d(s, relu, seed) {
+            assert_eq!(launch, expect(v, i), "{v:?} on {s:?} ran the {launch:?} mapping");
+            seen.insert((v, launch));
+        }
+    }
+    for v in Variant::available(engine()) {
+        for l in [Launch::Tiled, Launch::RowAfterRow] {
+            assert!(seen.contains(&(v, l)), "no conv2d test shape runs {v:?} with the {l:?} mapping");
+        }
     }
 }
 
@@ -58,8 +94,8 @@ fn engine_builds_the_subgroup_variant_on_lavapipe() {
     // lavapipe has subgroups of 8 (or 16): the Sg variant must be built and chosen there, or the
     // conv2d tests above would not cover it.
     let e = engine();
-    if e.info.driver.to_lowercase().contains("llvmpipe") || e.info.name.contains("llvmpipe") {
-        assert!(e.subgroups(), "no subgroup kernels on {} (subgroup_min_size {})", e.describe(), e.info.subgroup_min_size);
+    if e.info().driver.to_lowercase().contains("llvmpipe") || e.info().name.contains("llvmpipe") {
+        assert!(e.subgroups(), "no subgroup kernels on {} (subgroup_min_size {})", e.describe(), e.info().subgroup_min_size);
         assert_eq!(Variant::auto(e, 32), Variant::Sg);
     }
     assert_eq!(Variant::auto(e, 1), Variant::Rows);
@@ -69,9 +105,9 @@ fn engine_builds_the_subgroup_variant_on_lavapipe() {
     assert_eq!(Mapping::available(e).contains(&Mapping::Subgroup), e.subgroups());
     assert_eq!(Mapping::available(e).contains(&Mapping::SubgroupNarrow), e.subgroups());
     if e.subgroups() {
-        assert_eq!(Mapping::pick(e, LayerSlot { cin: 64, cout: 32, k: 5, offset: 0 }), Mapping::Subgroup);
+        assert_eq!(Mapping::pick(e, Filter::new(64, 32, 5)), Mapping::Subgroup);
         // C1's weight gradient: 7 (ci, ky) rows, so 8-lane workgroups.
-        assert_eq!(Mapping::pick(e, LayerSlot { cin: 1, cout: 64, k: 7, offset: 0 }), Mapping::SubgroupNarrow);
+        assert_eq!(Mapping::pick(e, Filter::new(1, 64, 7)), Mapping::SubgroupNarrow);
     }
 }
 
@@ -97,8 +133,8 @@ fn conv2d_matches_cpu_rows_bands_and_units() {
     check_conv2d(sh(1, 9, 1, 4, 16, 1), true, 44);
 }
 
-fn sh(n: usize, cin: usize, cout: usize, h: usize, w: usize, k: usize) -> ConvShape {
-    ConvShape { n, cin, cout, h, w, k }
+fn sh(n: usize, cin: usize, cout: usize, h: usize, w: usize, k: usize) -> Conv2dShape {
+    Conv2dShape::new(n, h, w, Filter::new(cin, cout, k))
 }
 
 #[test]
@@ -136,7 +172,7 @@ fn check_bicubic(w: usize, h: usize, s: usize, planes: usize, seed: u64) {
     let expected = cpu::bicubic(&src, planes, w, h, s);
     let out = zeros(Layout::new(1, planes, h * s, w * s));
     let buf = e.upload("src", &src).unwrap();
-    e.run("test", |enc| bicubic(e, enc, &buf, w, h, Rect { x: 0, y: 0, w, h }, s, 0, 0, &out)).unwrap();
+    e.run("test", |rec| bicubic(rec, &buf, &BicubicShape::whole(w, h, s), &out)).unwrap();
     // Sums of 16 weighted O(1) taps in f32 against f64: 1e-5 absolute.
     assert_close(&format!("bicubic {w}x{h} x{s} planes {planes}"), &expected, &read(&out), 1e-5, 0.0);
 }
@@ -165,7 +201,8 @@ fn bicubic_matches_cpu_on_a_tile_of_a_crop() {
     }
     let buf = e.upload("src", &cd).unwrap();
     let out = zeros(Layout::new(1, 1, tile.h, tile.w));
-    e.run("test", |enc| bicubic(e, enc, &buf, w, h, crop, s, tile.x, tile.y, &out)).unwrap();
+    let shape = BicubicShape { crop, dst: (tile.x, tile.y), ..BicubicShape::whole(w, h, s) };
+    e.run("test", |rec| bicubic(rec, &buf, &shape, &out)).unwrap();
     let mut expected = Vec::new();
     for y in tile.y..tile.y + tile.h {
         expected.extend_from_slice(&full[y * w * s + tile.x..y * w * s + tile.x + tile.w]);
@@ -188,22 +225,22 @@ fn bicubic_matches_opencv_golden_values() {
         assert_close(&format!("cpu::bicubic vs OpenCV {w}x{h} x{s}"), &dst, &cpu::bicubic(&src, 1, w, h, s), 2e-6, 0.0);
         let buf = e.upload("src", &src).unwrap();
         let out = zeros(Layout::new(1, 1, h * s, w * s));
-        e.run("test", |enc| bicubic(e, enc, &buf, w, h, Rect { x: 0, y: 0, w, h }, s, 0, 0, &out)).unwrap();
+        e.run("test", |rec| bicubic(rec, &buf, &BicubicShape::whole(w, h, s), &out)).unwrap();
         assert_close(&format!("bicubic GPU vs OpenCV {w}x{h} x{s}"), &dst, &read(&out), 2e-6, 0.0);
     }
 }
 
-fn check_backward_input(s: ConvShape, seed: u64) {
+fn check_backward_input(s: Conv2dShape, seed: u64) {
     let e = engine();
     let (slot, flat, w, _) = layer_params(seed, s, 7);
-    let dy = rand_vec(seed + 2, s.n * s.cout * s.h * s.w, -1.0, 1.0);
+    let dy = rand_vec(seed + 2, s.output().count(), -1.0, 1.0);
     let expected = cpu::conv2d_backward_input(&dy, &w, s);
-    let dyt = tensor(Layout::new(s.n, s.cout, s.h, s.w), &dy);
-    let dxt = zeros(Layout::new(s.n, s.cin, s.h, s.w));
+    let dyt = tensor(s.output(), &dy);
+    let dxt = zeros(s.input());
     let params = e.upload("params", &flat).unwrap();
     let scratch = e.storage("scratch", (scratch_len(slot) * 16) as u64).unwrap();
-    e.run("test", |enc| conv2d_backward_input(e, enc, &dyt, &params, slot, &scratch, &dxt)).unwrap();
-    assert_close(&format!("conv2d_backward_input {s:?}"), &expected, &read(&dxt), tol(s.cout * s.k * s.k), 1e-5);
+    e.run("test", |rec| conv2d_backward_input(rec, &dyt, &params, slot, &scratch, &dxt)).unwrap();
+    assert_close(&format!("conv2d_backward_input {s:?}"), &expected, &read(&dxt), tol(s.f.cout * s.f.k * s.f.k), 1e-5);
 }
 
 #[test]
@@ -215,29 +252,29 @@ fn conv2d_backward_input_matches_cpu_odd_shapes() {
     check_backward_input(sh(2, 64, 32, 12, 36, 5), 44);
 }
 
-fn check_backward_weight(s: ConvShape, seed: u64) {
+fn check_backward_weight(s: Conv2dShape, seed: u64) {
     let e = engine();
-    let slot = LayerSlot { cin: s.cin, cout: s.cout, k: s.k, offset: 5 };
-    let x = rand_vec(seed, s.n * s.cin * s.h * s.w, -1.0, 1.0);
-    let dy = rand_vec(seed + 1, s.n * s.cout * s.h * s.w, -1.0, 1.0);
+    let slot = LayerSlot { f: s.f, offset: 5 };
+    let x = rand_vec(seed, s.input().count(), -1.0, 1.0);
+    let dy = rand_vec(seed + 1, s.output().count(), -1.0, 1.0);
     let (dw, db) = cpu::conv2d_backward_weight(&x, &dy, s);
-    let xt = tensor(Layout::new(s.n, s.cin, s.h, s.w), &x);
-    let dyt = tensor(Layout::new(s.n, s.cout, s.h, s.w), &dy);
+    let xt = tensor(s.input(), &x);
+    let dyt = tensor(s.output(), &dy);
     for m in Mapping::available(e) {
         // Partials poisoned for each mapping, so one that skips a slot cannot pass on what the
         // previous mapping left there.
-        let part = e.upload("part", &vec![f32::NAN; partial_len(s.n, slot) * 4]).unwrap();
-        let sentinel = vec![7.0f32; slot.offset + slot.len() + 3];
+        let part = e.upload("part", &vec![f32::NAN; partial_len(s.n, s.f) * 4]).unwrap();
+        let sentinel = vec![7.0f32; slot.offset + s.f.len() + 3];
         let grad = e.upload("grad", &sentinel).unwrap();
-        e.run("test", |enc| conv2d_backward_weight_with(e, enc, &xt, &dyt, slot, &part, &grad, m)).unwrap();
+        e.run("test", |rec| conv2d_backward_weight_with(rec, &xt, &dyt, slot, &part, &grad, m)).unwrap();
         let g = e.read(&grad, 0, sentinel.len()).unwrap();
         let terms = s.n * s.h * s.w;
-        assert_close(&format!("conv2d_backward_weight dW {s:?} {m:?}"), &dw, &g[5..5 + slot.weights()], tol(terms), 1e-5);
-        assert_close(&format!("conv2d_backward_weight db {s:?} {m:?}"), &db, &g[5 + slot.weights()..5 + slot.len()], tol(terms), 1e-5);
+        assert_close(&format!("conv2d_backward_weight dW {s:?} {m:?}"), &dw, &g[5..5 + s.f.weights()], tol(terms), 1e-5);
+        assert_close(&format!("conv2d_backward_weight db {s:?} {m:?}"), &db, &g[5 + s.f.weights()..5 + s.f.len()], tol(terms), 1e-5);
         assert_close(
             "conv2d_backward_weight leaves the rest of the buffer",
             &[7.0; 8],
-            &[&g[..5], &g[5 + slot.len()..]].concat(),
+            &[&g[..5], &g[5 + s.f.len()..]].concat(),
             0.0,
             0.0,
         );
@@ -272,7 +309,7 @@ fn relu_backward_matches_cpu() {
     let g = rand_vec(61, l.count(), -1.0, 1.0);
     let expected = cpu::relu_backward(&g, &a);
     let (at, gt) = (tensor(l, &a), tensor(l, &g));
-    e.run("test", |enc| relu_backward::relu_backward(e, enc, &at, &gt)).unwrap();
+    e.run("test", |rec| relu_backward::relu_backward(rec, &at, &gt)).unwrap();
     assert_close("relu_backward", &expected, &read(&gt), 0.0, 0.0);
 }
 
@@ -287,7 +324,7 @@ fn mse_matches_cpu() {
     let (yt, gt, dt) = (tensor(l, &y), tensor(l, &g), zeros(l));
     let n = mse::partial_len(l.count());
     let part = e.storage("part", (n * 4) as u64).unwrap();
-    e.run("test", |enc| mse::mse(e, enc, &yt, &gt, scale, &dt, &part)).unwrap();
+    e.run("test", |rec| mse::mse(rec, &yt, &gt, scale, &dt, &part)).unwrap();
     let gsum: f64 = e.read(&part, 0, n).unwrap().iter().map(|&v| v as f64).sum();
     assert!((gsum - sum).abs() <= 1e-5 * sum, "mse sum: expected {sum}, actual {gsum}");
     assert_close("mse gradient", &grad, &read(&dt), 1e-9, 1e-6);
@@ -302,9 +339,10 @@ fn sgd_matches_cpu_over_steps() {
     let (wb, vb) = (e.upload("w", &w).unwrap(), e.upload("v", &v).unwrap());
     for step in 0..3 {
         let g = rand_vec(81 + step, n, -1.0, 1.0);
-        cpu::sgd(&mut w, &g, &mut v, 0.01, 0.9, 0.0005);
+        let step = SgdStep { lr: 0.01, momentum: 0.9, wd: 0.0005 };
+        cpu::sgd(&mut w, &g, &mut v, step);
         let gb = e.upload("g", &g).unwrap();
-        e.run("test", |enc| sgd::sgd(e, enc, n, 0.01, 0.9, 0.0005, &wb, &gb, &vb)).unwrap();
+        e.run("test", |rec| sgd::sgd(rec, n, step, &wb, &gb, &vb)).unwrap();
     }
     assert_close("sgd w", &w, &e.read(&wb, 0, n).unwrap(), 1e-6, 1e-6);
     assert_close("sgd v", &v, &e.read(&vb, 0, n).unwrap(), 1e-6, 1e-6);
@@ -319,10 +357,10 @@ fn adam_matches_cpu_over_steps() {
     let (wb, mb, vb) = (e.upload("w", &w).unwrap(), e.upload("m", &m).unwrap(), e.upload("v", &v).unwrap());
     for t in 1..=3u64 {
         let g = rand_vec(91 + t, n, -1.0, 1.0);
-        cpu::adam(&mut w, &g, &mut m, &mut v, 1e-3, 0.9, 0.999, 1e-8, 1e-4, t);
+        let step = AdamStep { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, wd: 1e-4, t };
+        cpu::adam(&mut w, &g, &mut m, &mut v, step);
         let gb = e.upload("g", &g).unwrap();
-        let step = adam::AdamStep { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, wd: 1e-4, t };
-        e.run("test", |enc| adam::adam(e, enc, n, step, &wb, &gb, &mb, &vb)).unwrap();
+        e.run("test", |rec| adam::adam(rec, n, step, &wb, &gb, &mb, &vb)).unwrap();
     }
     assert_close("adam w", &w, &e.read(&wb, 0, n).unwrap(), 1e-6, 1e-5);
     assert_close("adam m", &m, &e.read(&mb, 0, n).unwrap(), 1e-7, 1e-5);
@@ -330,45 +368,29 @@ fn adam_matches_cpu_over_steps() {
 }
 
 #[test]
-fn dispatch_outside_engine_run_is_an_error_and_params_survive_many_dispatches() {
+fn params_survive_many_dispatches_and_bind_groups_are_reused() {
+    // (A dispatch outside a submission does not compile: see the doctest on `Recorder`.)
     let e = engine();
-    let l = Layout::new(1, 2, 5, 3);
-    let (at, gt) = (tensor(l, &rand_vec(70, l.count(), 0.1, 1.0)), tensor(l, &rand_vec(71, l.count(), -1.0, 1.0)));
-    // An encoder made behind the engine's back: its dispatch would never get its params uploaded.
-    let mut enc = e.device.create_command_encoder(&Default::default());
-    let err = relu_backward::relu_backward(e, &mut enc, &at, &gt).unwrap_err().to_string();
-    assert!(err.contains("outside Engine::run"), "{err}");
-    // Still refused while another thread is inside `run` (the engine is shared between threads;
-    // a plain "recording" flag let this through when tests ran in parallel).
-    let (started_tx, started_rx) = std::sync::mpsc::channel();
-    let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
-    std::thread::scope(|s| {
-        s.spawn(move || {
-            e.run("hold the recording open", |_| {
-                started_tx.send(()).ok();
-                done_rx.recv().ok();
-                Ok(())
-            })
-            .unwrap()
-        });
-        started_rx.recv().unwrap();
-        let stray = relu_backward::relu_backward(e, &mut enc, &at, &gt);
-        done_tx.send(()).unwrap();
-        let err = stray.unwrap_err().to_string();
-        assert!(err.contains("outside Engine::run"), "while another thread records: {err}");
-    });
     // More dispatches in one submission than an arena chunk holds (64 KiB / 256 B = 256), each
     // with its own params: 300 SGD steps with a different learning rate each, so a params slot
-    // read by the wrong dispatch changes the result.
+    // read by the wrong dispatch (or a cached bind group at the wrong offset) changes the result.
     let n = 333;
     let mut w = rand_vec(72, n, -1.0, 1.0);
     let mut v = vec![0.0; n];
     let g = rand_vec(73, n, -1.0, 1.0);
     let (wb, vb, gb) = (e.upload("w", &w).unwrap(), e.upload("v", &v).unwrap(), e.upload("g", &g).unwrap());
-    let lr = |i: usize| 1e-3 * (1 + i % 7) as f32;
+    let step = |i: usize| SgdStep { lr: 1e-3 * (1 + i % 7) as f32, momentum: 0.9, wd: 0.0 };
     for i in 0..300 {
-        cpu::sgd(&mut w, &g, &mut v, lr(i), 0.9, 0.0);
+        cpu::sgd(&mut w, &g, &mut v, step(i));
     }
-    e.run("many dispatches", |enc| (0..300).try_for_each(|i| sgd::sgd(e, enc, n, lr(i), 0.9, 0.0, &wb, &gb, &vb))).unwrap();
+    e.run("many dispatches", |rec| (0..300).try_for_each(|i| sgd::sgd(rec, n, step(i), &wb, &gb, &vb))).unwrap();
     assert_close("sgd w after 300 dispatches in one submission", &w, &e.read(&wb, 0, n).unwrap(), 1e-4, 1e-4);
+    // The same buffers again: every dispatch finds its bind group in the cache.
+    let c = e
+        .run("cached", |rec| {
+            (0..300).try_for_each(|i| sgd::sgd(rec, n, step(i), &wb, &gb, &vb))?;
+            Ok(rec.counters())
+        })
+        .unwrap();
+    assert_eq!((c.dispatches, c.bind_groups), (300, 0), "a repeated submission over the same buffers created bind groups");
 }

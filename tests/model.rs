@@ -19,7 +19,7 @@ fn he_init_is_seeded_and_has_the_right_spread() {
     for (i, s) in slots().iter().enumerate() {
         let (w, b) = a.layer(i);
         let var = w.iter().map(|v| (*v as f64).powi(2)).sum::<f64>() / w.len() as f64;
-        let expect = 2.0 / (s.cin * s.k * s.k) as f64;
+        let expect = 2.0 / (s.f.cin * s.f.k * s.f.k) as f64;
         // Sample variance of n normals: relative error ~ sqrt(2/n); n >= 288.
         assert!((var / expect - 1.0).abs() < 6.0 * (2.0 / w.len() as f64).sqrt(), "layer {i}: variance {var}, expected {expect}");
         assert!(b.iter().all(|&v| v == 0.0));
@@ -53,8 +53,8 @@ fn good_tensors() -> Vec<(String, safetensors::Dtype, Vec<usize>, Vec<u8>)> {
     for (i, s) in slots().iter().enumerate() {
         let (wt, b) = w.layer(i);
         let n = format!("c{}", i + 1);
-        v.push((format!("{n}.weight"), safetensors::Dtype::F32, vec![s.cout, s.cin, s.k, s.k], bytemuck::cast_slice(wt).to_vec()));
-        v.push((format!("{n}.bias"), safetensors::Dtype::F32, vec![s.cout], bytemuck::cast_slice(b).to_vec()));
+        v.push((format!("{n}.weight"), safetensors::Dtype::F32, vec![s.f.cout, s.f.cin, s.f.k, s.f.k], bytemuck::cast_slice(wt).to_vec()));
+        v.push((format!("{n}.bias"), safetensors::Dtype::F32, vec![s.f.cout], bytemuck::cast_slice(b).to_vec()));
     }
     v
 }

@@ -6,7 +6,8 @@
 mod common;
 
 use proptest::prelude::*;
-use ten::kernels::bicubic::{source_crop, Rect};
+use ten::kernels::bicubic::source_crop;
+use ten::tensor::Rect;
 use ten::model::RADIUS;
 use ten::network::{enhance, GpuNet, Workspace};
 use ten::tiling::plan;

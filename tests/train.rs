@@ -10,7 +10,7 @@ use common::{assert_close, engine, rand_vec};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use ten::degrade::Degrade;
-use ten::kernels::adam::AdamStep;
+use ten::op::{AdamStep, SgdStep};
 use ten::model::{param_count, Weights};
 use ten::train::data::Sampling;
 use ten::train::step::{Loss, Opt, Trainer};
@@ -24,14 +24,14 @@ fn gpu_training_step_matches_cpu_reference_step() {
     let x = rand_vec(22, n * p * p, 0.0, 1.0);
     let g = rand_vec(23, n * p * p, 0.0, 1.0);
     let cases = [
-        (Loss::Caffe, Opt::Sgd { lr: 1e-3, momentum: 0.9, wd: 5e-4 }),
+        (Loss::Caffe, Opt::Sgd(SgdStep { lr: 1e-3, momentum: 0.9, wd: 5e-4 })),
         (Loss::Mean, Opt::Adam(AdamStep { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, wd: 0.0, t: 1 })),
     ];
     for (loss, opt) in cases {
         let tr = Trainer::new(e, &w.params, n, p).unwrap();
         let gl = tr.step(e, &x, &g, loss, opt).unwrap();
         let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
-        let (cl, cg, cw) = reference::step(&w.params, &mut m, &mut v, &x, &g, n, p, loss, opt);
+        let (cl, cg, cw) = reference::step(&w.params, &mut m, &mut v, reference::Batch { input: &x, gt: &g, n, p }, loss, opt);
         assert!((gl - cl).abs() <= 1e-5 * cl, "{loss:?}: loss GPU {gl} vs CPU {cl}");
         let gg = tr.read_grad(e).unwrap();
         let gmax = cg.iter().fold(0.0f32, |a, b| a.max(b.abs()));
@@ -105,7 +105,6 @@ fn config(root: &Path, out: &str, epochs: u64, max_steps: Option<u64>, resume: b
         max_steps,
         resume,
         command: "test".into(),
-        quiet: true,
     }
 }
 
@@ -179,7 +178,6 @@ fn adapt_starts_from_the_shipped_model_and_never_ends_below_it() {
     c.epochs = 2;
     c.sampling = Sampling::Random { per_epoch: 64, augment: true };
     c.batch = 16;
-    c.quiet = true;
     assert!(c.mix.is_some() && c.init_shipped && c.validate_first);
     train::run(e, &c).unwrap();
     let log = std::fs::read_to_string(d.path().join("run").join("log.jsonl")).unwrap();

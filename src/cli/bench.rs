@@ -5,12 +5,14 @@
 use std::process::ExitCode;
 use std::time::Instant;
 
-use ten::engine::Engine;
-use ten::kernels::bicubic::{bicubic, source_crop, Rect};
-use ten::kernels::conv2d::{conv2d_variant, flops, Variant};
+use ten::engine::{Engine, Recorder};
+use ten::kernels::bicubic::{bicubic, source_crop};
+use ten::kernels::conv2d::{conv2d_variant, Variant};
 use ten::kernels::fma_peak::fma_peak;
 use ten::model::TEN;
 use ten::network::{GpuNet, Workspace};
+use ten::op::{BicubicShape, Conv2dShape, SgdStep};
+use ten::tensor::Rect;
 use ten::{AdapterChoice, Plane, Result, Weights};
 
 #[derive(clap::Args, Debug)]
@@ -105,7 +107,7 @@ fn peak_rss_mib() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
-fn median(engine: &Engine, runs: usize, mut f: impl FnMut(&mut wgpu::CommandEncoder) -> Result<()>) -> Result<f64> {
+fn median(engine: &Engine, runs: usize, mut f: impl FnMut(&mut Recorder) -> Result<()>) -> Result<f64> {
     engine.run("bench warm-up", &mut f)?;
     let mut t = Vec::with_capacity(runs);
     for _ in 0..runs.max(1) {
@@ -123,7 +125,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if let Some(n) = a.frames {
         return bench_frames(&a, n, w.div_ceil(s), h.div_ceil(s));
     }
-    let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() })?;
+    let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::ALL)?;
     let mut rep = Report { json: a.json, rows: Vec::new() };
     eprintln!("ten: {}", engine.describe());
     if a.train {
@@ -139,29 +141,30 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let t = ws.tensors(w, h);
     let out = engine.storage("fma", 512 * 256 * 4)?;
     let mut peak_flops = 0.0;
-    let peak_t = median(&engine, a.runs, |enc| {
-        peak_flops = fma_peak(&engine, enc, 512, 2048, &out)?;
+    let peak_t = median(&engine, a.runs, |rec| {
+        peak_flops = fma_peak(rec, 512, 2048, &out)?;
         Ok(())
     })?;
     let ceiling = peak_flops / peak_t / 1e9;
     rep.line(format!("output {w}x{h} (input {lw}x{lh}, x{s}), median of {} runs", a.runs));
     rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "kernel", "ms", "GFLOP", "GFLOP/s", "% ceiling"));
     rep.row("fma_peak (ceiling)", peak_t, Some(peak_flops), Some(ceiling));
-    let crop = source_crop(Rect { x: 0, y: 0, w, h }, s, lw, lh);
-    let tb = median(&engine, a.runs, |enc| bicubic(&engine, enc, ws.lowres(), lw, lh, crop, s, 0, 0, &t[0]))?;
+    let shape = BicubicShape { crop: source_crop(Rect { x: 0, y: 0, w, h }, s, lw, lh), ..BicubicShape::whole(lw, lh, s) };
+    let tb = median(&engine, a.runs, |rec| bicubic(rec, ws.lowres(), &shape, &t[0]))?;
     rep.row("bicubic", tb, None, None);
     let mut total = 0.0;
     for (i, l) in TEN.iter().enumerate() {
-        let f = flops(1, l.cin, l.cout, h, w, l.k);
+        let f = Conv2dShape::new(1, h, w, l.f).flops();
         total += f;
         if !a.layer.is_empty() && !a.layer.iter().any(|n| n == l.name) {
             continue;
         }
         // Every variant, the one `conv2d` picks marked with *, so before/after compare in one run.
-        for v in Variant::candidates(&engine, l.cout) {
-            let tl = median(&engine, a.runs, |enc| conv2d_variant(&engine, enc, &t[i], &net.packed[i], l.k, l.relu, &t[i + 1], v))?;
-            let pick = if Variant::auto(&engine, l.cout) == v { "*" } else { "" };
-            let name = format!("conv2d {} {}->{} {}x{} {}{pick}", l.name, l.cin, l.cout, l.k, l.k, v.name());
+        let lf = l.f;
+        for v in Variant::candidates(&engine, lf.cout) {
+            let tl = median(&engine, a.runs, |rec| conv2d_variant(rec, &t[i], &net.packed[i], lf.k, l.relu, &t[i + 1], v))?;
+            let pick = if Variant::auto(&engine, lf.cout) == v { "*" } else { "" };
+            let name = format!("conv2d {} {}->{} {}x{} {}{pick}", l.name, lf.cin, lf.cout, lf.k, lf.k, v.name());
             rep.row(&name, tl, Some(f), Some(ceiling));
         }
     }
@@ -193,14 +196,20 @@ fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {
     let tr = Trainer::new(engine, &w.params, n, p)?;
     let x: Vec<f32> = (0..n * p * p).map(|i| ((i * 7919) % 256) as f32 / 255.0).collect();
     let g: Vec<f32> = x.iter().map(|v| (v * 0.9 + 0.05).min(1.0)).collect();
-    let opt = Opt::Sgd { lr: 1e-4, momentum: 0.9, wd: 5e-4 };
+    let opt = Opt::Sgd(SgdStep { lr: 1e-4, momentum: 0.9, wd: 5e-4 });
     tr.step(engine, &x, &g, Loss::Mean, opt)?;
     let stages = tr.profile(engine, &x, &g, Loss::Mean, opt, a.runs)?;
     let mut times = Vec::new();
+    // Host counters of the last timed step (the first after `profile` may rebuild bind groups
+    // that aged out of the cache while the stages ran one by one).
+    let (mut dispatches, mut groups) = (0, 0);
     for _ in 0..a.runs.max(1) {
+        let before = engine.counters();
         let t0 = Instant::now();
         tr.step(engine, &x, &g, Loss::Mean, opt)?;
         times.push(t0.elapsed().as_secs_f64());
+        let after = engine.counters();
+        (dispatches, groups) = (after.dispatches - before.dispatches, after.bind_groups - before.bind_groups);
     }
     times.sort_by(f64::total_cmp);
     let whole = times[times.len() / 2];
@@ -214,8 +223,10 @@ fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {
     let fwd: f64 = stages[1..5].iter().map(|s| s.seconds).sum();
     rep.row("whole step (one submission)", whole, Some(fl), None);
     rep.line(format!("patches/s: {:.1}; step / forward time: {:.2}", n as f64 / whole, whole / fwd));
+    rep.line(format!("host: {dispatches} dispatches, {groups} bind groups created in the last step (the rest cached)"));
     rep.finish(serde_json::json!({"adapter": engine.describe(), "batch": n, "patch": p, "runs": a.runs,
-        "patches_per_second": n as f64 / whole, "step_over_forward": whole / fwd}));
+        "patches_per_second": n as f64 / whole, "step_over_forward": whole / fwd,
+        "dispatches_per_step": dispatches, "bind_groups_per_step": groups}));
     Ok(ExitCode::SUCCESS)
 }
 
@@ -285,7 +296,7 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     }
     let mut rep = Report { json: a.json, rows: Vec::new() };
     let k = jobs.len() as f64;
-    let fl = TEN.iter().map(|l| flops(1, l.cin, l.cout, lh * runner.scale(), lw * runner.scale(), l.k)).sum::<f64>();
+    let fl = TEN.iter().map(|l| Conv2dShape::new(1, lh * runner.scale(), lw * runner.scale(), l.f).flops()).sum::<f64>();
     // Bicubic alone: no network FLOPs to rate.
     let fl = (a.method == ten::runner::Method::Ten).then_some(fl);
     rep.line(format!(

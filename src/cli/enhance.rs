@@ -9,7 +9,7 @@ use ten::imageio::{self, LoadLimits, Range};
 use ten::render::Colormap;
 use ten::runner::Method;
 use ten::stream::{RawSpec, StreamRange};
-use ten::{AdapterChoice, Device, Error, Result, Runner, Weights};
+use ten::{Device, Error, Result, Weights};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -163,7 +163,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if !single {
         std::fs::create_dir_all(&a.output).map_err(|e| Error::io(&a.output, e))?;
     }
-    let runner = Runner::new(a.device, &AdapterChoice { name: a.adapter.clone() }, weights, a.memory_budget << 20)?;
+    let runner = super::runner(a.device, &a.adapter, weights, a.memory_budget << 20)?;
     eprintln!("ten: {}", runner.describe());
     let jobs: Vec<Job> = files
         .iter()
@@ -284,7 +284,7 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Weights) -> Result<ExitCode> {
     if !to_stdout {
         ten::atomic::refuse_existing(&a.output, a.overwrite)?;
     }
-    let runner = Runner::new(a.device, &AdapterChoice { name: a.adapter.clone() }, weights, a.memory_budget << 20)?;
+    let runner = super::runner(a.device, &a.adapter, weights, a.memory_budget << 20)?;
     if !a.quiet {
         eprintln!("ten: {}", runner.describe());
     }

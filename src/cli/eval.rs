@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use ten::degrade::Degrade;
 use ten::eval::{evaluate, mean};
-use ten::{AdapterChoice, Device, Result, Runner};
+use ten::{Device, Result};
 
 /// Metrics: gray (BT.601 luma of colour images), values rounded to 8 bits, an s-pixel border
 /// excluded. PSNR with peak 255. SSIM of Wang et al. with an 11x11 Gaussian window (sigma 1.5),
@@ -57,7 +57,7 @@ pub struct Args {
 pub fn run(a: Args) -> Result<ExitCode> {
     let weights = super::enhance::load_weights(&a.weights, a.scale)?;
     let files = ten::imageio::image_files(&a.data)?;
-    let runner = Runner::new(a.device, &AdapterChoice { name: a.adapter.clone() }, weights, 512 << 20)?;
+    let runner = super::runner(a.device, &a.adapter, weights, 512 << 20)?;
     eprintln!("ten: {}", runner.describe());
     let bar = (!a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
         let b = indicatif::ProgressBar::new(files.len() as u64);
@@ -78,7 +78,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     let m = mean(&rows);
     if let Some(p) = &a.plot {
-        ten::eval::plot_gains(&rows, p, a.overwrite)?;
+        super::plot::plot_gains(&rows, p, a.overwrite)?;
     }
     if a.json {
         let doc = serde_json::json!({

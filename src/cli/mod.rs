@@ -5,6 +5,7 @@ mod devices;
 mod enhance;
 mod eval;
 mod init_weights;
+mod plot;
 mod train;
 mod values;
 
@@ -46,4 +47,13 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::Train(a) => train::run(a),
         Cmd::Devices => devices::run(),
     }
+}
+
+/// The runner of `enhance` and `eval`: warns on stderr when `--device auto` fell back to the CPU.
+fn runner(device: ten::Device, adapter: &Option<String>, weights: ten::Weights, budget: u64) -> ten::Result<ten::Runner> {
+    let r = ten::Runner::new(device, &ten::AdapterChoice { name: adapter.clone() }, weights, budget)?;
+    if let Some(why) = r.fallback() {
+        eprintln!("warning: {why}; using the CPU reference");
+    }
+    Ok(r)
 }

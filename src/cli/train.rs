@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use ten::degrade::Degrade;
 use ten::train::data::Sampling;
 use ten::train::step::Loss;
-use ten::train::{self, Config, OptKind, Preset};
+use ten::train::{self, Config, Event, OptKind, Preset};
 use ten::{AdapterChoice, Engine, Result};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -134,17 +134,72 @@ pub fn config(a: &Args) -> Config {
     c.init = a.init.clone();
     c.max_steps = a.max_steps;
     c.resume = a.resume;
-    c.quiet = a.quiet;
     c.command = std::env::args().collect::<Vec<_>>().join(" ");
     c
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let cfg = config(&a);
-    let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() })?;
+    let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::ALL)?;
     eprintln!("ten: {}", engine.describe());
     eprintln!("recipe: {}", cfg.recipe());
-    let p = train::run(&engine, &cfg)?;
+    let p = train::run_with(&engine, &cfg, &mut Reporter::new(a.quiet).callback())?;
     eprintln!("train: stopped at step {}, epoch {}; best val gain {:.3} dB", p.step, p.epoch, p.best_gain);
     Ok(ExitCode::SUCCESS)
+}
+
+/// Prints the loop's events: the JSON line of every validation on stdout; warnings, the data
+/// summary and progress on stderr (a bar on a terminal, a line every 20 steps otherwise, none
+/// with --quiet).
+struct Reporter {
+    quiet: bool,
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl Reporter {
+    fn new(quiet: bool) -> Reporter {
+        Reporter { quiet, bar: None }
+    }
+
+    fn callback(&mut self) -> impl FnMut(Event) + '_ {
+        move |e| self.event(e)
+    }
+
+    fn event(&mut self, e: Event) {
+        match e {
+            Event::Skipped(what) => eprintln!("warning: skipped {what}"),
+            Event::Loaded { images, copies, manifest, val_pairs, patches_per_epoch, steps_per_epoch, epochs, seconds } => eprintln!(
+                "train: {images} images{} ({manifest}), {val_pairs} validation pairs, {patches_per_epoch} patches/epoch = {steps_per_epoch} steps, {epochs} epochs; loaded in {seconds:.1}s",
+                copies.map_or(String::new(), |c| format!(" x {c} degraded copies")),
+            ),
+            Event::Resumed { path, progress: p } => {
+                eprintln!("train: resuming {} at step {}, epoch {}, batch {}", path.display(), p.step, p.epoch, p.next_batch)
+            }
+            Event::Started { step, total } => {
+                if !self.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+                    let b = indicatif::ProgressBar::new(total);
+                    b.set_style(
+                        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps {per_sec} eta {eta} {msg}")
+                            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                    );
+                    b.set_position(step);
+                    self.bar = Some(b);
+                }
+            }
+            Event::Step { step, epoch, lr, loss, seconds_per_step } => match &self.bar {
+                Some(b) => {
+                    b.set_position(step);
+                    b.set_message(format!("epoch {epoch} lr {lr:.2e} loss {loss:.6}"));
+                }
+                None if !self.quiet && step % 20 == 0 => {
+                    eprintln!("step {step} epoch {epoch} lr {lr:.2e} loss {loss:.6} ({seconds_per_step:.2} s/step)")
+                }
+                None => {}
+            },
+            Event::Validated(line) => match &self.bar {
+                Some(b) => b.println(line.to_string()),
+                None => println!("{line}"),
+            },
+        }
+    }
 }

@@ -1,10 +1,10 @@
 //! cpu::conv2d and its backward passes: direct loops, zero padding (k-1)/2, f64 accumulation.
 
-use super::ConvShape;
+use crate::op::{Conv2dShape, Filter};
 
 /// `y[n][co][y][x] = b[co] + sum_ci,ky,kx x[n][ci][y+ky-p][x+kx-p] w[co][ci][ky][kx]` (ReLU if asked).
-pub fn conv2d(x: &[f32], w: &[f32], b: &[f32], s: ConvShape, relu: bool) -> Vec<f32> {
-    let ConvShape { n, cin, cout, h, w: wd, k } = s;
+pub fn conv2d(x: &[f32], w: &[f32], b: &[f32], s: Conv2dShape, relu: bool) -> Vec<f32> {
+    let Conv2dShape { n, h, w: wd, f: Filter { cin, cout, k } } = s;
     assert_eq!(x.len(), n * cin * h * wd);
     assert_eq!(w.len(), cout * cin * k * k);
     assert_eq!(b.len(), cout);
@@ -47,8 +47,8 @@ pub fn conv2d(x: &[f32], w: &[f32], b: &[f32], s: ConvShape, relu: bool) -> Vec<
 }
 
 /// `dx[n][ci][y][x] = sum_co,ky,kx dy[n][co][y-ky+p][x-kx+p] w[co][ci][ky][kx]`.
-pub fn conv2d_backward_input(dy: &[f32], w: &[f32], s: ConvShape) -> Vec<f32> {
-    let ConvShape { n, cin, cout, h, w: wd, k } = s;
+pub fn conv2d_backward_input(dy: &[f32], w: &[f32], s: Conv2dShape) -> Vec<f32> {
+    let Conv2dShape { n, h, w: wd, f: Filter { cin, cout, k } } = s;
     assert_eq!(dy.len(), n * cout * h * wd);
     let p = (k as isize - 1) / 2;
     let mut dx = vec![0.0f64; n * cin * h * wd];
@@ -83,8 +83,8 @@ pub fn conv2d_backward_input(dy: &[f32], w: &[f32], s: ConvShape) -> Vec<f32> {
 }
 
 /// (dW, db): `dW[co][ci][ky][kx] = sum_n,y,x dy[n][co][y][x] x[n][ci][y+ky-p][x+kx-p]`, `db = sum dy`.
-pub fn conv2d_backward_weight(x: &[f32], dy: &[f32], s: ConvShape) -> (Vec<f32>, Vec<f32>) {
-    let ConvShape { n, cin, cout, h, w: wd, k } = s;
+pub fn conv2d_backward_weight(x: &[f32], dy: &[f32], s: Conv2dShape) -> (Vec<f32>, Vec<f32>) {
+    let Conv2dShape { n, h, w: wd, f: Filter { cin, cout, k } } = s;
     assert_eq!(x.len(), n * cin * h * wd);
     assert_eq!(dy.len(), n * cout * h * wd);
     let p = (k as isize - 1) / 2;

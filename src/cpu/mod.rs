@@ -11,14 +11,3 @@ pub use bicubic::bicubic;
 pub use conv2d::{conv2d, conv2d_backward_input, conv2d_backward_weight, relu, relu_backward};
 pub use loss::mse;
 pub use optim::{adam, sgd};
-
-/// Shape of a conv call on the CPU: N x Cin x H x W -> N x Cout x H x W, kernel k.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct ConvShape {
-    pub n: usize,
-    pub cin: usize,
-    pub cout: usize,
-    pub h: usize,
-    pub w: usize,
-    pub k: usize,
-}

@@ -3,8 +3,9 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{groups, Binding, KernelSpec};
-use crate::engine::Engine;
+use crate::engine::Recorder;
 use crate::error::Result;
+pub use crate::op::AdamStep;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
@@ -28,42 +29,14 @@ pub static SPEC: KernelSpec = KernelSpec {
     subgroups: false,
 };
 
-/// Hyper-parameters of one Adam step; `t` counts steps from 1.
-#[derive(Clone, Copy, Debug)]
-pub struct AdamStep {
-    pub lr: f32,
-    pub beta1: f32,
-    pub beta2: f32,
-    pub eps: f32,
-    pub wd: f32,
-    pub t: u64,
-}
-
-impl AdamStep {
-    pub fn params(&self, count: usize) -> AdamParams {
-        AdamParams {
-            count: count as u32,
-            lr: self.lr,
-            beta1: self.beta1,
-            beta2: self.beta2,
-            eps: self.eps,
-            wd: self.wd,
-            bc1: (1.0 - (self.beta1 as f64).powf(self.t as f64)) as f32,
-            bc2: (1.0 - (self.beta2 as f64).powf(self.t as f64)) as f32,
-        }
+impl AdamParams {
+    pub fn new(count: usize, step: &AdamStep) -> AdamParams {
+        let (bc1, bc2) = step.corrections();
+        AdamParams { count: count as u32, lr: step.lr, beta1: step.beta1, beta2: step.beta2, eps: step.eps, wd: step.wd, bc1, bc2 }
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-pub fn adam(
-    engine: &Engine,
-    enc: &mut wgpu::CommandEncoder,
-    count: usize,
-    step: AdamStep,
-    w: &wgpu::Buffer,
-    g: &wgpu::Buffer,
-    m: &wgpu::Buffer,
-    v: &wgpu::Buffer,
-) -> Result<()> {
-    engine.dispatch(enc, &SPEC, &step.params(count), &[w, g, m, v], [groups(count, 256), 1, 1])
+/// One step on `count` weights `w` with gradient `g` and moments `m`, `v`.
+pub fn adam(rec: &mut Recorder, count: usize, step: AdamStep, w: &wgpu::Buffer, g: &wgpu::Buffer, m: &wgpu::Buffer, v: &wgpu::Buffer) -> Result<()> {
+    rec.dispatch(&SPEC, &AdamParams::new(count, &step), &[w, g, m, v], [groups(count, 256), 1, 1])
 }

@@ -4,9 +4,10 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{groups, Binding, KernelSpec};
-use crate::engine::Engine;
+use crate::engine::Recorder;
 use crate::error::{Error, Result};
-use crate::tensor::GpuTensor;
+use crate::op::BicubicShape;
+use crate::tensor::{GpuTensor, Rect};
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
@@ -38,15 +39,6 @@ pub static SPEC: KernelSpec = KernelSpec {
     subgroups: false,
 };
 
-/// A rectangle: origin and size.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Rect {
-    pub x: usize,
-    pub y: usize,
-    pub w: usize,
-    pub h: usize,
-}
-
 /// Source rows/columns [lo, hi) that bicubic needs to produce destination [d0, d1) at scale s
 /// from a source of `size` (taps floor(f)-1 .. floor(f)+2, clamped).
 pub fn source_span(d0: usize, d1: usize, s: usize, size: usize) -> (usize, usize) {
@@ -63,21 +55,10 @@ pub fn source_crop(dst: Rect, s: usize, src_w: usize, src_h: usize) -> Rect {
     Rect { x: x0, y: y0, w: x1 - x0, h: y1 - y0 }
 }
 
-/// Upscales `src` (planes of `crop`, a crop of the full src_w x src_h image) by `s` into the tile
-/// `out` (n*c planes) whose top-left pixel is (dst_x0, dst_y0) of the full upscaled image.
-#[allow(clippy::too_many_arguments)]
-pub fn bicubic(
-    engine: &Engine,
-    enc: &mut wgpu::CommandEncoder,
-    src: &wgpu::Buffer,
-    src_w: usize,
-    src_h: usize,
-    crop: Rect,
-    s: usize,
-    dst_x0: usize,
-    dst_y0: usize,
-    out: &GpuTensor,
-) -> Result<()> {
+/// Upscales `src` (planes of `shape.crop`, a crop of the full source) by `shape.scale` into the
+/// tile `out` (n*c planes) whose top-left pixel is `shape.dst` of the full upscaled image.
+pub fn bicubic(rec: &mut Recorder, src: &wgpu::Buffer, shape: &BicubicShape, out: &GpuTensor) -> Result<()> {
+    let BicubicShape { src_w, src_h, crop, scale: s, dst: (dst_x0, dst_y0) } = *shape;
     let l = out.layout;
     let planes = l.n * l.c;
     if s == 0 || crop.w == 0 || crop.h == 0 || (src.size() as usize) < planes * crop.w * crop.h * 4 {
@@ -105,5 +86,5 @@ pub fn bicubic(
         _pad1: 0,
         _pad2: 0,
     };
-    engine.dispatch(enc, &SPEC, &p, &[src, &out.buffer], [groups(l.w, 8), groups(l.h, 8), planes as u32])
+    rec.dispatch(&SPEC, &p, &[src, &out.buffer], [groups(l.w, 8), groups(l.h, 8), planes as u32])
 }

@@ -2,9 +2,10 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::{groups, Binding, KernelSpec};
-use crate::engine::Engine;
+use super::{Binding, KernelSpec};
+use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
+use crate::op::Conv2dShape;
 use crate::tensor::GpuTensor;
 
 #[repr(C)]
@@ -70,7 +71,7 @@ pub static SPEC_ROWS_K7: KernelSpec = KernelSpec { name: "conv2d_rows_k7", const
 /// (`conv2d.wgsl`), or 8 pixels x 8 output channels with the weights shared through subgroup
 /// broadcasts (`conv2d_sg.wgsl`, only where the engine has subgroups), or one output channel x
 /// 16 pixels x 4 rows (`conv2d_rows.wgsl`, for the last layer).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Variant {
     C4,
     C8,
@@ -119,95 +120,85 @@ impl Variant {
     }
 }
 
-/// Y = conv(X, W) + b (ReLU if `relu`), `packed` from `conv2d_pack` for (x.c -> y.c, k).
-/// Writes only Y's interior; its border must already be zero.
-pub fn conv2d(
-    engine: &Engine,
-    enc: &mut wgpu::CommandEncoder,
-    x: &GpuTensor,
-    packed: &wgpu::Buffer,
-    k: usize,
-    relu: bool,
-    y: &GpuTensor,
-) -> Result<()> {
-    conv2d_variant(engine, enc, x, packed, k, relu, y, Variant::auto(engine, y.layout.c))
+/// How a launch numbers its work units (8-px blocks, or 16 px x 4 rows for Rows): 8x8-unit
+/// workgroup tiles, or (on images too narrow for tiles to fill their lanes) units row after row.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Launch {
+    Tiled,
+    RowAfterRow,
 }
 
-#[allow(clippy::too_many_arguments)]
-pub fn conv2d_variant(
-    engine: &Engine,
-    enc: &mut wgpu::CommandEncoder,
-    x: &GpuTensor,
-    packed: &wgpu::Buffer,
-    k: usize,
-    relu: bool,
-    y: &GpuTensor,
-    variant: Variant,
-) -> Result<()> {
-    let (xl, yl) = (x.layout, y.layout);
-    if k.is_multiple_of(2) || k > 7 {
-        return Err(Error::Shape(format!("conv2d: kernel {k} must be odd and <= 7")));
-    }
-    if (xl.n, xl.h, xl.w) != (yl.n, yl.h, yl.w) || xl.c == 0 || yl.c == 0 {
-        return Err(Error::Shape(format!("conv2d: input {xl:?} and output {yl:?} differ")));
-    }
-    let cobs = yl.c.div_ceil(4);
-    let need = (cobs * xl.c * k * k + cobs) * 16;
-    if (packed.size() as usize) < need || (x.buffer.size() as usize) < xl.len() * 4 || (y.buffer.size() as usize) < yl.len() * 4 {
-        return Err(Error::Shape(format!("conv2d: a buffer is smaller than {xl:?} -> {yl:?}, k {k} needs")));
-    }
-    if variant == Variant::Rows {
-        return conv2d_rows(engine, enc, x, packed, k, relu, y);
-    }
-    let xblocks = xl.w.div_ceil(8);
-    let (tiles_x, tiles) = tiling(xblocks, xl.h).unwrap_or((0, groups(xblocks * xl.h, 64) as usize));
-    let p = params(x, y, k, relu, xblocks, tiles_x);
-    let (spec, zper) = match variant {
-        Variant::C4 => (&SPEC, cobs),
-        Variant::C8 => (&SPEC_C8, cobs.div_ceil(2)),
-        Variant::Rows => return Err(Error::Internal("conv2d: the Rows variant reached the 8-px launch".into())),
-        Variant::Sg => {
-            let spec = match k {
-                1 => &SPEC_SG_K1,
-                3 => &SPEC_SG_K3,
-                5 => &SPEC_SG_K5,
-                _ => &SPEC_SG_K7,
+/// The launch of one conv2d call: variant, unit mapping, params and grid.
+#[derive(Clone, Copy, Debug)]
+pub struct Plan {
+    pub spec: &'static KernelSpec,
+    pub launch: Launch,
+    pub params: Conv2dParams,
+    pub grid: [u32; 3],
+}
+
+/// Plans `shape` with `variant` (ReLU if `relu`): which pipeline, which mapping, which grid.
+/// Tests list the mappings of their shapes with it.
+pub fn plan(shape: &Conv2dShape, relu: bool, variant: Variant) -> Plan {
+    let Conv2dShape { n, h, w, f } = *shape;
+    let l = shape.input();
+    // Units of the mapping: 8 px of one row (C4, C8, SG), or 16 px x 4 rows (Rows).
+    let (across, down) = if variant == Variant::Rows { (w.div_ceil(16), h.div_ceil(4)) } else { (w.div_ceil(8), h) };
+    let tiles = tiling(across, down);
+    let params = Conv2dParams {
+        n: n as u32,
+        cin: f.cin as u32,
+        cout: f.cout as u32,
+        h: h as u32,
+        w: w as u32,
+        k: f.k as u32,
+        pitch: l.pitch() as u32,
+        rows: l.rows() as u32,
+        relu: relu as u32,
+        cobs: f.cobs() as u32,
+        xblocks: across as u32,
+        tiles_x: tiles.map_or(0, |t| t.0) as u32,
+    };
+    let launch = if tiles.is_some() { Launch::Tiled } else { Launch::RowAfterRow };
+    // A count past u32 saturates, and Recorder::dispatch refuses it against the adapter's limit.
+    let u = |g: usize| u32::try_from(g).unwrap_or(u32::MAX);
+    let (spec, grid) = match variant {
+        // Rows: z = output channel; tiles of every image side by side in x, or units row after
+        // row over all images.
+        Variant::Rows => {
+            let groups_x = tiles.map_or_else(|| n * across * down, |t| n * t.1 * 64).div_ceil(64);
+            (f.per_k([&SPEC_ROWS_K1, &SPEC_ROWS_K3, &SPEC_ROWS_K5, &SPEC_ROWS_K7]), [u(groups_x), 1, u(f.cout)])
+        }
+        // 8-px mappings: z = image x channel group (4 channels for C4, 8 for C8 and SG).
+        _ => {
+            let groups_x = tiles.map_or_else(|| (across * down).div_ceil(64), |t| t.1);
+            let (spec, zper) = match variant {
+                Variant::C4 => (&SPEC, f.cobs()),
+                Variant::C8 => (&SPEC_C8, f.cobs().div_ceil(2)),
+                _ => (f.per_k([&SPEC_SG_K1, &SPEC_SG_K3, &SPEC_SG_K5, &SPEC_SG_K7]), f.cobs().div_ceil(2)),
             };
-            (spec, cobs.div_ceil(2))
+            (spec, [u(groups_x), 1, u(n * zper)])
         }
     };
-    let grid = [tiles as u32, 1, (xl.n * zper) as u32];
-    engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], grid)
+    Plan { spec, launch, params, grid }
 }
 
-/// The Rows launch: units of 16 px x 4 rows, 8x8 units per workgroup unless that leaves more
-/// than 1/8 of the lanes idle (then units row after row over all images), z = output channel.
-fn conv2d_rows(
-    engine: &Engine,
-    enc: &mut wgpu::CommandEncoder,
-    x: &GpuTensor,
-    packed: &wgpu::Buffer,
-    k: usize,
-    relu: bool,
-    y: &GpuTensor,
-) -> Result<()> {
-    let (xl, yl) = (x.layout, y.layout);
-    let (xunits, bands) = (xl.w.div_ceil(16), xl.h.div_ceil(4));
-    let (tiles_x, groups_x) = match tiling(xunits, bands) {
-        Some((tx, tiles)) => (tx, xl.n * tiles),
-        None => (0, groups(xl.n * xunits * bands, 64) as usize),
-    };
-    let p = params(x, y, k, relu, xunits, tiles_x);
-    let spec = match k {
-        1 => &SPEC_ROWS_K1,
-        3 => &SPEC_ROWS_K3,
-        5 => &SPEC_ROWS_K5,
-        _ => &SPEC_ROWS_K7,
-    };
-    // Engine::dispatch checks the grid against the adapter's limit (a count past u32 saturates
-    // and fails that check).
-    let grid = [groups_x, 1, yl.c].map(|g| u32::try_from(g).unwrap_or(u32::MAX));
-    engine.dispatch(enc, spec, &p, &[&x.buffer, packed, &y.buffer], grid)
+/// Y = conv(X, W) + b (ReLU if `relu`), `packed` from `conv2d_pack` for (x.c -> y.c, k), with the
+/// variant [`Variant::auto`] picks. Writes only Y's interior; its border must already be zero.
+pub fn conv2d(rec: &mut Recorder, x: &GpuTensor, packed: &wgpu::Buffer, k: usize, relu: bool, y: &GpuTensor) -> Result<()> {
+    let v = Variant::auto(rec.engine(), y.layout.c);
+    conv2d_variant(rec, x, packed, k, relu, y, v)
+}
+
+/// [`conv2d`] with a chosen variant (tests and benchmarks run every one the engine has).
+pub fn conv2d_variant(rec: &mut Recorder, x: &GpuTensor, packed: &wgpu::Buffer, k: usize, relu: bool, y: &GpuTensor, variant: Variant) -> Result<()> {
+    let shape = Conv2dShape::between("conv2d", x.layout, y.layout, k)?;
+    let need = shape.f.packed_len() * 16;
+    if (packed.size() as usize) < need || (x.buffer.size() as usize) < x.layout.len() * 4 || (y.buffer.size() as usize) < y.layout.len() * 4 {
+        return Err(Error::Shape(format!("conv2d: a buffer is smaller than {shape:?} needs")));
+    }
+    let p = plan(&shape, relu, variant);
+    rec.dispatch(p.spec, &p.params, &[&x.buffer, packed, &y.buffer], p.grid)
 }
 
 /// 8x8-unit workgroup tiles over `across` x `down` units of one image: Some((tiles across, tiles
@@ -216,29 +207,4 @@ fn conv2d_rows(
 fn tiling(across: usize, down: usize) -> Option<(usize, usize)> {
     let (tx, ty) = (across.div_ceil(8), down.div_ceil(8));
     (tx * ty * 64 * 8 <= across * down * 9).then_some((tx, tx * ty))
-}
-
-/// The params every conv2d shader reads; `xblocks` counts the mapping's pixel blocks per row
-/// (8 px, or 16 px for Rows) and `tiles_x` its 8x8-block tiles across (0: blocks row after row).
-fn params(x: &GpuTensor, y: &GpuTensor, k: usize, relu: bool, xblocks: usize, tiles_x: usize) -> Conv2dParams {
-    let (xl, yl) = (x.layout, y.layout);
-    Conv2dParams {
-        n: xl.n as u32,
-        cin: xl.c as u32,
-        cout: yl.c as u32,
-        h: xl.h as u32,
-        w: xl.w as u32,
-        k: k as u32,
-        pitch: xl.pitch() as u32,
-        rows: xl.rows() as u32,
-        relu: relu as u32,
-        cobs: yl.c.div_ceil(4) as u32,
-        xblocks: xblocks as u32,
-        tiles_x: tiles_x as u32,
-    }
-}
-
-/// FLOPs (2 per multiply-add) of one conv2d call.
-pub fn flops(n: usize, cin: usize, cout: usize, h: usize, w: usize, k: usize) -> f64 {
-    2.0 * (n * cin * cout * h * w * k * k) as f64
 }

@@ -4,28 +4,21 @@
 //! own. `dX[ci] = sum_co sum_ky,kx dY[co][y+p-ky][x+p-kx] W[co][ci][ky][kx]`.
 
 use super::conv2d::conv2d;
-use super::conv2d_pack::{conv2d_pack, packed_len, LayerSlot};
-use crate::engine::Engine;
+use super::conv2d_pack::conv2d_pack;
+use crate::engine::Recorder;
 use crate::error::{Error, Result};
+use crate::model::LayerSlot;
 use crate::tensor::GpuTensor;
 
 /// vec4s the `scratch` buffer needs for this layer.
 pub fn scratch_len(slot: LayerSlot) -> usize {
-    packed_len(slot.cout, slot.cin, slot.k)
+    slot.f.transposed().packed_len()
 }
 
-pub fn conv2d_backward_input(
-    engine: &Engine,
-    enc: &mut wgpu::CommandEncoder,
-    dy: &GpuTensor,
-    params: &wgpu::Buffer,
-    slot: LayerSlot,
-    scratch: &wgpu::Buffer,
-    dx: &GpuTensor,
-) -> Result<()> {
-    if dy.layout.c != slot.cout || dx.layout.c != slot.cin {
+pub fn conv2d_backward_input(rec: &mut Recorder, dy: &GpuTensor, params: &wgpu::Buffer, slot: LayerSlot, scratch: &wgpu::Buffer, dx: &GpuTensor) -> Result<()> {
+    if dy.layout.c != slot.f.cout || dx.layout.c != slot.f.cin {
         return Err(Error::Shape(format!("conv2d_backward_input: dY {:?}, dX {:?} for {slot:?}", dy.layout, dx.layout)));
     }
-    conv2d_pack(engine, enc, params, slot, true, scratch)?;
-    conv2d(engine, enc, dy, scratch, slot.k, false, dx)
+    conv2d_pack(rec, params, slot, true, scratch)?;
+    conv2d(rec, dy, scratch, slot.f.k, false, dx)
 }

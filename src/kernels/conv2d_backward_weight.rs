@@ -4,10 +4,11 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::conv2d_pack::LayerSlot;
 use super::{groups, Binding, KernelSpec};
-use crate::engine::Engine;
+use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
+use crate::model::LayerSlot;
+use crate::op::{Conv2dShape, Filter};
 use crate::tensor::GpuTensor;
 
 #[repr(C)]
@@ -100,10 +101,10 @@ impl Mapping {
     /// The default, by the layer's (ci, ky) row count: at most 8 -> SubgroupNarrow (C1's weight
     /// gradient 62-87 -> 19-27 ms per training step on lavapipe), under 32 -> Packed, more ->
     /// Subgroup; without subgroups, Packed under 32 rows and UniformChannels above.
-    pub fn pick(engine: &Engine, slot: LayerSlot) -> Mapping {
-        if slot.cin * slot.k <= 8 && engine.subgroups() {
+    pub fn pick(engine: &Engine, f: Filter) -> Mapping {
+        if f.cin * f.k <= 8 && engine.subgroups() {
             Mapping::SubgroupNarrow
-        } else if slot.cin * slot.k < 32 {
+        } else if f.cin * f.k < 32 {
             Mapping::Packed
         } else if engine.subgroups() {
             Mapping::Subgroup
@@ -123,24 +124,15 @@ impl Mapping {
     }
 }
 
-/// The stage-1 pipeline for kernel size `k`. The subgroup shader has one per k; the UCO shader
-/// runs k = 1 with its k = 3 pipeline (taps 1, 2 read inside the plane and are never reduced).
-fn spec_for(k: usize, m: Mapping) -> &'static KernelSpec {
-    match (k, m) {
-        (1, Mapping::Subgroup) => &SPEC_SG_K1,
-        (3, Mapping::Subgroup) => &SPEC_SG_K3,
-        (5, Mapping::Subgroup) => &SPEC_SG,
-        (_, Mapping::Subgroup) => &SPEC_SG_K7,
-        (1, Mapping::SubgroupNarrow) => &SPEC_SG8_K1,
-        (3, Mapping::SubgroupNarrow) => &SPEC_SG8_K3,
-        (5, Mapping::SubgroupNarrow) => &SPEC_SG8_K5,
-        (_, Mapping::SubgroupNarrow) => &SPEC_SG8_K7,
-        (1 | 3, Mapping::UniformChannels) => &SPEC_K3,
-        (5, Mapping::UniformChannels) => &SPEC,
-        (_, Mapping::UniformChannels) => &SPEC_K7,
-        (1 | 3, Mapping::Packed) => &SPEC_K3_PACKED,
-        (5, Mapping::Packed) => &SPEC_K5_PACKED,
-        (_, Mapping::Packed) => &SPEC_K7_PACKED,
+/// The stage-1 pipeline for filters `f` under mapping `m`. The subgroup shader has one per k;
+/// the UCO shader runs k = 1 with its k = 3 pipeline (taps 1, 2 read inside the plane and are
+/// never reduced).
+fn spec_for(f: Filter, m: Mapping) -> &'static KernelSpec {
+    match m {
+        Mapping::Subgroup => f.per_k([&SPEC_SG_K1, &SPEC_SG_K3, &SPEC_SG, &SPEC_SG_K7]),
+        Mapping::SubgroupNarrow => f.per_k([&SPEC_SG8_K1, &SPEC_SG8_K3, &SPEC_SG8_K5, &SPEC_SG8_K7]),
+        Mapping::UniformChannels => f.per_k([&SPEC_K3, &SPEC_K3, &SPEC, &SPEC_K7]),
+        Mapping::Packed => f.per_k([&SPEC_K3_PACKED, &SPEC_K3_PACKED, &SPEC_K5_PACKED, &SPEC_K7_PACKED]),
     }
 }
 
@@ -155,37 +147,27 @@ pub static REDUCE_SPEC: KernelSpec = KernelSpec {
 
 /// Number of image chunks for a layer: enough workgroups to fill the device (about 256), never
 /// more than the batch. Depends on shapes only, so the summation order is fixed.
-pub fn chunks(n: usize, slot: LayerSlot) -> usize {
-    let blocks = slot.cout.div_ceil(4) * slot.cin * slot.k;
+pub fn chunks(n: usize, f: Filter) -> usize {
+    let blocks = f.cobs() * f.cin * f.k;
     256usize.div_ceil(blocks).clamp(1, n.max(1))
 }
 
 /// vec4s of the partials buffer for a batch of `n`.
-pub fn partial_len(n: usize, slot: LayerSlot) -> usize {
-    let c = chunks(n, slot);
-    let cobs = slot.cout.div_ceil(4);
-    c * cobs * slot.cin * slot.k * 8 + c * cobs
+pub fn partial_len(n: usize, f: Filter) -> usize {
+    let c = chunks(n, f);
+    c * f.cobs() * f.cin * f.k * 8 + c * f.cobs()
 }
 
 /// Writes dL/dW and dL/db of the layer (input `x`, output gradient `dy`) into `grad` at the
 /// layer's slot. `part` must hold `partial_len` vec4s.
-pub fn conv2d_backward_weight(
-    engine: &Engine,
-    enc: &mut wgpu::CommandEncoder,
-    x: &GpuTensor,
-    dy: &GpuTensor,
-    slot: LayerSlot,
-    part: &wgpu::Buffer,
-    grad: &wgpu::Buffer,
-) -> Result<()> {
-    conv2d_backward_weight_with(engine, enc, x, dy, slot, part, grad, Mapping::pick(engine, slot))
+pub fn conv2d_backward_weight(rec: &mut Recorder, x: &GpuTensor, dy: &GpuTensor, slot: LayerSlot, part: &wgpu::Buffer, grad: &wgpu::Buffer) -> Result<()> {
+    let m = Mapping::pick(rec.engine(), slot.f);
+    conv2d_backward_weight_with(rec, x, dy, slot, part, grad, m)
 }
 
 /// [`conv2d_backward_weight`] with a chosen mapping (tests run every one the engine has).
-#[allow(clippy::too_many_arguments)]
 pub fn conv2d_backward_weight_with(
-    engine: &Engine,
-    enc: &mut wgpu::CommandEncoder,
+    rec: &mut Recorder,
     x: &GpuTensor,
     dy: &GpuTensor,
     slot: LayerSlot,
@@ -193,28 +175,29 @@ pub fn conv2d_backward_weight_with(
     grad: &wgpu::Buffer,
     mapping: Mapping,
 ) -> Result<()> {
-    let (xl, dl) = (x.layout, dy.layout);
-    if xl.c != slot.cin || dl.c != slot.cout || (xl.n, xl.h, xl.w) != (dl.n, dl.h, dl.w) || slot.k.is_multiple_of(2) || slot.k > 7 {
-        return Err(Error::Shape(format!("conv2d_backward_weight: X {xl:?}, dY {dl:?} for {slot:?}")));
+    let shape = Conv2dShape::between("conv2d_backward_weight", x.layout, dy.layout, slot.f.k)?;
+    let f = slot.f;
+    if shape.f != f {
+        return Err(Error::Shape(format!("conv2d_backward_weight: X {:?}, dY {:?} for {slot:?}", x.layout, dy.layout)));
     }
-    let c = chunks(xl.n, slot);
-    if (part.size() as usize) < partial_len(xl.n, slot) * 16 || (grad.size() as usize) < (slot.offset + slot.len()) * 4 {
+    let c = chunks(shape.n, f);
+    if (part.size() as usize) < partial_len(shape.n, f) * 16 || (grad.size() as usize) < (slot.offset + f.len()) * 4 {
         return Err(Error::Shape(format!("conv2d_backward_weight: buffers too small for {slot:?}")));
     }
-    let cobs = slot.cout.div_ceil(4);
-    let jcount = slot.cin * slot.k;
+    let (cobs, jcount) = (f.cobs(), f.cin * f.k);
+    let xl = x.layout;
     let p = Conv2dBackwardWeightParams {
-        n: xl.n as u32,
-        cin: slot.cin as u32,
-        cout: slot.cout as u32,
-        h: xl.h as u32,
-        w: xl.w as u32,
-        k: slot.k as u32,
+        n: shape.n as u32,
+        cin: f.cin as u32,
+        cout: f.cout as u32,
+        h: shape.h as u32,
+        w: shape.w as u32,
+        k: f.k as u32,
         pitch: xl.pitch() as u32,
         rows: xl.rows() as u32,
         cobs: cobs as u32,
         chunks: c as u32,
-        per_chunk: xl.n.div_ceil(c) as u32,
+        per_chunk: shape.n.div_ceil(c) as u32,
         jcount: jcount as u32,
     };
     let grid = match mapping {
@@ -223,16 +206,16 @@ pub fn conv2d_backward_weight_with(
         Mapping::SubgroupNarrow => [groups(jcount, 8), cobs.div_ceil(2) as u32, c as u32],
         Mapping::Packed => [groups(cobs * jcount, 64), c as u32, 1],
     };
-    engine.dispatch(enc, spec_for(slot.k, mapping), &p, &[&x.buffer, &dy.buffer, part], grid)?;
+    rec.dispatch(spec_for(f, mapping), &p, &[&x.buffer, &dy.buffer, part], grid)?;
     let r = Conv2dBackwardWeightReduceParams {
-        cin: slot.cin as u32,
-        cout: slot.cout as u32,
-        k: slot.k as u32,
+        cin: f.cin as u32,
+        cout: f.cout as u32,
+        k: f.k as u32,
         chunks: c as u32,
         cobs: cobs as u32,
         jcount: jcount as u32,
         g_off: slot.offset as u32,
-        total: slot.len() as u32,
+        total: f.len() as u32,
     };
-    engine.dispatch(enc, &REDUCE_SPEC, &r, &[part, grad], [groups(slot.len(), 64), 1, 1])
+    rec.dispatch(&REDUCE_SPEC, &r, &[part, grad], [groups(f.len(), 64), 1, 1])
 }

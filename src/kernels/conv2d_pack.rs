@@ -4,8 +4,9 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{groups, Binding, KernelSpec};
-use crate::engine::Engine;
+use crate::engine::Recorder;
 use crate::error::{Error, Result};
+use crate::model::LayerSlot;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
@@ -29,55 +30,23 @@ pub static SPEC: KernelSpec = KernelSpec {
     subgroups: false,
 };
 
-/// Where one conv layer lives in a flat parameter buffer: `W[cout][cin][k][k]` at `offset`, then
-/// `b[cout]`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct LayerSlot {
-    pub cin: usize,
-    pub cout: usize,
-    pub k: usize,
-    pub offset: usize,
-}
-
-impl LayerSlot {
-    pub fn weights(&self) -> usize {
-        self.cout * self.cin * self.k * self.k
-    }
-    pub fn len(&self) -> usize {
-        self.weights() + self.cout
-    }
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-}
-
-/// vec4 count of a packed buffer for a conv with `cin` -> `cout` channels.
-pub fn packed_len(cin: usize, cout: usize, k: usize) -> usize {
-    let cobs = cout.div_ceil(4);
-    cobs * cin * k * k + cobs
-}
-
-pub fn conv2d_pack(
-    engine: &Engine,
-    enc: &mut wgpu::CommandEncoder,
-    params: &wgpu::Buffer,
-    slot: LayerSlot,
-    flip: bool,
-    dst: &wgpu::Buffer,
-) -> Result<()> {
-    let total = if flip { packed_len(slot.cout, slot.cin, slot.k) } else { packed_len(slot.cin, slot.cout, slot.k) };
-    if (dst.size() as usize) < total * 16 || (params.size() as usize) < (slot.offset + slot.len()) * 4 {
+/// Packs the layer at `slot` of the flat `params` into `dst`: for `conv2d` over its filters, or
+/// with `flip` for the input gradient (`slot.f.transposed()`, taps reversed).
+pub fn conv2d_pack(rec: &mut Recorder, params: &wgpu::Buffer, slot: LayerSlot, flip: bool, dst: &wgpu::Buffer) -> Result<()> {
+    let f = slot.f;
+    let total = if flip { f.transposed().packed_len() } else { f.packed_len() };
+    if (dst.size() as usize) < total * 16 || (params.size() as usize) < (slot.offset + f.len()) * 4 {
         return Err(Error::Shape(format!("conv2d_pack: buffers too small for {slot:?}")));
     }
     let p = Conv2dPackParams {
-        cin: slot.cin as u32,
-        cout: slot.cout as u32,
-        k: slot.k as u32,
+        cin: f.cin as u32,
+        cout: f.cout as u32,
+        k: f.k as u32,
         flip: flip as u32,
         w_off: slot.offset as u32,
-        b_off: (slot.offset + slot.weights()) as u32,
+        b_off: (slot.offset + f.weights()) as u32,
         total: total as u32,
         _pad0: 0,
     };
-    engine.dispatch(enc, &SPEC, &p, &[params, dst], [groups(total, 64), 1, 1])
+    rec.dispatch(&SPEC, &p, &[params, dst], [groups(total, 64), 1, 1])
 }

@@ -3,7 +3,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{Binding, KernelSpec};
-use crate::engine::Engine;
+use crate::engine::Recorder;
 use crate::error::Result;
 
 #[repr(C)]
@@ -25,8 +25,8 @@ pub static SPEC: KernelSpec = KernelSpec {
 };
 
 /// Records `groups` workgroups of 256 invocations x `iters` iterations; returns its FLOPs.
-pub fn fma_peak(engine: &Engine, enc: &mut wgpu::CommandEncoder, groups: u32, iters: u32, out: &wgpu::Buffer) -> Result<f64> {
+pub fn fma_peak(rec: &mut Recorder, groups: u32, iters: u32, out: &wgpu::Buffer) -> Result<f64> {
     let p = FmaPeakParams { iters, seed: 1.0, _pad0: 0, _pad1: 0 };
-    engine.dispatch(enc, &SPEC, &p, &[out], [groups, 1, 1])?;
+    rec.dispatch(&SPEC, &p, &[out], [groups, 1, 1])?;
     Ok(groups as f64 * 256.0 * iters as f64 * 64.0)
 }

@@ -1,6 +1,7 @@
 //! GPU kernels: for each shader in `shaders/`, its `#[repr(C)]` params struct (mirroring the
-//! shader's `struct Params` field by field), its binding table and its launcher, which checks
-//! shapes, fills the params and computes the grid. Launchers only record into an encoder.
+//! shader's `struct Params` field by field), its binding table and its launcher, which checks the
+//! op's shape (`crate::op`), fills the params and computes the grid. Launchers only record into
+//! a [`Recorder`](crate::engine::Recorder). [`ALL`] is the registry `Engine::new` is given.
 
 pub mod adam;
 pub mod bicubic;
@@ -13,30 +14,9 @@ pub mod mse;
 pub mod relu_backward;
 pub mod sgd;
 
-/// One binding of a kernel's group 0, in binding order (0 is always the params uniform).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Binding {
-    Uniform,
-    Read,
-    ReadWrite,
-}
+pub use crate::engine::{Binding, KernelSpec};
 
-/// Everything the engine needs to build a kernel's pipeline, and the contract tests check
-/// against the shader with naga.
-#[derive(Debug)]
-pub struct KernelSpec {
-    pub name: &'static str,
-    pub source: &'static str,
-    pub bindings: &'static [Binding],
-    pub params_size: usize,
-    /// Pipeline-overridable constants: variants of one shader (e.g. `conv2d_c8`).
-    pub constants: &'static [(&'static str, f64)],
-    /// Uses subgroup operations: built only where the engine has subgroups of at least 8
-    /// invocations (`Engine::subgroups`); launchers fall back to another variant elsewhere.
-    pub subgroups: bool,
-}
-
-/// Every kernel; the engine builds all of them once.
+/// Every kernel; `Engine::new(choice, ALL)` builds all of them once.
 pub static ALL: &[&KernelSpec] = &[
     &conv2d::SPEC,
     &conv2d::SPEC_C8,

@@ -3,7 +3,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{fold, groups, Binding, KernelSpec};
-use crate::engine::Engine;
+use crate::engine::Recorder;
 use crate::error::{Error, Result};
 use crate::tensor::GpuTensor;
 
@@ -37,8 +37,7 @@ pub fn partial_len(count: usize) -> usize {
 
 /// dY = grad_scale * (Y - G); `part` receives the per-workgroup sums of (Y - G)^2.
 pub fn mse(
-    engine: &Engine,
-    enc: &mut wgpu::CommandEncoder,
+    rec: &mut Recorder,
     y: &GpuTensor,
     g: &GpuTensor,
     grad_scale: f32,
@@ -64,5 +63,5 @@ pub fn mse(
         grad_scale,
         _pad0: 0,
     };
-    engine.dispatch(enc, &SPEC, &p, &[&y.buffer, &g.buffer, &dy.buffer, part], grid)
+    rec.dispatch(&SPEC, &p, &[&y.buffer, &g.buffer, &dy.buffer, part], grid)
 }

@@ -3,7 +3,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{fold, groups, Binding, KernelSpec};
-use crate::engine::Engine;
+use crate::engine::Recorder;
 use crate::error::{Error, Result};
 use crate::tensor::GpuTensor;
 
@@ -25,12 +25,12 @@ pub static SPEC: KernelSpec = KernelSpec {
     subgroups: false,
 };
 
-pub fn relu_backward(engine: &Engine, enc: &mut wgpu::CommandEncoder, act: &GpuTensor, grad: &GpuTensor) -> Result<()> {
+pub fn relu_backward(rec: &mut Recorder, act: &GpuTensor, grad: &GpuTensor) -> Result<()> {
     if act.layout != grad.layout {
         return Err(Error::Shape(format!("relu_backward: A {:?} vs dA {:?}", act.layout, grad.layout)));
     }
     let count4 = act.layout.len() / 4;
     let grid = fold(groups(count4, 256));
     let p = ReluBackwardParams { count4: count4 as u32, row: grid[0] * 256, _pad0: 0, _pad1: 0 };
-    engine.dispatch(enc, &SPEC, &p, &[&act.buffer, &grad.buffer], grid)
+    rec.dispatch(&SPEC, &p, &[&act.buffer, &grad.buffer], grid)
 }

@@ -3,8 +3,9 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{groups, Binding, KernelSpec};
-use crate::engine::Engine;
+use crate::engine::Recorder;
 use crate::error::Result;
+use crate::op::SgdStep;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
@@ -24,18 +25,8 @@ pub static SPEC: KernelSpec = KernelSpec {
     subgroups: false,
 };
 
-#[allow(clippy::too_many_arguments)]
-pub fn sgd(
-    engine: &Engine,
-    enc: &mut wgpu::CommandEncoder,
-    count: usize,
-    lr: f32,
-    momentum: f32,
-    wd: f32,
-    w: &wgpu::Buffer,
-    g: &wgpu::Buffer,
-    v: &wgpu::Buffer,
-) -> Result<()> {
-    let p = SgdParams { count: count as u32, lr, momentum, wd };
-    engine.dispatch(enc, &SPEC, &p, &[w, g, v], [groups(count, 256), 1, 1])
+/// One step on `count` weights `w` with gradient `g` and momentum `v`.
+pub fn sgd(rec: &mut Recorder, count: usize, step: SgdStep, w: &wgpu::Buffer, g: &wgpu::Buffer, v: &wgpu::Buffer) -> Result<()> {
+    let p = SgdParams { count: count as u32, lr: step.lr, momentum: step.momentum, wd: step.wd };
+    rec.dispatch(&SPEC, &p, &[w, g, v], [groups(count, 256), 1, 1])
 }

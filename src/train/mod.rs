@@ -1,26 +1,33 @@
-//! Training TEN on the GPU kernels: recipe (presets, schedules), the loop, validation PSNR after
-//! every epoch, atomic checkpoints with optimizer state, and exact resume.
+//! Training TEN on the GPU kernels: the recipe ([`Config`], schedules), the loop, validation PSNR
+//! after every epoch, atomic checkpoints with optimizer state, and exact resume. The loop reports
+//! through [`Event`]s to a callback and prints nothing (the CLI prints).
 
+pub mod checkpoint;
 pub mod data;
+mod preset;
 pub mod reference;
 pub mod step;
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
+
+pub use checkpoint::{best_path, last_path, manifest_hash, Checkpoint, Progress};
+pub use preset::Preset;
 
 use crate::degrade::Degrade;
 use crate::engine::Engine;
 use crate::error::{Error, Result};
-use crate::kernels::adam::AdamStep;
+use crate::op::{AdamStep, SgdStep};
 use crate::metrics::psnr;
 use crate::model::Weights;
 use crate::network::{enhance, GpuNet, Workspace};
 use data::{load_pairs, patches_per_epoch, producer, Mix, Pair, Sampling};
 use step::{Loss, Opt, Trainer};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum OptKind {
     Sgd,
     Adam,
@@ -70,8 +77,6 @@ pub struct Config {
     pub max_steps: Option<u64>,
     pub resume: bool,
     pub command: String,
-    /// No progress bar and no periodic lines on stderr (the JSON lines still go to stdout).
-    pub quiet: bool,
 }
 
 impl Config {
@@ -150,125 +155,6 @@ impl Config {
     }
 }
 
-/// Training recipes; `ten train --preset`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Preset {
-    /// The paper: He init, SGD lr 1e-3 (momentum 0.9, coupled weight decay 5e-4), lr / 10 at
-    /// epochs 30 and 60, 100 epochs, batch 128, every 36x36 patch on a stride-6 grid, Gaussian
-    /// degradation, mean squared error.
-    Paper,
-    /// Faster: identity initialisation, Adam lr 5e-4 (100 warm-up steps, then cosine to 1%),
-    /// batch 64, 6400 random 36x36 patches per epoch with flips/transposes, 40 epochs, bicubic
-    /// degradation, mean squared error.
-    Fast,
-    /// Camera adaptation (self-supervised: each frame is its own ground truth): starts from the
-    /// shipped model of --scale (or --init), Adam lr 5e-5 (no warm-up, cosine to 1 %), batch 64,
-    /// 3200 random patches per epoch with flips/transposes, 10 epochs, the degradation mixture
-    /// (--mix), mean squared error; --val is scored before the first step, so best.safetensors
-    /// is never worse on it than the model the run started from.
-    Adapt,
-}
-
-impl Config {
-    /// The preset's full recipe; callers override fields afterwards.
-    pub fn preset(p: Preset, scale: u32, data: PathBuf, val: PathBuf, out: PathBuf) -> Config {
-        let paper = p == Preset::Paper;
-        let adapt = p == Preset::Adapt;
-        Config {
-            scale,
-            data,
-            val,
-            out,
-            preset: format!("{p:?}").to_lowercase(),
-            opt: if paper { OptKind::Sgd } else { OptKind::Adam },
-            lr: if paper {
-                1e-3
-            } else if adapt {
-                5e-5
-            } else {
-                5e-4
-            },
-            schedule: if paper {
-                Schedule::Step { every: 30, gamma: 0.1, until: 60 }
-            } else {
-                Schedule::Cosine { floor: 0.01, warmup: if adapt { 0 } else { 100 } }
-            },
-            momentum: 0.9,
-            wd: if paper { 5e-4 } else { 0.0 },
-            epochs: if paper {
-                100
-            } else if adapt {
-                10
-            } else {
-                40
-            },
-            batch: if paper { 128 } else { 64 },
-            patch: 36,
-            sampling: if paper {
-                Sampling::Grid { stride: 6 }
-            } else {
-                Sampling::Random { per_epoch: if adapt { 3200 } else { 6400 }, augment: true }
-            },
-            degrade: if paper { Degrade::Gaussian } else { Degrade::Bicubic },
-            mix: adapt.then(Mix::default),
-            // The mission's "MSE": the mean over pixels. Caffe's 1/(2N) sum convention (the paper's
-            // eq. 4) is `--loss caffe`; at lr 1e-3 it diverged within 3 steps here.
-            loss: Loss::Mean,
-            seed: 1,
-            checkpoint_every: 50,
-            val_crop: 256,
-            init: None,
-            identity_init: !paper,
-            init_shipped: adapt,
-            validate_first: adapt,
-            max_steps: None,
-            resume: false,
-            command: String::new(),
-            quiet: false,
-        }
-    }
-}
-
-/// Where the loop stands; saved in checkpoints.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Progress {
-    pub step: u64,
-    pub epoch: u64,
-    /// Next batch of `epoch` to train on.
-    pub next_batch: u64,
-    pub best_gain: f64,
-}
-
-pub fn last_path(out: &Path) -> PathBuf {
-    out.join("last.safetensors")
-}
-pub fn best_path(out: &Path) -> PathBuf {
-    out.join("best.safetensors")
-}
-
-/// FNV-1a 64 over the names, sizes and bytes of the files of `dir`, sorted: a manifest hash.
-pub fn manifest_hash(dir: &Path) -> Result<String> {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |b: &[u8]| {
-        for &x in b {
-            h ^= x as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    };
-    for f in crate::imageio::image_files(dir)? {
-        let bytes = std::fs::read(&f).map_err(|e| Error::io(&f, e))?;
-        eat(f.file_name().unwrap_or_default().as_encoded_bytes());
-        eat(&(bytes.len() as u64).to_le_bytes());
-        eat(&bytes);
-    }
-    Ok(format!("fnv1a64:{h:016x}"))
-}
-
-/// The commit this binary was built from (`git describe --dirty` at build time).
-fn git_commit() -> String {
-    env!("TEN_GIT_COMMIT").to_string()
-}
-
 /// Validation: mean PSNR of bicubic and of the model over `val` (border s excluded).
 pub fn validate(engine: &Engine, w: &Weights, val: &[Pair], ws: &Workspace) -> Result<(f64, f64)> {
     let net = GpuNet::new(engine, w)?;
@@ -282,7 +168,110 @@ pub fn validate(engine: &Engine, w: &Weights, val: &[Pair], ws: &Workspace) -> R
     Ok((pb / val.len() as f64, pm / val.len() as f64))
 }
 
+/// What the training loop reports while it runs.
+#[derive(Clone, Debug)]
+pub enum Event {
+    /// An image left out of the training or validation set, and why.
+    Skipped(String),
+    /// The data is loaded: images (before degraded copies), copies each (with a mixture), the
+    /// manifest hash, validation pairs, patches and steps per epoch, epochs, seconds taken.
+    Loaded { images: usize, copies: Option<usize>, manifest: String, val_pairs: usize, patches_per_epoch: usize, steps_per_epoch: u64, epochs: u64, seconds: f64 },
+    /// Continuing from a checkpoint.
+    Resumed { path: PathBuf, progress: Progress },
+    /// The loop starts at `step` of `total` (the last step it will run).
+    Started { step: u64, total: u64 },
+    /// One step done: its learning rate, the mean loss since the last epoch, seconds per step.
+    Step { step: u64, epoch: u64, lr: f32, loss: f64, seconds_per_step: f64 },
+    /// One validation: the JSON line also appended to `log.jsonl`.
+    Validated(serde_json::Value),
+}
+
+/// [`run_with`] that reports to nobody.
 pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
+    run_with(engine, cfg, &mut |_| {})
+}
+
+/// Where a run starts: a checkpoint with its progress and optimizer state, or fresh weights.
+fn start(cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<(Weights, Progress, Option<(Vec<f32>, Vec<f32>)>)> {
+    if cfg.resume && last_path(&cfg.out).exists() {
+        let path = last_path(&cfg.out);
+        let ck = Checkpoint::load(&path, cfg.scale)?;
+        on(Event::Resumed { path, progress: ck.progress });
+        return Ok((ck.weights, ck.progress, ck.m.zip(ck.v)));
+    }
+    let w = match &cfg.init {
+        Some(p) => {
+            let mut w = Weights::load(p)?;
+            w.meta.insert("init".into(), format!("from {}", p.display()));
+            w.scale = cfg.scale;
+            w
+        }
+        None if cfg.init_shipped => {
+            let mut w = Weights::shipped(cfg.scale)
+                .ok_or_else(|| Error::Usage(format!("no shipped x{} model to start from; give --init", cfg.scale)))??;
+            w.meta.insert("init".into(), format!("from the shipped x{} model", cfg.scale));
+            w
+        }
+        None if cfg.identity_init => Weights::identity_init(cfg.scale, cfg.seed),
+        None => Weights::he_init(cfg.scale, cfg.seed),
+    };
+    Ok((w, Progress { best_gain: f64::NEG_INFINITY, ..Default::default() }, None))
+}
+
+/// The training run's output folder: its log and checkpoints, stamped with the provenance.
+struct Outputs<'a> {
+    cfg: &'a Config,
+    log: std::fs::File,
+    manifest: String,
+    commit: String,
+    init: String,
+}
+
+impl Outputs<'_> {
+    fn log(&mut self, line: &serde_json::Value) -> Result<()> {
+        writeln!(self.log, "{line}").map_err(|e| Error::io(self.cfg.out.join("log.jsonl"), e))
+    }
+
+    /// Stamps progress and provenance (and `extra_meta`) into `w`'s metadata.
+    fn stamp(&self, w: &mut Weights, prog: &Progress, extra_meta: &[(&str, String)]) {
+        Checkpoint::stamp(w, prog);
+        w.meta.insert("recipe".into(), self.cfg.recipe());
+        w.meta.insert("command".into(), self.cfg.command.clone());
+        w.meta.insert("data_manifest".into(), self.manifest.clone());
+        w.meta.insert("commit".into(), self.commit.clone());
+        w.meta.insert("init".into(), self.init.clone());
+        for (k, v) in extra_meta {
+            w.meta.insert((*k).into(), v.clone());
+        }
+    }
+
+    /// Validates `w`, logs and reports the line, and saves `best.safetensors` when it beats the
+    /// best so far.
+    fn validate(&mut self, v: &Validation, w: &mut Weights, prog: &mut Progress, fields: serde_json::Value, on: &mut dyn FnMut(Event)) -> Result<()> {
+        let (pb, pm) = validate(v.engine, w, v.pairs, v.ws)?;
+        let mut line = fields;
+        line["val_psnr_bicubic"] = pb.into();
+        line["val_psnr_model"] = pm.into();
+        line["val_gain_db"] = (pm - pb).into();
+        self.log(&line)?;
+        on(Event::Validated(line));
+        if pm - pb > prog.best_gain {
+            prog.best_gain = pm - pb;
+            self.stamp(w, prog, &[("val_psnr_bicubic", format!("{pb:.4}")), ("val_psnr_model", format!("{pm:.4}"))]);
+            w.save(&best_path(&self.cfg.out), true, &Vec::new())?;
+        }
+        Ok(())
+    }
+}
+
+struct Validation<'a> {
+    engine: &'a Engine,
+    pairs: &'a [Pair],
+    ws: &'a Workspace,
+}
+
+/// Trains by `cfg`, reporting to `on`; returns where the loop stopped.
+pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<Progress> {
     cfg.validate()?;
     let s = cfg.scale as usize;
     let t_load = Instant::now();
@@ -290,7 +279,7 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
     let val_mix = cfg.mix.map(|m| (Mix { variants: 2, ..m }, cfg.seed));
     let val = load_pairs(&cfg.val, s, cfg.degrade, cfg.val_crop, 0, val_mix)?;
     for w in train.skipped.iter().chain(&val.skipped) {
-        eprintln!("warning: skipped {w}");
+        on(Event::Skipped(w.clone()));
     }
     let (pairs, val) = (Arc::new(train.pairs), val.pairs);
     std::fs::create_dir_all(&cfg.out).map_err(|e| Error::io(&cfg.out, e))?;
@@ -301,119 +290,47 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
     }
     let total_steps = steps_per_epoch * cfg.epochs;
     let manifest = manifest_hash(&cfg.data)?;
-    eprintln!(
-        "train: {} images{} ({}), {} validation pairs, {ppe} patches/epoch = {steps_per_epoch} steps, {} epochs; loaded in {:.1}s",
-        pairs.len() / cfg.mix.map_or(1, |m| m.variants.max(1)),
-        cfg.mix.map_or(String::new(), |m| format!(" x {} degraded copies", m.variants)),
-        manifest,
-        val.len(),
-        cfg.epochs,
-        t_load.elapsed().as_secs_f64()
-    );
+    on(Event::Loaded {
+        images: pairs.len() / cfg.mix.map_or(1, |m| m.variants.max(1)),
+        copies: cfg.mix.map(|m| m.variants),
+        manifest: manifest.clone(),
+        val_pairs: val.len(),
+        patches_per_epoch: ppe,
+        steps_per_epoch,
+        epochs: cfg.epochs,
+        seconds: t_load.elapsed().as_secs_f64(),
+    });
 
-    let (mut weights, mut prog, opt_state) = if cfg.resume && last_path(&cfg.out).exists() {
-        let path = last_path(&cfg.out);
-        let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
-        let (w, extra) = Weights::from_bytes(&bytes, &path)?;
-        if w.scale != cfg.scale {
-            return Err(Error::weights(&path, format!("checkpoint is x{}, --scale is {}", w.scale, cfg.scale)));
-        }
-        let g = |k: &str| -> Result<u64> {
-            w.meta.get(k).and_then(|v| v.parse().ok()).ok_or_else(|| Error::weights(&path, format!("checkpoint lacks {k}")))
-        };
-        let prog = Progress {
-            step: g("step")?,
-            epoch: g("epoch")?,
-            next_batch: g("next_batch")?,
-            best_gain: w.meta.get("best_val_gain_db").and_then(|v| v.parse().ok()).unwrap_or(f64::NEG_INFINITY),
-        };
-        let find = |n: &str| extra.iter().find(|(k, _)| k == n).map(|(_, v)| v.clone());
-        let st = (find("opt.m"), find("opt.v"));
-        eprintln!("train: resuming {} at step {}, epoch {}, batch {}", path.display(), prog.step, prog.epoch, prog.next_batch);
-        (w, prog, Some(st))
-    } else {
-        let w = match &cfg.init {
-            Some(p) => {
-                let mut w = Weights::load(p)?;
-                w.meta.insert("init".into(), format!("from {}", p.display()));
-                w.scale = cfg.scale;
-                w
-            }
-            None if cfg.init_shipped => {
-                let mut w = Weights::shipped(cfg.scale)
-                    .ok_or_else(|| Error::Usage(format!("no shipped x{} model to start from; give --init", cfg.scale)))??;
-                w.meta.insert("init".into(), format!("from the shipped x{} model", cfg.scale));
-                w
-            }
-            None if cfg.identity_init => Weights::identity_init(cfg.scale, cfg.seed),
-            None => Weights::he_init(cfg.scale, cfg.seed),
-        };
-        (w, Progress { best_gain: f64::NEG_INFINITY, ..Default::default() }, None)
-    };
+    let (mut weights, mut prog, opt_state) = start(cfg, on)?;
     let trainer = Trainer::new(engine, &weights.params, cfg.batch, cfg.patch)?;
-    if let Some((Some(m), Some(v))) = opt_state {
+    if let Some((m, v)) = opt_state {
         trainer.set_opt_state(engine, &m, &v);
     }
     let vmax = val.iter().map(|p| p.gt.w.max(p.gt.h)).max().unwrap_or(16) + 2 * crate::model::RADIUS;
     let ws = Workspace::new(engine, vmax.min(crate::tiling::max_region(512 << 20, engine.max_binding())), s)?;
-    let init_meta = weights.meta.get("init").cloned().unwrap_or_default();
-    let commit = git_commit();
-
-    let save = |w: &mut Weights, prog: &Progress, extra_meta: &[(&str, String)]| -> Result<()> {
-        w.meta.insert("step".into(), prog.step.to_string());
-        w.meta.insert("epoch".into(), prog.epoch.to_string());
-        w.meta.insert("next_batch".into(), prog.next_batch.to_string());
-        w.meta.insert("best_val_gain_db".into(), format!("{:.4}", prog.best_gain));
-        w.meta.insert("recipe".into(), cfg.recipe());
-        w.meta.insert("command".into(), cfg.command.clone());
-        w.meta.insert("data_manifest".into(), manifest.clone());
-        w.meta.insert("commit".into(), commit.clone());
-        w.meta.insert("init".into(), init_meta.clone());
-        for (k, v) in extra_meta {
-            w.meta.insert((*k).into(), v.clone());
-        }
-        Ok(())
-    };
-
-    let mut log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(cfg.out.join("log.jsonl"))
-        .map_err(|e| Error::io(cfg.out.join("log.jsonl"), e))?;
+    let log_path = cfg.out.join("log.jsonl");
+    let log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(|e| Error::io(&log_path, e))?;
+    let init = weights.meta.get("init").cloned().unwrap_or_default();
+    let mut out = Outputs { cfg, log, manifest, commit: checkpoint::git_commit(), init };
+    let vset = Validation { engine, pairs: &val, ws: &ws };
     if cfg.validate_first && prog.step == 0 {
         // Epoch 0: the starting model on --val, the best so far until an epoch beats it.
-        let (pb, pm) = validate(engine, &weights, &val, &ws)?;
-        let line = serde_json::json!({
-            "epoch": 0, "step": 0, "lr": 0.0, "train_loss": null,
-            "val_psnr_bicubic": pb, "val_psnr_model": pm, "val_gain_db": pm - pb, "seconds": 0.0,
-        });
-        writeln!(log, "{line}").map_err(|e| Error::io(cfg.out.join("log.jsonl"), e))?;
-        println!("{line}");
-        prog.best_gain = pm - pb;
-        save(&mut weights, &prog, &[("val_psnr_bicubic", format!("{pb:.4}")), ("val_psnr_model", format!("{pm:.4}"))])?;
-        weights.save(&best_path(&cfg.out), true, &Vec::new())?;
+        prog.best_gain = f64::NEG_INFINITY;
+        let fields = serde_json::json!({"epoch": 0, "step": 0, "lr": 0.0, "train_loss": null, "seconds": 0.0});
+        out.validate(&vset, &mut weights, &mut prog, fields, on)?;
     }
     let rx = producer(pairs.clone(), cfg.patch, cfg.batch, cfg.sampling, cfg.seed, prog.epoch, prog.next_batch);
     let t0 = Instant::now();
     let step0 = prog.step;
-    // A progress bar on a terminal, plain lines every 20 steps otherwise.
-    let bar = (!cfg.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
-        let b = indicatif::ProgressBar::new(cfg.max_steps.unwrap_or(total_steps).min(total_steps));
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps {per_sec} eta {eta} {msg}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b.set_position(prog.step);
-        b
-    });
+    on(Event::Started { step: prog.step, total: cfg.max_steps.unwrap_or(total_steps).min(total_steps) });
     let (mut loss_sum, mut loss_n) = (0.0f64, 0u64);
     let mut t_epoch = Instant::now();
     while prog.epoch < cfg.epochs && cfg.max_steps.is_none_or(|m| prog.step < m) {
-        let b = rx.recv().map_err(|_| Error::Usage("data producer stopped".into()))?;
+        let b = rx.recv().map_err(|_| Error::Internal("the data producer stopped".into()))?;
         debug_assert_eq!((b.epoch, b.index), (prog.epoch, prog.next_batch));
         let lr = cfg.lr_at(prog.step, prog.epoch, total_steps);
         let opt = match cfg.opt {
-            OptKind::Sgd => Opt::Sgd { lr, momentum: cfg.momentum, wd: cfg.wd },
+            OptKind::Sgd => Opt::Sgd(SgdStep { lr, momentum: cfg.momentum, wd: cfg.wd }),
             OptKind::Adam => Opt::Adam(AdamStep { lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, wd: cfg.wd, t: prog.step + 1 }),
         };
         let loss = trainer.step(engine, &b.input, &b.gt, cfg.loss, opt)?;
@@ -425,17 +342,8 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
         prog.step += 1;
         prog.next_batch += 1;
         let epoch_end = prog.next_batch == steps_per_epoch;
-        let sps = t0.elapsed().as_secs_f64() / (prog.step - step0) as f64;
-        match &bar {
-            Some(b) => {
-                b.set_position(prog.step);
-                b.set_message(format!("epoch {} lr {lr:.2e} loss {:.6}", prog.epoch, loss_sum / loss_n as f64));
-            }
-            None if !cfg.quiet && prog.step % 20 == 0 => {
-                eprintln!("step {} epoch {} lr {:.2e} loss {:.6} ({sps:.2} s/step)", prog.step, prog.epoch, lr, loss_sum / loss_n as f64);
-            }
-            None => {}
-        }
+        let seconds_per_step = t0.elapsed().as_secs_f64() / (prog.step - step0) as f64;
+        on(Event::Step { step: prog.step, epoch: prog.epoch, lr, loss: loss_sum / loss_n as f64, seconds_per_step });
         if epoch_end {
             prog.epoch += 1;
             prog.next_batch = 0;
@@ -446,28 +354,16 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
             let (m, v) = trainer.read_opt_state(engine)?;
             let extra = vec![("opt.m".to_string(), m), ("opt.v".to_string(), v)];
             if epoch_end {
-                let (pb, pm) = validate(engine, &weights, &val, &ws)?;
-                let gain = pm - pb;
-                let line = serde_json::json!({
+                let fields = serde_json::json!({
                     "epoch": prog.epoch, "step": prog.step, "lr": lr,
                     "train_loss": loss_sum / loss_n.max(1) as f64,
-                    "val_psnr_bicubic": pb, "val_psnr_model": pm, "val_gain_db": gain,
                     "seconds": t_epoch.elapsed().as_secs_f64(),
                 });
-                writeln!(log, "{line}").map_err(|e| Error::io(cfg.out.join("log.jsonl"), e))?;
-                match &bar {
-                    Some(b) => b.println(line.to_string()),
-                    None => println!("{line}"),
-                }
+                out.validate(&vset, &mut weights, &mut prog, fields, on)?;
                 (loss_sum, loss_n) = (0.0, 0);
                 t_epoch = Instant::now();
-                if gain > prog.best_gain {
-                    prog.best_gain = gain;
-                    save(&mut weights, &prog, &[("val_psnr_bicubic", format!("{pb:.4}")), ("val_psnr_model", format!("{pm:.4}"))])?;
-                    weights.save(&best_path(&cfg.out), true, &Vec::new())?;
-                }
             }
-            save(&mut weights, &prog, &[])?;
+            out.stamp(&mut weights, &prog, &[]);
             weights.save(&last_path(&cfg.out), true, &extra)?;
         }
     }

@@ -2,30 +2,31 @@
 //! batch of N x 1 x P x P patches, all activations resident, recorded into one submission. The
 //! same stages can run one submission each, timed (`ten bench --train`).
 
-use crate::engine::Engine;
+use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
-use crate::kernels::adam::{adam, AdamStep};
-use crate::kernels::conv2d::{conv2d, flops};
+use crate::kernels::adam::adam;
 use crate::kernels::conv2d_backward_input::{conv2d_backward_input, scratch_len};
 use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight, partial_len};
-use crate::kernels::conv2d_pack::{conv2d_pack, packed_len};
 use crate::kernels::mse::{self, mse};
 use crate::kernels::relu_backward::relu_backward;
 use crate::kernels::sgd::sgd;
-use crate::model::{param_count, slots, TEN};
+use crate::model::{channels, param_count, slots, LAYERS, TEN};
+use crate::network::{activations, forward_layer, pack, packed_buffers};
+use crate::op::{AdamStep, Conv2dShape, SgdStep};
 use crate::tensor::{GpuTensor, Layout};
 
 /// The optimizer of a step.
 #[derive(Clone, Copy, Debug)]
 pub enum Opt {
-    Sgd { lr: f32, momentum: f32, wd: f32 },
+    Sgd(SgdStep),
     Adam(AdamStep),
 }
 
 /// Loss convention: `Mean` = mean over all pixels of (Y-G)^2 (gradient 2(Y-G)/count);
 /// `Caffe` = Caffe's EuclideanLoss, the paper's eq. (4) averaged over the batch:
 /// 1/(2N) sum ||Y-G||^2 (gradient (Y-G)/N). The reported loss is always the per-pixel MSE.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Loss {
     Mean,
     Caffe,
@@ -44,8 +45,9 @@ pub struct Trainer {
     scratch: wgpu::Buffer,
     part: wgpu::Buffer,
     loss_part: wgpu::Buffer,
-    /// x, a1, a2, a3, y (forward), then gt, dy, da3, da2, da1.
+    /// x, then each layer's output (the forward pass's activations).
     acts: Vec<GpuTensor>,
+    /// Gradients w.r.t. the output, then each hidden activation from the last to the first.
     grads: Vec<GpuTensor>,
     gt: GpuTensor,
 }
@@ -63,15 +65,15 @@ impl Trainer {
             return Err(Error::Shape(format!("trainer: {} parameters, TEN has {}", params.len(), param_count())));
         }
         let lay = |c| Layout::new(batch, c, patch, patch);
-        let t = |c: usize| -> Result<GpuTensor> { Ok(GpuTensor { buffer: engine.storage("train act", lay(c).bytes())?, layout: lay(c) }) };
-        let acts = vec![t(1)?, t(64)?, t(32)?, t(32)?, t(1)?];
-        // Gradients w.r.t. y (1), a3 (32), a2 (32), a1 (64).
-        let grads = vec![t(1)?, t(32)?, t(32)?, t(64)?];
-        let gt = t(1)?;
+        let t = |c: usize| -> Result<GpuTensor> { Ok(GpuTensor { buffer: engine.storage("train grad", lay(c).bytes())?, layout: lay(c) }) };
+        let acts = activations(engine, lay)?;
+        let ch = channels();
+        let grads = (1..=LAYERS).rev().map(|i| t(ch[i])).collect::<Result<Vec<_>>>()?;
+        let gt = t(ch[LAYERS])?;
         let zeros = vec![0.0f32; param_count()];
         let ss = slots();
         let scratch_v = ss.iter().map(|s| scratch_len(*s)).max().unwrap_or(0);
-        let part_v = ss.iter().map(|s| partial_len(batch, *s)).max().unwrap_or(0);
+        let part_v = ss.iter().map(|s| partial_len(batch, s.f)).max().unwrap_or(0);
         Ok(Trainer {
             batch,
             patch,
@@ -79,7 +81,7 @@ impl Trainer {
             grad: engine.upload("grad", &zeros)?,
             m: engine.upload("opt m", &zeros)?,
             v: engine.upload("opt v", &zeros)?,
-            packed: TEN.iter().map(|l| engine.storage("packed", (packed_len(l.cin, l.cout, l.k) * 16) as u64)).collect::<Result<_>>()?,
+            packed: packed_buffers(engine)?,
             scratch: engine.storage("scratch", (scratch_v * 16) as u64)?,
             part: engine.storage("wgrad partials", (part_v * 16) as u64)?,
             loss_part: engine.storage("loss partials", (mse::partial_len(lay(1).count()) * 4) as u64)?,
@@ -106,53 +108,54 @@ impl Trainer {
 
     fn grad_scale(&self, loss: Loss) -> f32 {
         match loss {
-            Loss::Mean => 2.0 / self.acts[0].layout.count() as f32,
+            Loss::Mean => 2.0 / self.acts[LAYERS].layout.count() as f32,
             Loss::Caffe => 1.0 / self.batch as f32,
         }
     }
 
-    /// Records stage `i` of the step; returns its name and FLOPs. Stages: 0 pack, 1-4 forward
-    /// convs, 5 loss, 6-9 backward of C4..C1, 10 optimizer.
-    fn stage(&self, engine: &Engine, enc: &mut wgpu::CommandEncoder, i: usize, loss: Loss, opt: Opt) -> Result<(String, f64)> {
+    /// Records stage `i` of the step; returns its name and FLOPs. Stages: 0 pack, then the
+    /// forward layers, the loss, the backward layers from the last to the first, the optimizer.
+    fn stage(&self, rec: &mut Recorder, i: usize, loss: Loss, opt: Opt) -> Result<(String, f64)> {
         let ss = slots();
         let (n, p) = (self.batch, self.patch);
+        let (fwd, lossi, opti) = (1..=LAYERS, LAYERS + 1, 2 * LAYERS + 2);
         Ok(match i {
             0 => {
-                for (s, b) in ss.iter().zip(&self.packed) {
-                    conv2d_pack(engine, enc, &self.params, *s, false, b)?;
-                }
+                pack(rec, &self.params, &self.packed)?;
                 ("pack weights".into(), 0.0)
             }
-            1..=4 => {
+            _ if fwd.contains(&i) => {
                 let l = TEN[i - 1];
-                conv2d(engine, enc, &self.acts[i - 1], &self.packed[i - 1], l.k, l.relu, &self.acts[i])?;
-                (format!("forward {} {}->{} {}x{}", l.name, l.cin, l.cout, l.k, l.k), flops(n, l.cin, l.cout, p, p, l.k))
+                forward_layer(rec, &self.packed, &self.acts, i - 1)?;
+                let f = l.f;
+                (format!("forward {} {}->{} {}x{}", l.name, f.cin, f.cout, f.k, f.k), Conv2dShape::new(n, p, p, f).flops())
             }
-            5 => {
-                mse(engine, enc, &self.acts[4], &self.gt, self.grad_scale(loss), &self.grads[0], &self.loss_part)?;
+            _ if i == lossi => {
+                mse(rec, &self.acts[LAYERS], &self.gt, self.grad_scale(loss), &self.grads[0], &self.loss_part)?;
                 ("mse".into(), 0.0)
             }
-            6..=9 => {
-                // Layer li = 3, 2, 1, 0: weight gradient from its input and output gradient, then
-                // (except for C1, whose input needs none) the input gradient through the ReLU.
-                let li = 9 - i;
+            _ if i > lossi && i < opti => {
+                // Layer li from the last to the first: weight gradient from its input and output
+                // gradient, then (except for C1, whose input needs none) the input gradient
+                // through the ReLU.
+                let li = opti - 1 - i;
                 let l = TEN[li];
-                let dy = &self.grads[3 - li];
-                conv2d_backward_weight(engine, enc, &self.acts[li], dy, ss[li], &self.part, &self.grad)?;
-                let mut f = flops(n, l.cin, l.cout, p, p, l.k);
+                let dy = &self.grads[LAYERS - 1 - li];
+                conv2d_backward_weight(rec, &self.acts[li], dy, ss[li], &self.part, &self.grad)?;
+                let mut f = Conv2dShape::new(n, p, p, l.f).flops();
                 if li > 0 {
-                    let dx = &self.grads[4 - li];
-                    conv2d_backward_input(engine, enc, dy, &self.params, ss[li], &self.scratch, dx)?;
-                    relu_backward(engine, enc, &self.acts[li], dx)?;
+                    let dx = &self.grads[LAYERS - li];
+                    conv2d_backward_input(rec, dy, &self.params, ss[li], &self.scratch, dx)?;
+                    relu_backward(rec, &self.acts[li], dx)?;
                     f *= 2.0;
                 }
                 (format!("backward {} (dW{})", l.name, if li > 0 { ", dX" } else { "" }), f)
             }
-            10 => {
+            _ if i == opti => {
                 let c = param_count();
                 match opt {
-                    Opt::Sgd { lr, momentum, wd } => sgd(engine, enc, c, lr, momentum, wd, &self.params, &self.grad, &self.m)?,
-                    Opt::Adam(a) => adam(engine, enc, c, a, &self.params, &self.grad, &self.m, &self.v)?,
+                    Opt::Sgd(step) => sgd(rec, c, step, &self.params, &self.grad, &self.m)?,
+                    Opt::Adam(a) => adam(rec, c, a, &self.params, &self.grad, &self.m, &self.v)?,
                 }
                 ("optimizer".into(), 0.0)
             }
@@ -160,13 +163,16 @@ impl Trainer {
         })
     }
 
+    /// Stages of one step (see `stage`).
+    pub const STAGES: usize = 2 * LAYERS + 3;
+
     /// One step on (input, gt) plain N x 1 x P x P; returns the batch's per-pixel MSE (before the
     /// update).
     pub fn step(&self, engine: &Engine, input: &[f32], gt: &[f32], loss: Loss, opt: Opt) -> Result<f64> {
         self.upload_batch(engine, input, gt)?;
-        engine.run("training step", |enc| {
-            for i in 0..=10 {
-                self.stage(engine, enc, i, loss, opt)?;
+        engine.run("training step", |rec| {
+            for i in 0..Self::STAGES {
+                self.stage(rec, i, loss, opt)?;
             }
             Ok(())
         })?;
@@ -177,12 +183,12 @@ impl Trainer {
     pub fn profile(&self, engine: &Engine, input: &[f32], gt: &[f32], loss: Loss, opt: Opt, runs: usize) -> Result<Vec<StageTime>> {
         self.upload_batch(engine, input, gt)?;
         let mut out = Vec::new();
-        for i in 0..=10 {
+        for i in 0..Self::STAGES {
             let mut ts = Vec::new();
             let mut meta = (String::new(), 0.0);
             for _ in 0..runs.max(1) {
                 let t0 = std::time::Instant::now();
-                meta = engine.run("profiled stage", |enc| self.stage(engine, enc, i, loss, opt))?;
+                meta = engine.run("profiled stage", |rec| self.stage(rec, i, loss, opt))?;
                 ts.push(t0.elapsed().as_secs_f64());
             }
             ts.sort_by(f64::total_cmp);

@@ -1,13 +1,21 @@
-//! `Engine`: the wgpu instance, adapter, device, queue and every compute pipeline, built once and
-//! passed to all kernels. Owns buffer creation, dispatch recording, checked submission and the one
-//! function that maps buffers back to the host.
+//! `Engine`: the wgpu instance, adapter, device and queue and the compute pipelines of the kernel
+//! specs it is given, built once and passed to all work. Owns buffer creation, submission
+//! ([`Engine::run`] lends a [`Recorder`] to a closure, submits and checks) and the one function
+//! that maps buffers back to the host. It knows kernels only as [`KernelSpec`]s: the registry is
+//! `kernels::ALL`, above it.
+
+mod pipeline;
+mod recorder;
 
 use std::sync::{Arc, Mutex};
 
 use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
-use crate::kernels::{self, Binding, KernelSpec};
+use pipeline::Pipeline;
+pub use pipeline::{Binding, KernelSpec};
+pub use recorder::Recorder;
+use recorder::Submissions;
 
 /// How to pick an adapter. `name` (substring of the adapter name, case-insensitive, or an index
 /// into `ten devices`) wins over `WGPU_ADAPTER_NAME`; `WGPU_BACKEND` limits the backends searched.
@@ -16,32 +24,21 @@ pub struct AdapterChoice {
     pub name: Option<String>,
 }
 
-struct Pipeline {
-    spec: &'static KernelSpec,
-    layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::ComputePipeline,
-}
-
 pub struct Engine {
-    pub instance: wgpu::Instance,
-    pub adapter: wgpu::Adapter,
-    pub device: wgpu::Device,
-    pub queue: wgpu::Queue,
-    pub info: wgpu::AdapterInfo,
-    pub limits: wgpu::Limits,
+    /// Kept for the engine's lifetime, as the adapter was found through it.
+    _instance: wgpu::Instance,
+    adapter: wgpu::Adapter,
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    info: wgpu::AdapterInfo,
+    limits: wgpu::Limits,
     pipelines: Vec<Pipeline>,
     lost: Arc<Mutex<Option<String>>>,
-    /// Kernel params of the submission being recorded (see [`Arena`]).
-    arena: Mutex<Arena>,
+    /// The params arena and bind-group cache, locked by each submission for its whole
+    /// record-submit-wait (so `run` must not be called from inside its own recording closure).
+    submissions: Mutex<Submissions>,
     /// Read-back staging buffer, grown on demand and reused.
     staging: Mutex<Option<wgpu::Buffer>>,
-    /// Held by `run` for a whole record-submit-wait, so the arena serves one submission at a time
-    /// (so `run` must not be called from inside its own recording closure).
-    submit: Mutex<()>,
-    /// The thread inside `run`'s recording closure, if any: a dispatch from anywhere else would
-    /// never get its params uploaded. A thread id, not a flag, because the engine is shared
-    /// between threads: while one records, another's stray dispatch must still be refused.
-    recording: Mutex<Option<std::thread::ThreadId>>,
     /// Subgroup operations available with subgroups of at least 8 invocations (what
     /// `conv2d_sg.wgsl` broadcasts across); see [`Engine::subgroups`].
     subgroups: bool,
@@ -50,19 +47,13 @@ pub struct Engine {
     fallback_note: Option<String>,
 }
 
-/// Uniform memory for the params of every dispatch of one submission: fixed-size chunks, each a
-/// uniform buffer, filled on the host while recording and uploaded with one `write_buffer` per
-/// chunk just before the submit. Chunks are kept, so steady-state work (every tile of every
-/// frame, every training step) allocates no buffers.
-struct Arena {
-    chunks: Vec<(wgpu::Buffer, Vec<u8>)>,
-    cur: usize,
+/// Host-side counters of an engine: dispatches recorded and bind groups created (a cached bind
+/// group serves a dispatch without creating one).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    pub dispatches: u64,
+    pub bind_groups: u64,
 }
-
-/// Bytes per arena chunk and the slot of one dispatch's params (the largest
-/// min_uniform_buffer_offset_alignment wgpu allows).
-const ARENA_CHUNK: u64 = 64 << 10;
-const ARENA_SLOT: u64 = 256;
 
 /// Storage buffers: shaders read and write them, the host uploads into and copies out of them.
 pub const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE.union(wgpu::BufferUsages::COPY_DST).union(wgpu::BufferUsages::COPY_SRC);
@@ -77,7 +68,11 @@ pub fn list_adapters(instance: &wgpu::Instance) -> Vec<wgpu::Adapter> {
 }
 
 impl Engine {
-    pub fn new(choice: &AdapterChoice) -> Result<Engine> {
+    /// Builds an engine on the chosen adapter with a pipeline for each of `specs` (ten's are
+    /// `kernels::ALL`). The shaders are built with wgpu's loop bounding off (it costs lavapipe
+    /// half the speed of the conv kernels), so every loop of a spec's shader must end by a bound
+    /// it reads from its params, as ten's do.
+    pub fn new(choice: &AdapterChoice, specs: &'static [&'static KernelSpec]) -> Result<Engine> {
         let instance = instance();
         let adapter = pick_adapter(&instance, choice)?;
         let info = adapter.get_info();
@@ -120,7 +115,7 @@ impl Engine {
 
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut pipelines: Vec<Pipeline> =
-            kernels::ALL.iter().filter(|spec| !spec.subgroups).map(|spec| build_pipeline(&device, spec)).collect();
+            specs.iter().filter(|spec| !spec.subgroups).map(|spec| pipeline::build(&device, spec)).collect();
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu { what: "building pipelines".into(), message: e.to_string() });
         }
@@ -130,7 +125,7 @@ impl Engine {
         let mut fallback_note = None;
         if subgroups {
             let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-            let sg: Vec<Pipeline> = kernels::ALL.iter().filter(|spec| spec.subgroups).map(|spec| build_pipeline(&device, spec)).collect();
+            let sg: Vec<Pipeline> = specs.iter().filter(|spec| spec.subgroups).map(|spec| pipeline::build(&device, spec)).collect();
             match pollster::block_on(scope.pop()) {
                 None => pipelines.extend(sg),
                 Some(e) => {
@@ -139,9 +134,8 @@ impl Engine {
                 }
             }
         }
-        let arena = Mutex::new(Arena { chunks: Vec::new(), cur: 0 });
         Ok(Engine {
-            instance,
+            _instance: instance,
             adapter,
             device,
             queue,
@@ -149,10 +143,8 @@ impl Engine {
             limits,
             pipelines,
             lost,
-            arena,
+            submissions: Mutex::new(Submissions::default()),
             staging: Mutex::new(None),
-            submit: Mutex::new(()),
-            recording: Mutex::new(None),
             subgroups,
             fallback_note,
         })
@@ -162,6 +154,39 @@ impl Engine {
     /// operations with at least 8 invocations per subgroup, and `TEN_NO_SUBGROUPS` is not set.
     pub fn subgroups(&self) -> bool {
         self.subgroups
+    }
+
+    pub fn adapter(&self) -> &wgpu::Adapter {
+        &self.adapter
+    }
+    pub fn device(&self) -> &wgpu::Device {
+        &self.device
+    }
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.queue
+    }
+    pub fn info(&self) -> &wgpu::AdapterInfo {
+        &self.info
+    }
+    /// The limits the device was created with.
+    pub fn limits(&self) -> &wgpu::Limits {
+        &self.limits
+    }
+
+    /// Dispatches recorded and bind groups created since the engine was built.
+    pub fn counters(&self) -> Counters {
+        self.submissions.lock().map(|s| Counters { dispatches: s.dispatches, bind_groups: s.groups_created }).unwrap_or_default()
+    }
+
+    /// The pipeline built for `spec` and its index, or why there is none.
+    fn pipeline(&self, spec: &'static KernelSpec) -> Result<(usize, &Pipeline)> {
+        self.pipelines.iter().enumerate().find(|(_, p)| std::ptr::eq(p.spec, spec)).ok_or_else(|| {
+            Error::Shape(if spec.subgroups && !self.subgroups {
+                format!("{}: needs subgroups of >= 8 invocations, which this engine on {} does not use", spec.name, self.info.name)
+            } else {
+                format!("kernel {} not built", spec.name)
+            })
+        })
     }
 
     /// One line for logs: name, backend, driver.
@@ -218,113 +243,19 @@ impl Engine {
         Ok(())
     }
 
-    /// Records one dispatch of `spec` into `enc`: a uniform with `params`, a bind group over
-    /// `buffers` (bindings 1..), and `grid` workgroups.
-    pub fn dispatch<P: bytemuck::Pod>(
-        &self,
-        enc: &mut wgpu::CommandEncoder,
-        spec: &'static KernelSpec,
-        params: &P,
-        buffers: &[&wgpu::Buffer],
-        grid: [u32; 3],
-    ) -> Result<()> {
-        let pl = self.pipelines.iter().find(|p| p.spec.name == spec.name).ok_or_else(|| {
-            Error::Shape(if spec.subgroups {
-                format!("{}: needs subgroups of >= 8 invocations, which this engine on {} does not use", spec.name, self.info.name)
-            } else {
-                format!("kernel {} not built", spec.name)
-            })
-        })?;
-        debug_assert_eq!(std::mem::size_of::<P>(), spec.params_size, "{} params", spec.name);
-        if buffers.len() + 1 != spec.bindings.len() {
-            return Err(Error::Shape(format!("{}: {} buffers for {} bindings", spec.name, buffers.len(), spec.bindings.len() - 1)));
-        }
-        let maxg = self.limits.max_compute_workgroups_per_dimension;
-        if grid.iter().any(|&g| g > maxg) {
-            return Err(Error::Shape(format!("{}: grid {grid:?} exceeds {maxg} workgroups per dimension", spec.name)));
-        }
-        if grid.contains(&0) {
-            return Ok(());
-        }
-        if self.recording.lock().map_or(true, |r| *r != Some(std::thread::current().id())) {
-            return Err(Error::Shape(format!("{}: dispatch recorded outside Engine::run (its params would never be uploaded)", spec.name)));
-        }
-        let bytes = bytemuck::bytes_of(params);
-        let slot = ARENA_SLOT.max(self.limits.min_uniform_buffer_offset_alignment as u64);
-        if bytes.len() as u64 > slot {
-            return Err(Error::Shape(format!("{}: params of {} bytes exceed a uniform slot", spec.name, bytes.len())));
-        }
-        let mut arena = self.arena.lock().map_err(|_| Error::Internal("uniform arena lock poisoned".into()))?;
-        if arena.chunks.get(arena.cur).is_some_and(|c| c.1.len() as u64 + slot > ARENA_CHUNK) {
-            arena.cur += 1;
-        }
-        if arena.cur == arena.chunks.len() {
-            let b = self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("params arena"),
-                size: ARENA_CHUNK,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
-            arena.chunks.push((b, Vec::with_capacity(ARENA_CHUNK as usize)));
-        }
-        let cur = arena.cur;
-        let (ubuf, data) = &mut arena.chunks[cur];
-        let offset = data.len() as u64;
-        data.extend_from_slice(bytes);
-        data.resize((offset + slot) as usize, 0);
-        let ubuf = ubuf.clone();
-        drop(arena);
-        let ures = wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-            buffer: &ubuf,
-            offset,
-            size: std::num::NonZeroU64::new(bytes.len() as u64),
-        });
-        let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: ures }];
-        for (i, b) in buffers.iter().enumerate() {
-            entries.push(wgpu::BindGroupEntry { binding: i as u32 + 1, resource: b.as_entire_binding() });
-        }
-        let bg =
-            self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(spec.name), layout: &pl.layout, entries: &entries });
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(spec.name), timestamp_writes: None });
-        pass.set_pipeline(&pl.pipeline);
-        pass.set_bind_group(0, &bg, &[]);
-        pass.dispatch_workgroups(grid[0], grid[1], grid[2]);
-        Ok(())
-    }
-
-    fn set_recording(&self, who: Option<std::thread::ThreadId>) {
-        if let Ok(mut r) = self.recording.lock() {
-            *r = who;
-        }
-    }
-
-    fn encoder(&self) -> wgpu::CommandEncoder {
-        self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ten") })
-    }
-
-    /// Records with `f`, submits, waits, and turns any validation or out-of-memory error (or a
-    /// lost device) into an `Error` naming `what`. Work that fails here produced no result.
-    pub fn run<T>(&self, what: &str, f: impl FnOnce(&mut wgpu::CommandEncoder) -> Result<T>) -> Result<T> {
+    /// Lends a [`Recorder`] to `f`, submits what it recorded, waits, and turns any validation or
+    /// out-of-memory error (or a lost device) into an `Error` naming `what`. Work that fails here
+    /// produced no result.
+    pub fn run<T>(&self, what: &str, f: impl FnOnce(&mut Recorder<'_>) -> Result<T>) -> Result<T> {
         self.check_lost()?;
-        let _one = self.submit.lock().map_err(|_| Error::Internal("submission lock poisoned".into()))?;
+        let state = self.submissions.lock().map_err(|_| Error::Internal("submission lock poisoned".into()))?;
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let val = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let mut enc = self.encoder();
-        self.set_recording(Some(std::thread::current().id()));
-        let out = f(&mut enc);
-        self.set_recording(None);
-        // Upload the params recorded into the arena; write_buffer lands before this submit and
-        // after every earlier one, so the chunks can be refilled by the next run.
-        if let Ok(mut arena) = self.arena.lock() {
-            for (b, data) in arena.chunks.iter_mut() {
-                if !data.is_empty() {
-                    self.queue.write_buffer(b, 0, data);
-                    data.clear();
-                }
-            }
-            arena.cur = 0;
-        }
-        self.queue.submit([enc.finish()]);
+        let mut rec = Recorder::new(self, state);
+        let out = f(&mut rec);
+        let (commands, mut state) = rec.finish();
+        state.finish(&self.queue);
+        self.queue.submit([commands]);
         let ev = pollster::block_on(val.pop());
         let eo = pollster::block_on(oom.pop());
         let out = out?;
@@ -332,6 +263,7 @@ impl Engine {
             return Err(Error::Gpu { what: what.into(), message: e.to_string() });
         }
         self.wait()?;
+        drop(state);
         Ok(out)
     }
 
@@ -366,8 +298,8 @@ impl Engine {
             }));
         }
         let staging = cache.as_ref().ok_or_else(|| Error::Internal("no staging buffer".into()))?;
-        self.run("reading back", |enc| {
-            enc.copy_buffer_to_buffer(buffer, (offset * 4) as u64, staging, 0, bytes);
+        self.run("reading back", |rec| {
+            rec.copy(buffer, (offset * 4) as u64, staging, 0, bytes);
             Ok(())
         })?;
         let slice = staging.slice(..bytes);
@@ -419,48 +351,3 @@ fn no_subgroups_env() -> bool {
     std::env::var("TEN_NO_SUBGROUPS").is_ok_and(|v| !v.is_empty() && v != "0")
 }
 
-fn build_pipeline(device: &wgpu::Device, spec: &'static KernelSpec) -> Pipeline {
-    let entries: Vec<wgpu::BindGroupLayoutEntry> = spec
-        .bindings
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupLayoutEntry {
-            binding: i as u32,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: match b {
-                    Binding::Uniform => wgpu::BufferBindingType::Uniform,
-                    Binding::Read => wgpu::BufferBindingType::Storage { read_only: true },
-                    Binding::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
-                },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        })
-        .collect();
-    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(spec.name), entries: &entries });
-    let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some(spec.name),
-        bind_group_layouts: &[Some(&layout)],
-        immediate_size: 0,
-    });
-    let desc = wgpu::ShaderModuleDescriptor { label: Some(spec.name), source: wgpu::ShaderSource::Wgsl(spec.source.into()) };
-    // Our own shaders only, every loop bounded by its params: wgpu's default loop bounding adds a
-    // second exit to every loop, which keeps Mesa's NIR from unrolling the tap loops and costs
-    // lavapipe a masked update per iteration (conv2d 64->32 5x5 ran at half speed with it).
-    // Bounds checks stay on.
-    let checks = wgpu::ShaderRuntimeChecks { force_loop_bounding: false, ..wgpu::ShaderRuntimeChecks::checked() };
-    // SAFETY: the shaders are compiled into this binary (no user input) and every loop in them
-    // runs to a bound taken from its params, so none can spin forever; bounds checks are kept.
-    let module = unsafe { device.create_shader_module_trusted(desc, checks) };
-    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some(spec.name),
-        layout: Some(&pl),
-        module: &module,
-        entry_point: Some("main"),
-        compilation_options: wgpu::PipelineCompilationOptions { constants: spec.constants, ..Default::default() },
-        cache: None,
-    });
-    Pipeline { spec, layout, pipeline }
-}

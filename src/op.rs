@@ -1,0 +1,139 @@
+//! One description per op, shared by its CPU twin (`cpu::`), its launcher (`kernels::`) and the
+//! tests: a conv layer's filter bank ([`Filter`]) and a conv call ([`Conv2dShape`]), a bicubic
+//! tile ([`BicubicShape`]), the optimizer steps ([`SgdStep`], [`AdamStep`]). Sizes, FLOPs and the
+//! checks on them are written here once; the launchers turn them into their `#[repr(C)]` params.
+
+use crate::error::{Error, Result};
+use crate::tensor::{Layout, Rect};
+
+/// A conv layer's filters: `cin` -> `cout` channels, `k` x `k` taps (odd, at most 7: the padded
+/// layout's border), stored as `W[cout][cin][k][k]` then `b[cout]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Filter {
+    pub cin: usize,
+    pub cout: usize,
+    pub k: usize,
+}
+
+impl Filter {
+    pub const fn new(cin: usize, cout: usize, k: usize) -> Filter {
+        Filter { cin, cout, k }
+    }
+    /// Weights `cout * cin * k * k` (without the biases).
+    pub fn weights(&self) -> usize {
+        self.cout * self.cin * self.k * self.k
+    }
+    /// Weights and biases.
+    pub fn len(&self) -> usize {
+        self.weights() + self.cout
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Groups of 4 output channels (the vec4 blocks of the packed layout).
+    pub fn cobs(&self) -> usize {
+        self.cout.div_ceil(4)
+    }
+    /// vec4s of the packed layout `conv2d` reads: weights per (cout block, cin, tap), then biases.
+    pub fn packed_len(&self) -> usize {
+        self.cobs() * self.cin * self.k * self.k + self.cobs()
+    }
+    /// The filters of the input gradient: channels swapped (`conv2d_pack` with flip packs them).
+    pub fn transposed(&self) -> Filter {
+        Filter { cin: self.cout, cout: self.cin, k: self.k }
+    }
+    /// Multiply-adds per output pixel.
+    pub fn macs(&self) -> usize {
+        self.cin * self.cout * self.k * self.k
+    }
+    /// The one choice of a per-kernel-size pipeline: `specs[i]` serves k = 2i + 1.
+    pub fn per_k<T: Copy>(&self, specs: [T; 4]) -> T {
+        specs[(self.k / 2).min(3)]
+    }
+    /// Odd k up to 7 and at least one channel each way.
+    pub fn check(&self, op: &str) -> Result<()> {
+        if self.k.is_multiple_of(2) || self.k > 7 || self.cin == 0 || self.cout == 0 {
+            return Err(Error::Shape(format!("{op}: filters {self:?} (k must be odd and <= 7, channels >= 1)")));
+        }
+        Ok(())
+    }
+}
+
+/// A conv call: N x cin x H x W -> N x cout x H x W through `f`, zero padding (k-1)/2.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Conv2dShape {
+    pub n: usize,
+    pub h: usize,
+    pub w: usize,
+    pub f: Filter,
+}
+
+impl Conv2dShape {
+    pub fn new(n: usize, h: usize, w: usize, f: Filter) -> Conv2dShape {
+        Conv2dShape { n, h, w, f }
+    }
+    /// The shape of a call from `x` to `y` through k x k filters, checked: the layouts agree in
+    /// N, H and W, and the filters are valid.
+    pub fn between(op: &str, x: Layout, y: Layout, k: usize) -> Result<Conv2dShape> {
+        if (x.n, x.h, x.w) != (y.n, y.h, y.w) {
+            return Err(Error::Shape(format!("{op}: input {x:?} and output {y:?} differ")));
+        }
+        let s = Conv2dShape { n: x.n, h: x.h, w: x.w, f: Filter::new(x.c, y.c, k) };
+        s.f.check(op)?;
+        Ok(s)
+    }
+    pub fn input(&self) -> Layout {
+        Layout::new(self.n, self.f.cin, self.h, self.w)
+    }
+    pub fn output(&self) -> Layout {
+        Layout::new(self.n, self.f.cout, self.h, self.w)
+    }
+    /// FLOPs (2 per multiply-add).
+    pub fn flops(&self) -> f64 {
+        2.0 * (self.n * self.h * self.w) as f64 * self.f.macs() as f64
+    }
+}
+
+/// A bicubic tile: the full source is `src_w` x `src_h`; the buffer holds `crop` of it; the
+/// output tile's top-left pixel is `dst` = (x, y) of the image upscaled by `scale`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BicubicShape {
+    pub src_w: usize,
+    pub src_h: usize,
+    pub crop: Rect,
+    pub scale: usize,
+    pub dst: (usize, usize),
+}
+
+impl BicubicShape {
+    /// The whole source upscaled into a tile at the origin.
+    pub fn whole(src_w: usize, src_h: usize, scale: usize) -> BicubicShape {
+        BicubicShape { src_w, src_h, crop: Rect { x: 0, y: 0, w: src_w, h: src_h }, scale, dst: (0, 0) }
+    }
+}
+
+/// Hyper-parameters of one momentum SGD step (Caffe's form, coupled weight decay).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SgdStep {
+    pub lr: f32,
+    pub momentum: f32,
+    pub wd: f32,
+}
+
+/// Hyper-parameters of one Adam step; `t` counts steps from 1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdamStep {
+    pub lr: f32,
+    pub beta1: f32,
+    pub beta2: f32,
+    pub eps: f32,
+    pub wd: f32,
+    pub t: u64,
+}
+
+impl AdamStep {
+    /// The bias corrections 1 - beta1^t and 1 - beta2^t.
+    pub fn corrections(&self) -> (f32, f32) {
+        ((1.0 - (self.beta1 as f64).powf(self.t as f64)) as f32, (1.0 - (self.beta2 as f64).powf(self.t as f64)) as f32)
+    }
+}
