@@ -31,6 +31,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rec_best = rec_best.min(rec_s);
     }
     println!("{}", e.describe());
-    println!("{n} dispatches: recording {:.2} us/dispatch, whole submission {:.2} us/dispatch (best of 7)", rec_best / n as f64 * 1e6, run_best / n as f64 * 1e6);
+    println!(
+        "{n} dispatches: recording {:.2} us/dispatch, whole submission {:.2} us/dispatch (best of 7)",
+        rec_best / n as f64 * 1e6,
+        run_best / n as f64 * 1e6
+    );
     Ok(())
 }

@@ -54,7 +54,8 @@ pub const RADIUS: usize = {
 /// sees only patch pixels.
 pub const RECEPTIVE_FIELD: usize = 2 * RADIUS + 1;
 
-/// Channels of the activations the forward pass holds: the input, each layer's output.
+/// Channels of the activations the forward pass holds: the input, each layer's output
+/// ([1, 64, 32, 32, 1]).
 pub fn channels() -> [usize; LAYERS + 1] {
     let mut c = [TEN[0].f.cin; LAYERS + 1];
     for (i, l) in TEN.iter().enumerate() {

@@ -114,11 +114,7 @@ impl Workspace {
     /// The activation tensors (input, each layer's output) viewing the shared buffers with the
     /// layout of a w x h tile.
     pub fn tensors(&self, w: usize, h: usize) -> Vec<GpuTensor> {
-        channels()
-            .iter()
-            .zip(&self.acts)
-            .map(|(&c, b)| GpuTensor { buffer: b.clone(), layout: Layout::new(1, c, h, w) })
-            .collect()
+        channels().iter().zip(&self.acts).map(|(&c, b)| GpuTensor { buffer: b.clone(), layout: Layout::new(1, c, h, w) }).collect()
     }
 
     pub fn lowres(&self) -> &wgpu::Buffer {

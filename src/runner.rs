@@ -29,9 +29,16 @@ pub enum Method {
 }
 
 pub enum Runner {
-    Gpu { engine: Box<Engine>, net: GpuNet, ws: Workspace },
+    Gpu {
+        engine: Box<Engine>,
+        net: GpuNet,
+        ws: Workspace,
+    },
     /// The CPU reference; `fallback` says why, when `Device::Auto` found no usable GPU.
-    Cpu { weights: Weights, fallback: Option<String> },
+    Cpu {
+        weights: Weights,
+        fallback: Option<String>,
+    },
 }
 
 impl Runner {

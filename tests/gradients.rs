@@ -5,8 +5,8 @@ mod common;
 
 use common::rand_vec;
 use ten::cpu;
-use ten::op::{Conv2dShape, Filter, SgdStep};
 use ten::model::{param_count, slots, Weights};
+use ten::op::{Conv2dShape, Filter, SgdStep};
 use ten::train::reference::{self, Batch};
 use ten::train::step::{Loss, Opt};
 

@@ -271,13 +271,7 @@ fn check_backward_weight(s: Conv2dShape, seed: u64) {
         let terms = s.n * s.h * s.w;
         assert_close(&format!("conv2d_backward_weight dW {s:?} {m:?}"), &dw, &g[5..5 + s.f.weights()], tol(terms), 1e-5);
         assert_close(&format!("conv2d_backward_weight db {s:?} {m:?}"), &db, &g[5 + s.f.weights()..5 + s.f.len()], tol(terms), 1e-5);
-        assert_close(
-            "conv2d_backward_weight leaves the rest of the buffer",
-            &[7.0; 8],
-            &[&g[..5], &g[5 + s.f.len()..]].concat(),
-            0.0,
-            0.0,
-        );
+        assert_close("conv2d_backward_weight leaves the rest of the buffer", &[7.0; 8], &[&g[..5], &g[5 + s.f.len()..]].concat(), 0.0, 0.0);
     }
 }
 

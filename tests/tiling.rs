@@ -7,9 +7,9 @@ mod common;
 
 use proptest::prelude::*;
 use ten::kernels::bicubic::source_crop;
-use ten::tensor::Rect;
 use ten::model::RADIUS;
 use ten::network::{enhance, GpuNet, Workspace};
+use ten::tensor::Rect;
 use ten::tiling::plan;
 use ten::{Plane, Weights};
 

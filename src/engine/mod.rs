@@ -114,8 +114,7 @@ impl Engine {
         }));
 
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let mut pipelines: Vec<Pipeline> =
-            specs.iter().filter(|spec| !spec.subgroups).map(|spec| pipeline::build(&device, spec)).collect();
+        let mut pipelines: Vec<Pipeline> = specs.iter().filter(|spec| !spec.subgroups).map(|spec| pipeline::build(&device, spec)).collect();
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu { what: "building pipelines".into(), message: e.to_string() });
         }
@@ -350,4 +349,3 @@ fn pick_adapter(instance: &wgpu::Instance, choice: &AdapterChoice) -> Result<wgp
 fn no_subgroups_env() -> bool {
     std::env::var("TEN_NO_SUBGROUPS").is_ok_and(|v| !v.is_empty() && v != "0")
 }
-

@@ -118,7 +118,12 @@ impl<'e> Recorder<'e> {
         let engine = self.engine;
         let (index, pl) = engine.pipeline(spec)?;
         if std::mem::size_of::<P>() != spec.params_size {
-            return Err(Error::Shape(format!("{}: params of {} bytes, the spec says {}", spec.name, std::mem::size_of::<P>(), spec.params_size)));
+            return Err(Error::Shape(format!(
+                "{}: params of {} bytes, the spec says {}",
+                spec.name,
+                std::mem::size_of::<P>(),
+                spec.params_size
+            )));
         }
         if buffers.len() + 1 != spec.bindings.len() {
             return Err(Error::Shape(format!("{}: {} buffers for {} bindings", spec.name, buffers.len(), spec.bindings.len() - 1)));

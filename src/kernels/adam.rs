@@ -37,6 +37,14 @@ impl AdamParams {
 }
 
 /// One step on `count` weights `w` with gradient `g` and moments `m`, `v`.
-pub fn adam(rec: &mut Recorder, count: usize, step: AdamStep, w: &wgpu::Buffer, g: &wgpu::Buffer, m: &wgpu::Buffer, v: &wgpu::Buffer) -> Result<()> {
+pub fn adam(
+    rec: &mut Recorder,
+    count: usize,
+    step: AdamStep,
+    w: &wgpu::Buffer,
+    g: &wgpu::Buffer,
+    m: &wgpu::Buffer,
+    v: &wgpu::Buffer,
+) -> Result<()> {
     rec.dispatch(&SPEC, &AdamParams::new(count, &step), &[w, g, m, v], [groups(count, 256), 1, 1])
 }

@@ -191,10 +191,19 @@ pub fn conv2d(rec: &mut Recorder, x: &GpuTensor, packed: &wgpu::Buffer, k: usize
 }
 
 /// [`conv2d`] with a chosen variant (tests and benchmarks run every one the engine has).
-pub fn conv2d_variant(rec: &mut Recorder, x: &GpuTensor, packed: &wgpu::Buffer, k: usize, relu: bool, y: &GpuTensor, variant: Variant) -> Result<()> {
+pub fn conv2d_variant(
+    rec: &mut Recorder,
+    x: &GpuTensor,
+    packed: &wgpu::Buffer,
+    k: usize,
+    relu: bool,
+    y: &GpuTensor,
+    variant: Variant,
+) -> Result<()> {
     let shape = Conv2dShape::between("conv2d", x.layout, y.layout, k)?;
     let need = shape.f.packed_len() * 16;
-    if (packed.size() as usize) < need || (x.buffer.size() as usize) < x.layout.len() * 4 || (y.buffer.size() as usize) < y.layout.len() * 4 {
+    if (packed.size() as usize) < need || (x.buffer.size() as usize) < x.layout.len() * 4 || (y.buffer.size() as usize) < y.layout.len() * 4
+    {
         return Err(Error::Shape(format!("conv2d: a buffer is smaller than {shape:?} needs")));
     }
     let p = plan(&shape, relu, variant);

@@ -15,7 +15,14 @@ pub fn scratch_len(slot: LayerSlot) -> usize {
     slot.f.transposed().packed_len()
 }
 
-pub fn conv2d_backward_input(rec: &mut Recorder, dy: &GpuTensor, params: &wgpu::Buffer, slot: LayerSlot, scratch: &wgpu::Buffer, dx: &GpuTensor) -> Result<()> {
+pub fn conv2d_backward_input(
+    rec: &mut Recorder,
+    dy: &GpuTensor,
+    params: &wgpu::Buffer,
+    slot: LayerSlot,
+    scratch: &wgpu::Buffer,
+    dx: &GpuTensor,
+) -> Result<()> {
     if dy.layout.c != slot.f.cout || dx.layout.c != slot.f.cin {
         return Err(Error::Shape(format!("conv2d_backward_input: dY {:?}, dX {:?} for {slot:?}", dy.layout, dx.layout)));
     }

@@ -160,7 +160,14 @@ pub fn partial_len(n: usize, f: Filter) -> usize {
 
 /// Writes dL/dW and dL/db of the layer (input `x`, output gradient `dy`) into `grad` at the
 /// layer's slot. `part` must hold `partial_len` vec4s.
-pub fn conv2d_backward_weight(rec: &mut Recorder, x: &GpuTensor, dy: &GpuTensor, slot: LayerSlot, part: &wgpu::Buffer, grad: &wgpu::Buffer) -> Result<()> {
+pub fn conv2d_backward_weight(
+    rec: &mut Recorder,
+    x: &GpuTensor,
+    dy: &GpuTensor,
+    slot: LayerSlot,
+    part: &wgpu::Buffer,
+    grad: &wgpu::Buffer,
+) -> Result<()> {
     let m = Mapping::pick(rec.engine(), slot.f);
     conv2d_backward_weight_with(rec, x, dy, slot, part, grad, m)
 }

@@ -36,14 +36,7 @@ pub fn partial_len(count: usize) -> usize {
 }
 
 /// dY = grad_scale * (Y - G); `part` receives the per-workgroup sums of (Y - G)^2.
-pub fn mse(
-    rec: &mut Recorder,
-    y: &GpuTensor,
-    g: &GpuTensor,
-    grad_scale: f32,
-    dy: &GpuTensor,
-    part: &wgpu::Buffer,
-) -> Result<()> {
+pub fn mse(rec: &mut Recorder, y: &GpuTensor, g: &GpuTensor, grad_scale: f32, dy: &GpuTensor, part: &wgpu::Buffer) -> Result<()> {
     if y.layout != g.layout || y.layout != dy.layout {
         return Err(Error::Shape(format!("mse: Y {:?}, G {:?}, dY {:?}", y.layout, g.layout, dy.layout)));
     }

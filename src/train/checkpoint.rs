@@ -47,7 +47,6 @@ pub fn git_commit() -> String {
     env!("TEN_GIT_COMMIT").to_string()
 }
 
-
 /// A checkpoint read back: the model, the progress and the optimizer moments (absent in a
 /// checkpoint written without them).
 pub struct Checkpoint {

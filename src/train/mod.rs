@@ -19,10 +19,10 @@ pub use preset::Preset;
 use crate::degrade::Degrade;
 use crate::engine::Engine;
 use crate::error::{Error, Result};
-use crate::op::{AdamStep, SgdStep};
 use crate::metrics::psnr;
 use crate::model::Weights;
 use crate::network::{enhance, GpuNet, Workspace};
+use crate::op::{AdamStep, SgdStep};
 use data::{load_pairs, patches_per_epoch, producer, Mix, Pair, Sampling};
 use step::{Loss, Opt, Trainer};
 
@@ -175,7 +175,16 @@ pub enum Event {
     Skipped(String),
     /// The data is loaded: images (before degraded copies), copies each (with a mixture), the
     /// manifest hash, validation pairs, patches and steps per epoch, epochs, seconds taken.
-    Loaded { images: usize, copies: Option<usize>, manifest: String, val_pairs: usize, patches_per_epoch: usize, steps_per_epoch: u64, epochs: u64, seconds: f64 },
+    Loaded {
+        images: usize,
+        copies: Option<usize>,
+        manifest: String,
+        val_pairs: usize,
+        patches_per_epoch: usize,
+        steps_per_epoch: u64,
+        epochs: u64,
+        seconds: f64,
+    },
     /// Continuing from a checkpoint.
     Resumed { path: PathBuf, progress: Progress },
     /// The loop starts at `step` of `total` (the last step it will run).
@@ -191,13 +200,14 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
     run_with(engine, cfg, &mut |_| {})
 }
 
-/// Where a run starts: a checkpoint with its progress and optimizer state, or fresh weights.
-fn start(cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<(Weights, Progress, Option<(Vec<f32>, Vec<f32>)>)> {
+/// Where a run starts: the last checkpoint with its progress and optimizer state, or fresh
+/// weights at step 0.
+fn start(cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<Checkpoint> {
     if cfg.resume && last_path(&cfg.out).exists() {
         let path = last_path(&cfg.out);
         let ck = Checkpoint::load(&path, cfg.scale)?;
         on(Event::Resumed { path, progress: ck.progress });
-        return Ok((ck.weights, ck.progress, ck.m.zip(ck.v)));
+        return Ok(ck);
     }
     let w = match &cfg.init {
         Some(p) => {
@@ -215,7 +225,7 @@ fn start(cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<(Weights, Progress, 
         None if cfg.identity_init => Weights::identity_init(cfg.scale, cfg.seed),
         None => Weights::he_init(cfg.scale, cfg.seed),
     };
-    Ok((w, Progress { best_gain: f64::NEG_INFINITY, ..Default::default() }, None))
+    Ok(Checkpoint { weights: w, progress: Progress { best_gain: f64::NEG_INFINITY, ..Default::default() }, m: None, v: None })
 }
 
 /// The training run's output folder: its log and checkpoints, stamped with the provenance.
@@ -247,7 +257,14 @@ impl Outputs<'_> {
 
     /// Validates `w`, logs and reports the line, and saves `best.safetensors` when it beats the
     /// best so far.
-    fn validate(&mut self, v: &Validation, w: &mut Weights, prog: &mut Progress, fields: serde_json::Value, on: &mut dyn FnMut(Event)) -> Result<()> {
+    fn validate(
+        &mut self,
+        v: &Validation,
+        w: &mut Weights,
+        prog: &mut Progress,
+        fields: serde_json::Value,
+        on: &mut dyn FnMut(Event),
+    ) -> Result<()> {
         let (pb, pm) = validate(v.engine, w, v.pairs, v.ws)?;
         let mut line = fields;
         line["val_psnr_bicubic"] = pb.into();
@@ -301,9 +318,9 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
         seconds: t_load.elapsed().as_secs_f64(),
     });
 
-    let (mut weights, mut prog, opt_state) = start(cfg, on)?;
+    let Checkpoint { mut weights, progress: mut prog, m, v } = start(cfg, on)?;
     let trainer = Trainer::new(engine, &weights.params, cfg.batch, cfg.patch)?;
-    if let Some((m, v)) = opt_state {
+    if let (Some(m), Some(v)) = (m, v) {
         trainer.set_opt_state(engine, &m, &v);
     }
     let vmax = val.iter().map(|p| p.gt.w.max(p.gt.h)).max().unwrap_or(16) + 2 * crate::model::RADIUS;

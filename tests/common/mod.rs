@@ -3,6 +3,8 @@
 //! mismatch with its index, expected and actual values and the parameters.
 #![allow(dead_code)]
 
+pub mod cli;
+
 use std::sync::OnceLock;
 
 use rand::{Rng, SeedableRng};

@@ -1,31 +1,13 @@
-//! The real `ten` binary: init-weights, enhance (single file, 16-bit, colour, directories, CPU vs
-//! GPU), bad inputs with one-line errors and no output, and bench's table.
+//! `ten enhance` as a user runs it: single files, 16-bit, colour, directories, shards, pipes,
+//! CPU vs GPU, bad inputs with one-line errors and no output.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn ten(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ten")).args(args).output().expect("run ten")
-}
+use std::path::Path;
 
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use std::process::Command;
 
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn gray_png(path: &Path, w: u32, h: u32) {
-    image::GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 7 + y * 13) % 256) as u8])).save(path).unwrap();
-}
-
-fn weights(dir: &Path, scale: u32) -> PathBuf {
-    let p = dir.join(format!("w{scale}.safetensors"));
-    let o = ten(&["init-weights", "--scale", &scale.to_string(), "--seed", "7", "-o", s(&p)]);
-    assert!(o.status.success(), "init-weights: {}", stderr(&o));
-    p
-}
+use common::cli::*;
 
 #[test]
 fn enhance_turns_320x256_gray_into_640x512() {
@@ -152,42 +134,6 @@ fn output_in_a_missing_directory_fails_cleanly() {
     assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
 }
 
-/// Makes `dir` unwritable for this process: mode 0555 for a normal user; for root (CI), which
-/// ignores permission bits, the ext4 immutable attribute (`chattr +i`), which root obeys.
-/// Undone on drop so the tempdir can be removed.
-struct ReadOnly<'a>(&'a Path, bool);
-
-impl<'a> ReadOnly<'a> {
-    fn new(dir: &'a Path) -> ReadOnly<'a> {
-        use std::os::unix::fs::PermissionsExt;
-        let root = String::from_utf8_lossy(&Command::new("id").arg("-u").output().unwrap().stdout).trim() == "0";
-        if root {
-            let st = Command::new("chattr")
-                .arg("+i")
-                .arg(dir)
-                .status()
-                .expect("chattr (e2fsprogs) is needed to make a directory read-only for root");
-            assert!(st.success(), "chattr +i {} failed: this test needs a filesystem with the immutable attribute (ext4)", dir.display());
-        } else {
-            std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o555)).unwrap();
-        }
-        // The precondition itself: creating a file there must fail.
-        assert!(std::fs::write(dir.join("probe"), b"x").is_err(), "{} is still writable", dir.display());
-        ReadOnly(dir, root)
-    }
-}
-
-impl Drop for ReadOnly<'_> {
-    fn drop(&mut self) {
-        use std::os::unix::fs::PermissionsExt;
-        if self.1 {
-            let _ = Command::new("chattr").arg("-i").arg(self.0).status();
-        } else {
-            let _ = std::fs::set_permissions(self.0, std::fs::Permissions::from_mode(0o755));
-        }
-    }
-}
-
 #[test]
 fn output_in_a_read_only_directory_fails_cleanly_and_the_batch_goes_on() {
     let d = tempfile::tempdir().unwrap();
@@ -239,24 +185,6 @@ fn a_memory_budget_too_small_for_one_tile_is_an_error_not_a_crawl() {
 }
 
 #[test]
-fn bench_prints_the_per_layer_table() {
-    let o = ten(&["bench", "--size", "48x40", "--runs", "1"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let t = String::from_utf8_lossy(&o.stdout);
-    for row in [
-        "fma_peak (ceiling)",
-        "bicubic",
-        "conv2d c1 1->64 7x7",
-        "conv2d c2 64->32 5x5",
-        "conv2d c3 32->32 3x3",
-        "conv2d c4 32->1 3x3",
-        "whole forward",
-    ] {
-        assert!(t.contains(row), "bench table lacks {row}:\n{t}");
-    }
-}
-
-#[test]
 fn no_adapter_names_the_fix_and_auto_falls_back_to_cpu() {
     let d = tempfile::tempdir().unwrap();
     let w = weights(d.path(), 2);
@@ -278,15 +206,6 @@ fn no_adapter_names_the_fix_and_auto_falls_back_to_cpu() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("using the CPU reference"), "{}", stderr(&o));
     assert_eq!(image::open(&out).unwrap().width(), 12);
-}
-
-fn dir_of_images(d: &Path, n: usize) -> PathBuf {
-    let indir = d.join("in");
-    std::fs::create_dir_all(&indir).unwrap();
-    for i in 0..n {
-        gray_png(&indir.join(format!("f{i:02}.png")), 6 + i as u32, 5);
-    }
-    indir
 }
 
 #[test]
@@ -373,137 +292,6 @@ fn compare_and_colormap_pictures_have_the_right_size() {
 }
 
 #[test]
-fn training_killed_with_sigkill_resumes_to_the_same_weights() {
-    let d = tempfile::tempdir().unwrap();
-    for (sub, n) in [("train", 3), ("val", 1)] {
-        let p = d.path().join(sub);
-        std::fs::create_dir(&p).unwrap();
-        for i in 0..n {
-            image::GrayImage::from_fn(48, 40, |x, y| image::Luma([(((x / (3 + i)) + (y / 5)) % 2 * 180 + x) as u8]))
-                .save(p.join(format!("{i}.png")))
-                .unwrap();
-        }
-    }
-    let args = |out: &Path| -> Vec<String> {
-        let t = d.path().join("train");
-        let v = d.path().join("val");
-        [
-            "train",
-            "--data",
-            s(&t),
-            "--val",
-            s(&v),
-            "--preset",
-            "fast",
-            "--batch",
-            "8",
-            "--patch",
-            "20",
-            "--patches-per-epoch",
-            "80",
-            "--epochs",
-            "4",
-            "--checkpoint-every",
-            "3",
-            "--val-crop",
-            "0",
-            "-o",
-            s(out),
-        ]
-        .iter()
-        .map(|a| a.to_string())
-        .collect()
-    };
-    let whole = d.path().join("whole");
-    let o = Command::new(env!("CARGO_BIN_EXE_ten")).args(args(&whole)).output().unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
-
-    let cut = d.path().join("cut");
-    let ckpt = cut.join("last.safetensors");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ten")).args(args(&cut)).stderr(std::process::Stdio::null()).spawn().unwrap();
-    let t0 = std::time::Instant::now();
-    // Kill -9 once a checkpoint past step 6 exists (or after 60 s, wherever it is).
-    loop {
-        let step = std::fs::read(&ckpt)
-            .ok()
-            .and_then(|b| ten::Weights::from_bytes(&b, &ckpt).ok())
-            .and_then(|(w, _)| w.meta.get("step").and_then(|v| v.parse::<u64>().ok()))
-            .unwrap_or(0);
-        if step >= 6 || t0.elapsed().as_secs() > 60 {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
-    // Whatever the moment, the checkpoint is whole.
-    ten::Weights::from_bytes(&std::fs::read(&ckpt).unwrap(), &ckpt).expect("checkpoint corrupt after kill -9");
-    let mut resume = args(&cut);
-    resume.push("--resume".into());
-    let o = Command::new(env!("CARGO_BIN_EXE_ten")).args(&resume).output().unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
-    let load = |p: &Path| ten::Weights::from_bytes(&std::fs::read(p).unwrap(), p).unwrap();
-    let (a, ea) = load(&whole.join("last.safetensors"));
-    let (b, eb) = load(&ckpt);
-    assert_eq!(a.meta.get("step"), Some(&"40".to_string()));
-    assert!(a.params == b.params && ea == eb, "killed and resumed run differs from the uninterrupted run");
-}
-
-#[test]
-fn eval_json_fields_and_plot_png() {
-    let d = tempfile::tempdir().unwrap();
-    let w = weights(d.path(), 2);
-    let gt = d.path().join("gt");
-    std::fs::create_dir(&gt).unwrap();
-    gray_png(&gt.join("a.png"), 40, 30);
-    gray_png(&gt.join("b.png"), 33, 27);
-    let plot = d.path().join("gain.png");
-    let o = ten(&["eval", "--data", s(&gt), "--scale", "2", "--weights", s(&w), "--json", "--plot", s(&plot)]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let imgs = v["images"].as_array().unwrap();
-    assert_eq!(imgs.len(), 2);
-    for r in imgs.iter().chain(std::iter::once(&v["mean"])) {
-        for k in ["psnr_bicubic", "psnr_ten", "psnr_gain", "ssim_bicubic", "ssim_ten"] {
-            assert!(r[k].as_f64().is_some_and(f64::is_finite), "{k} missing in {r}");
-        }
-    }
-    assert_eq!((v["scale"].as_u64(), v["degrade"].as_str()), (Some(2), Some("bicubic")));
-    let p = image::open(&plot).unwrap();
-    assert!(p.width() > 100 && p.height() > 100);
-}
-
-#[test]
-fn bench_json_has_every_row() {
-    let o = ten(&["bench", "--size", "40x24", "--runs", "1", "--json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let rows = v["rows"].as_array().unwrap();
-    let variants = v["conv2d_variants"].as_array().unwrap().len();
-    assert_eq!(variants, if v["subgroups"].as_bool().unwrap() { 4 } else { 3 });
-    // ROWS (one output channel per invocation) is timed for c4 only.
-    assert_eq!(rows.len(), 1 + 1 + 4 * variants - 3 + 1, "ceiling, bicubic, 4 layers x {variants} variants less 3 ROWS, whole");
-    assert!(v["ceiling_gflops"].as_f64().unwrap() > 0.0 && v["frames_per_second"].as_f64().unwrap() > 0.0);
-    assert!(v["peak_rss_mib"].as_f64().unwrap() > 0.0);
-}
-
-#[test]
-fn bench_layer_times_only_that_layer() {
-    let o = ten(&["bench", "--size", "40x24", "--runs", "1", "--json", "--layer", "c4"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let names: Vec<&str> = v["rows"].as_array().unwrap().iter().map(|r| r["name"].as_str().unwrap()).collect();
-    assert!(names.iter().any(|n| n.contains("c4") && n.contains("ROWS")), "{names:?}");
-    assert!(!names.iter().any(|n| n.contains("c1") || n.contains("c2") || n.contains("c3")), "{names:?}");
-    let o = ten(&["bench", "--size", "40x24", "--layer", "c9"]);
-    assert_eq!(o.status.code(), Some(2), "a usage error");
-    assert!(stderr(&o).contains("'c9'") && stderr(&o).contains("--layer"), "{}", stderr(&o));
-    // --train and --frames time other things: --layer with them is refused, not ignored.
-    let o = ten(&["bench", "--train", "--layer", "c1"]);
-    assert!(!o.status.success() && stderr(&o).contains("cannot be used with"), "{}", stderr(&o));
-}
-
-#[test]
 fn rgba_keeps_its_alpha_upscaled() {
     let d = tempfile::tempdir().unwrap();
     let w = weights(d.path(), 2);
@@ -526,18 +314,6 @@ fn rgba_keeps_its_alpha_upscaled() {
         let e = (up[i].clamp(0.0, 1.0) * 255.0).round() as i32;
         assert!((p.0[3] as i32 - e).abs() <= 1, "alpha at {i}: expected {e}, got {}", p.0[3]);
     }
-}
-
-/// CRC-32 (IEEE) for patching PNG chunks.
-fn crc32(data: &[u8]) -> u32 {
-    let mut c = 0xFFFF_FFFFu32;
-    for &b in data {
-        c ^= b as u32;
-        for _ in 0..8 {
-            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
-        }
-    }
-    !c
 }
 
 #[test]

@@ -1,0 +1,86 @@
+//! `ten train` as a process: killed with SIGKILL, resumed to the same weights.
+
+mod common;
+
+use std::path::Path;
+
+use std::process::Command;
+
+use common::cli::*;
+
+#[test]
+fn training_killed_with_sigkill_resumes_to_the_same_weights() {
+    let d = tempfile::tempdir().unwrap();
+    for (sub, n) in [("train", 3), ("val", 1)] {
+        let p = d.path().join(sub);
+        std::fs::create_dir(&p).unwrap();
+        for i in 0..n {
+            image::GrayImage::from_fn(48, 40, |x, y| image::Luma([(((x / (3 + i)) + (y / 5)) % 2 * 180 + x) as u8]))
+                .save(p.join(format!("{i}.png")))
+                .unwrap();
+        }
+    }
+    let args = |out: &Path| -> Vec<String> {
+        let t = d.path().join("train");
+        let v = d.path().join("val");
+        [
+            "train",
+            "--data",
+            s(&t),
+            "--val",
+            s(&v),
+            "--preset",
+            "fast",
+            "--batch",
+            "8",
+            "--patch",
+            "20",
+            "--patches-per-epoch",
+            "80",
+            "--epochs",
+            "4",
+            "--checkpoint-every",
+            "3",
+            "--val-crop",
+            "0",
+            "-o",
+            s(out),
+        ]
+        .iter()
+        .map(|a| a.to_string())
+        .collect()
+    };
+    let whole = d.path().join("whole");
+    let o = Command::new(env!("CARGO_BIN_EXE_ten")).args(args(&whole)).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let cut = d.path().join("cut");
+    let ckpt = cut.join("last.safetensors");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ten")).args(args(&cut)).stderr(std::process::Stdio::null()).spawn().unwrap();
+    let t0 = std::time::Instant::now();
+    // Kill -9 once a checkpoint past step 6 exists (or after 60 s, wherever it is).
+    loop {
+        let step = std::fs::read(&ckpt)
+            .ok()
+            .and_then(|b| ten::Weights::from_bytes(&b, &ckpt).ok())
+            .and_then(|(w, _)| w.meta.get("step").and_then(|v| v.parse::<u64>().ok()))
+            .unwrap_or(0);
+        if step >= 6 || t0.elapsed().as_secs() > 60 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // Whatever the moment, the checkpoint is whole.
+    ten::Weights::from_bytes(&std::fs::read(&ckpt).unwrap(), &ckpt).expect("checkpoint corrupt after kill -9");
+    let mut resume = args(&cut);
+    resume.push("--resume".into());
+    let o = Command::new(env!("CARGO_BIN_EXE_ten")).args(&resume).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let load = |p: &Path| ten::Weights::from_bytes(&std::fs::read(p).unwrap(), p).unwrap();
+    let (a, ea) = load(&whole.join("last.safetensors"));
+    let (b, eb) = load(&ckpt);
+    assert_eq!(a.meta.get("step"), Some(&"40".to_string()));
+    assert!(a.params == b.params && ea == eb, "killed and resumed run differs from the uninterrupted run");
+}
