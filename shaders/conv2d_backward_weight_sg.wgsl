@@ -16,8 +16,8 @@
 // step of 4 columns is 1 dY load + 1 X load for 4*8*K multiply-adds (the UCO kernel: 5 loads per
 // 4*K). db comes from each lane's own dY sums, gathered by broadcast at the end.
 // Grid: ceil(jcount/WG) x ceil(cobs/2) x chunks, workgroup WG (64, or 8 for layers with few
-// rows), j = wid.x*WG + lane index; lanes past jcount compute a clamped duplicate (they must reach
-// every broadcast) and do not write.
+// rows; 16 and 32 are tuning candidates), j = wid.x*WG + lane index; lanes past jcount compute a
+// clamped duplicate (they must reach every broadcast) and do not write.
 // Partials as stage 1 of conv2d_backward_weight.wgsl: part[((chunk*cobs + cob)*jcount + j)*8 + kx]
 // (vec4 over co), bias partials at part[chunks*cobs*jcount*8 + chunk*cobs + cob].
 // Bindings: 0 uniform Params, 1 storage read X (vec4), 2 storage read dY (vec4),

@@ -13,10 +13,10 @@
 // Weights: `conv2d_pack` output read as f32: float ((cob*Cin + ci)*K*K + t)*4 + co%4 holds
 // W[co][ci][t] for cob = co/4, tap t = ky*K + kx; then cobs bias vec4s.
 //
-// One invocation = one output channel co x a unit of 16 consecutive x pixels x R = 4 rows (64
-// accumulators). Why: with one output channel the 8-px x 8-channel shapes of conv2d / conv2d_sg
-// compute 8 channels to keep one (c4: 37-41 ms at 640x512 on lavapipe, this kernel 10 ms). Here
-// every FMA is kept and each input row loaded serves up to R output rows (R + K - 1 row loads per
+// One invocation = one output channel co x a unit of 16 consecutive x pixels x R rows (pipeline
+// constant R = 2, 4 or 8: 16 R accumulators; 4 is the rule, 2 and 8 are there for tuning). Why:
+// with one output channel the 8-px x 8-channel shapes of conv2d / conv2d_sg compute 8 channels
+// to keep one (c4: 37-41 ms at 640x512 on lavapipe, this kernel 10 ms). Here every FMA is kept and each input row loaded serves up to R output rows (R + K - 1 row loads per
 // channel instead of R*K). co comes from workgroup_id.z, so the weights are uniform: plain loads
 // from a uniform address, kept in a shift register of tap rows (wr) so that no array is indexed
 // by the row loop's counter (a dynamic index puts the array in scratch memory on lavapipe and
@@ -24,7 +24,7 @@
 // (unrolled, its per-lane input loads made the code too big to run fast).
 //
 // Grid: x = workgroups over N images of units, y = 1, z = Cout; workgroup 64.
-// tiles_x > 0: each image's units in 8x8 tiles (8 units across = 128 px, 8 bands = 32 rows),
+// tiles_x > 0: each image's units in 8x8 tiles (8 units across = 128 px, 8 bands = 8 R rows),
 // workgroup_id.x = n * tiles_x * tiles_y + tile; tiles_x = 0: units numbered row after row over
 // all N images (small training patches). `xblocks` holds the number of 16-px units per row.
 // Invocations past the last unit or image compute on robust reads and store nothing.
@@ -49,7 +49,7 @@ struct Params {
 
 const PAD: u32 = 3u;
 const PX: u32 = 16u;
-const R: u32 = 4u;
+override R: u32 = 4u;
 override K: u32 = 3u;
 
 @group(0) @binding(0) var<uniform> P: Params;
@@ -94,10 +94,12 @@ fn main(
     var ib = (n * cin * P.rows + y0 + PAD - p) * pitch4 + x0 / 4u;
     let cob = co / 4u;
     var wb = cob * cin * kk * 4u + (co & 3u);
-    var acc: array<f32, 64>;
+    // Sized for the largest R; every index is a constant once the loops over R, PX and K
+    // unroll, so only the 16 R accumulators in use are kept.
+    var acc: array<f32, 128>;
     for (var ci = 0u; ci < cin; ci++) {
         // wr[r*K + kx] = W[co][ci][iy - r][kx] at input row iy (the shift register above).
-        var wr: array<f32, 28>;
+        var wr: array<f32, 56>;
         for (var iy = 0u; iy < R + K - 1u; iy++) {
             for (var i = 1u; i < R; i++) {
                 for (var kx = 0u; kx < K; kx++) {

@@ -44,6 +44,7 @@ pub mod stream;
 pub mod tensor;
 pub mod tiling;
 pub mod train;
+pub mod tune;
 
 pub use engine::{AdapterChoice, Engine};
 pub use error::{Error, ErrorKind, Result};

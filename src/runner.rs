@@ -60,6 +60,26 @@ impl Runner {
         Ok(Runner::Gpu { engine, net, ws })
     }
 
+    /// The engine of a GPU runner.
+    pub fn engine(&self) -> Option<&Engine> {
+        match self {
+            Runner::Gpu { engine, .. } => Some(engine),
+            Runner::Cpu { .. } => None,
+        }
+    }
+
+    /// Tunes the GPU kernels for frames of `w` x `h` output pixels (tiles of at most the
+    /// workspace's region); nothing on the CPU reference.
+    pub fn tune(&self, mode: crate::tune::Mode, w: usize, h: usize) -> Result<Option<crate::tune::Outcome>> {
+        match self {
+            Runner::Gpu { engine, ws, .. } => {
+                let work = crate::tune::Workload { frame: Some((w.clamp(1, ws.region), h.clamp(1, ws.region))), train: None };
+                crate::tune::prepare(engine, work, mode, None).map(Some)
+            }
+            Runner::Cpu { .. } => Ok(None),
+        }
+    }
+
     /// Why a `Device::Auto` runner fell back to the CPU reference, if it did (the CLI warns).
     pub fn fallback(&self) -> Option<&str> {
         match self {

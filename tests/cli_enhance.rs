@@ -5,8 +5,6 @@ mod common;
 
 use std::path::Path;
 
-use std::process::Command;
-
 use common::cli::*;
 
 #[test]
@@ -192,7 +190,7 @@ fn no_adapter_names_the_fix_and_auto_falls_back_to_cpu() {
     gray_png(&input, 6, 5);
     let out = d.path().join("out.png");
     let run = |dev: &str| {
-        Command::new(env!("CARGO_BIN_EXE_ten"))
+        common::cli::bin()
             .env("VK_ICD_FILENAMES", "/nonexistent.json")
             .args(["enhance", s(&input), "-o", s(&out), "--weights", s(&w), "--device", dev])
             .output()
@@ -246,7 +244,7 @@ fn stdin_to_stdout_in_a_pipe() {
     let w = weights(d.path(), 2);
     let input = d.path().join("in.png");
     gray_png(&input, 10, 7);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ten"))
+    let mut child = common::cli::bin()
         .args(["enhance", "-", "-o", "-", "--weights", s(&w)])
         .stdin(std::process::Stdio::piped())
         .stdout(std::process::Stdio::piped())
@@ -395,11 +393,7 @@ fn subgroup_and_fallback_kernels_enhance_alike() {
     let (a, b) = (d.path().join("a.png"), d.path().join("b.png"));
     let src = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/camera_256.png");
     let run = |out: &Path, no_sg: &str| {
-        let o = Command::new(env!("CARGO_BIN_EXE_ten"))
-            .args(["enhance", src, "-o", s(out), "--scale", "2"])
-            .env("TEN_NO_SUBGROUPS", no_sg)
-            .output()
-            .unwrap();
+        let o = common::cli::bin().args(["enhance", src, "-o", s(out), "--scale", "2"]).env("TEN_NO_SUBGROUPS", no_sg).output().unwrap();
         assert!(o.status.success(), "{}", stderr(&o));
     };
     run(&a, "0");

@@ -4,8 +4,6 @@ mod common;
 
 use std::path::Path;
 
-use std::process::Command;
-
 use common::cli::*;
 
 #[test]
@@ -51,12 +49,12 @@ fn training_killed_with_sigkill_resumes_to_the_same_weights() {
         .collect()
     };
     let whole = d.path().join("whole");
-    let o = Command::new(env!("CARGO_BIN_EXE_ten")).args(args(&whole)).output().unwrap();
+    let o = common::cli::bin().args(args(&whole)).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
 
     let cut = d.path().join("cut");
     let ckpt = cut.join("last.safetensors");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ten")).args(args(&cut)).stderr(std::process::Stdio::null()).spawn().unwrap();
+    let mut child = common::cli::bin().args(args(&cut)).stderr(std::process::Stdio::null()).spawn().unwrap();
     let t0 = std::time::Instant::now();
     // Kill -9 once a checkpoint past step 6 exists (or after 60 s, wherever it is).
     loop {
@@ -76,7 +74,7 @@ fn training_killed_with_sigkill_resumes_to_the_same_weights() {
     ten::Weights::from_bytes(&std::fs::read(&ckpt).unwrap(), &ckpt).expect("checkpoint corrupt after kill -9");
     let mut resume = args(&cut);
     resume.push("--resume".into());
-    let o = Command::new(env!("CARGO_BIN_EXE_ten")).args(&resume).output().unwrap();
+    let o = common::cli::bin().args(&resume).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let load = |p: &Path| ten::Weights::from_bytes(&std::fs::read(p).unwrap(), p).unwrap();
     let (a, ea) = load(&whole.join("last.safetensors"));

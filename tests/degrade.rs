@@ -1,6 +1,8 @@
 //! Noise on the low-resolution input (`ten eval --noise`) and the training mixture (`--mix`):
 //! seeded, of the stated strength, and with the clean protocols as the mixture's first copies.
 
+mod common;
+
 use std::path::Path;
 
 use ten::degrade::{add_noise, degrade, Degrade};
@@ -56,7 +58,7 @@ fn eval_noise_lowers_bicubic_psnr_and_is_reported() {
     // A smooth ramp: bicubic is near-perfect on it, so the noise dominates the error.
     image::GrayImage::from_fn(64, 48, |x, y| image::Luma([(x * 3 + y * 2) as u8])).save(d.path().join("a.png")).unwrap();
     let run = |noise: &str| {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_ten"))
+        let o = common::cli::bin()
             .args(["eval", "--data", d.path().to_str().unwrap(), "--device", "cpu", "--json", "--quiet", "--noise", noise])
             .output()
             .unwrap();

@@ -67,12 +67,13 @@ fn check_conv2d(s: Conv2dShape, relu: bool, seed: u64) -> Vec<(Variant, Launch)>
 #[test]
 fn conv2d_matches_cpu_every_launch_mapping() {
     // Every variant under both unit mappings: 8x8-unit workgroup tiles (with N > 1, so the
-    // per-image tile offset is exercised) and units row after row. 8-px variants tile A and B
-    // (16 and 32 rows of 16 blocks) and not C; Rows (16 px x 4 rows) tiles B only.
-    let cases = [(sh(2, 3, 12, 16, 128, 3), true, 45), (sh(2, 5, 1, 32, 128, 5), false, 46), (sh(3, 4, 9, 5, 20, 7), true, 47)];
+    // per-image tile offset is exercised) and units row after row. B (64 x 128) tiles for every
+    // variant and C (5 x 20) for none; A (16 x 128) tiles the 8-px variants and Rows2 (8 bands of
+    // 2 rows) but not Rows (4 bands) or Rows8 (2 bands).
+    let cases = [(sh(2, 3, 12, 16, 128, 3), true, 45), (sh(2, 5, 1, 64, 128, 5), false, 46), (sh(3, 4, 9, 5, 20, 7), true, 47)];
     let expect = |v: Variant, i: usize| match (v, i) {
-        (Variant::Rows, 1) => Launch::Tiled,
-        (Variant::Rows, _) | (_, 2) => Launch::RowAfterRow,
+        (_, 1) => Launch::Tiled,
+        (_, 2) | (Variant::Rows | Variant::Rows8, 0) => Launch::RowAfterRow,
         _ => Launch::Tiled,
     };
     let mut seen = HashSet::new();

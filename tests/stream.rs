@@ -2,9 +2,11 @@
 //! single-file runs, short and empty streams, a downstream reader that goes away, and
 //! `--method bicubic`.
 
+mod common;
+
 use std::io::{Read, Write};
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use ten::stream::{RawSpec, RunningRange, StreamRange, RUNNING_DECAY};
@@ -22,7 +24,7 @@ fn bytes16(v: &[u16]) -> Vec<u8> {
 
 /// `ten args` with stdin, stdout and stderr piped.
 fn spawn(args: &[&str]) -> std::process::Child {
-    Command::new(env!("CARGO_BIN_EXE_ten")).args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap()
+    common::cli::bin().args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap()
 }
 
 /// Runs `ten args` with `input` piped in; returns (exit code, stdout, stderr).
@@ -43,7 +45,7 @@ fn single_file_16(dir: &Path, n: usize, extra: &[&str]) -> Vec<u16> {
     image::ImageBuffer::<image::Luma<u16>, _>::from_raw(W as u32, H as u32, frame16(n)).unwrap().save(&inp).unwrap();
     let mut args = vec!["enhance", inp.to_str().unwrap(), "-o", out.to_str().unwrap(), "--range", "full", "--quiet", "--overwrite"];
     args.extend_from_slice(extra);
-    let o = Command::new(env!("CARGO_BIN_EXE_ten")).args(&args).output().unwrap();
+    let o = common::cli::bin().args(&args).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     image::open(&out).unwrap().into_luma16().into_raw()
 }
@@ -177,7 +179,7 @@ fn fixed_range_is_refused_for_files() {
     let d = tempfile::tempdir().unwrap();
     let inp = d.path().join("a.png");
     image::GrayImage::from_fn(8, 8, |x, _| image::Luma([x as u8])).save(&inp).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_ten"))
+    let o = common::cli::bin()
         .args(["enhance", inp.to_str().unwrap(), "-o", d.path().join("b.png").to_str().unwrap(), "--range", "fixed:0:100"])
         .output()
         .unwrap();

@@ -4,12 +4,13 @@
 //! panic (exit 101, "panicked"), exit with anything but 0, 1 or 2, print more than a few lines
 //! of error, or leave a file behind when it fails.
 
+mod common;
+
 #[allow(dead_code, unused_imports)]
 #[path = "../src/cli/mod.rs"]
 mod cli;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use clap::CommandFactory;
 
@@ -144,7 +145,7 @@ fn every_option_survives_hostile_values() {
                     None => std::iter::once(v.clone()).chain(b.iter().skip(1).cloned()).collect(),
                 };
                 let cwd = tempfile::tempdir().unwrap();
-                let o = Command::new(env!("CARGO_BIN_EXE_ten")).arg(&name).args(&args).current_dir(cwd.path()).output().unwrap();
+                let o = common::cli::bin().arg(&name).args(&args).current_dir(cwd.path()).output().unwrap();
                 runs += 1;
                 let err = String::from_utf8_lossy(&o.stderr);
                 let code = o.status.code();

@@ -1,14 +1,16 @@
 //! Usage errors: the cases that once panicked give one-line errors naming the flag, exit code 2
 //! for usage and 1 for runtime failures, and the library's errors sort into kinds.
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use ten::train::{Config, Preset};
 use ten::ErrorKind;
 
 fn ten(cwd: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ten")).args(args).current_dir(cwd).output().expect("run ten")
+    common::cli::bin().args(args).current_dir(cwd).output().expect("run ten")
 }
 
 fn gray_png(path: &Path, w: u32, h: u32) {

@@ -13,6 +13,7 @@ use ten::model::TEN;
 use ten::network::{GpuNet, Workspace};
 use ten::op::{BicubicShape, Conv2dShape, SgdStep};
 use ten::tensor::Rect;
+use ten::tune::Workload;
 use ten::{AdapterChoice, Plane, Result, Weights};
 
 #[derive(clap::Args, Debug)]
@@ -62,6 +63,10 @@ pub struct Args {
     /// One JSON document instead of the table.
     #[arg(long)]
     json: bool,
+    /// Kernel tuning: auto (the per-adapter cache, timing what it lacks), off (the built-in
+    /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
+    #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
+    tune: ten::tune::Mode,
 }
 
 /// Rows of the bench table: printed as they come, or collected for --json.
@@ -128,12 +133,18 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::ALL)?;
     let mut rep = Report { json: a.json, rows: Vec::new() };
     eprintln!("ten: {}", engine.describe());
+    let (lw, lh) = (w.div_ceil(s), h.div_ceil(s));
+    let work = if a.train {
+        Workload { frame: None, train: Some((a.batch, 36)) }
+    } else {
+        Workload { frame: Some((lw * s, lh * s)), train: None }
+    };
+    super::report_tune(Some(ten::tune::prepare(&engine, work, a.tune, None)?), a.json);
     if a.train {
         return bench_train(&engine, &a, rep);
     }
     let weights = Weights::he_init(a.scale, 1);
     let net = GpuNet::new(&engine, &weights)?;
-    let (lw, lh) = (w.div_ceil(s), h.div_ceil(s));
     let (w, h) = (lw * s, lh * s);
     let ws = Workspace::new(&engine, w.max(h), s)?;
     let lr = Plane::new(lw, lh, (0..lw * lh).map(|i| ((i * 7919) % 256) as f32 / 255.0).collect());
@@ -163,7 +174,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         let lf = l.f;
         for v in Variant::candidates(&engine, lf.cout) {
             let tl = median(&engine, a.runs, |rec| conv2d_variant(rec, &t[i], &net.packed[i], lf.k, l.relu, &t[i + 1], v))?;
-            let pick = if Variant::auto(&engine, lf.cout) == v { "*" } else { "" };
+            let pick = if Variant::choose(&engine, &Conv2dShape::new(1, h, w, lf)) == v { "*" } else { "" };
             let name = format!("conv2d {} {}->{} {}x{} {}{pick}", l.name, lf.cin, lf.cout, lf.k, lf.k, v.name());
             rep.row(&name, tl, Some(f), Some(ceiling));
         }
@@ -241,6 +252,9 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     };
     let runner = Runner::new(Device::Gpu, &AdapterChoice { name: a.adapter.clone() }, weights, 512 << 20)?;
     eprintln!("ten: {}", runner.describe());
+    if a.method == ten::runner::Method::Ten {
+        super::report_tune(runner.tune(a.tune, lw * a.scale as usize, lh * a.scale as usize)?, a.json);
+    }
     if ![8, 16].contains(&a.bits) {
         return Err(Error::Usage(format!("--bits {}: expected 8 or 16", a.bits)));
     }

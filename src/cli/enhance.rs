@@ -87,6 +87,10 @@ pub struct Args {
     /// No per-file lines and no progress bar.
     #[arg(short, long)]
     quiet: bool,
+    /// Kernel tuning: auto (the per-adapter cache, timing what it lacks), off (the built-in
+    /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
+    #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
+    tune: ten::tune::Mode,
 }
 
 /// Parses INDEX/COUNT.
@@ -165,6 +169,13 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     let runner = super::runner(a.device, &a.adapter, weights, a.memory_budget << 20)?;
     eprintln!("ten: {}", runner.describe());
+    if a.method == Method::Ten {
+        // Tuned for the first input's size (the nearest tuned size serves the others).
+        let s = runner.scale();
+        let (w, h) =
+            files.iter().find_map(|f| image::image_dimensions(f).ok()).map_or((640, 512), |(w, h)| (w as usize * s, h as usize * s));
+        super::report_tune(runner.tune(a.tune, w, h)?, a.quiet);
+    }
     let jobs: Vec<Job> = files
         .iter()
         .map(|f| {
@@ -289,6 +300,9 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Weights) -> Result<ExitCode> {
         eprintln!("ten: {}", runner.describe());
     }
     let s = runner.scale();
+    if a.method == Method::Ten {
+        super::report_tune(runner.tune(a.tune, spec.w * s, spec.h * s)?, a.quiet);
+    }
     let method = a.method;
     let opts = ten::stream::StreamOptions { spec, range: a.range, scale: s, depth: a.queue as usize };
     let t0 = std::time::Instant::now();

@@ -52,6 +52,10 @@ pub struct Args {
     /// Adapter: substring of its name or its index in `ten devices`.
     #[arg(long)]
     adapter: Option<String>,
+    /// Kernel tuning: auto (the per-adapter cache, timing what it lacks), off (the built-in
+    /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
+    #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
+    tune: ten::tune::Mode,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
@@ -59,6 +63,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let files = ten::imageio::image_files(&a.data)?;
     let runner = super::runner(a.device, &a.adapter, weights, 512 << 20)?;
     eprintln!("ten: {}", runner.describe());
+    let (w, h) = files.iter().find_map(|f| image::image_dimensions(f).ok()).map_or((256, 256), |(w, h)| (w as usize, h as usize));
+    super::report_tune(runner.tune(a.tune, w, h)?, a.quiet);
     let bar = (!a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
         let b = indicatif::ProgressBar::new(files.len() as u64);
         b.set_style(

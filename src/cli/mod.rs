@@ -7,6 +7,7 @@ mod eval;
 mod init_weights;
 mod plot;
 mod train;
+mod tune;
 mod values;
 
 use std::process::ExitCode;
@@ -34,6 +35,8 @@ pub enum Cmd {
     Bench(bench::Args),
     /// Train a model on the GPU kernels.
     Train(train::Args),
+    /// Time every variant of the tunable kernels on this adapter; keep the fastest (cached).
+    Tune(tune::Args),
     /// List the GPU adapters wgpu can see.
     Devices,
 }
@@ -45,6 +48,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::InitWeights(a) => init_weights::run(a),
         Cmd::Bench(a) => bench::run(a),
         Cmd::Train(a) => train::run(a),
+        Cmd::Tune(a) => tune::run(a),
         Cmd::Devices => devices::run(),
     }
 }
@@ -56,4 +60,17 @@ fn runner(device: ten::Device, adapter: &Option<String>, weights: ten::Weights, 
         eprintln!("warning: {why}; using the CPU reference");
     }
     Ok(r)
+}
+
+/// Prints what tuning did: its warnings always, one summary line when it timed anything (unless
+/// `quiet`).
+fn report_tune(outcome: Option<ten::tune::Outcome>, quiet: bool) {
+    let Some(o) = outcome else { return };
+    for w in &o.warnings {
+        eprintln!("{w}");
+    }
+    if !quiet && o.timed > 0 {
+        let cache = o.cache.as_ref().map_or("no cache directory".to_string(), |p| format!("cached in {}", p.display()));
+        eprintln!("tune: timed {} shapes in {:.1}s ({cache}; --tune off skips it)", o.timed, o.seconds);
+    }
 }

@@ -104,6 +104,10 @@ pub struct Args {
     /// No progress bar or periodic lines (the per-epoch JSON lines still go to stdout).
     #[arg(short, long)]
     quiet: bool,
+    /// Kernel tuning: auto (the per-adapter cache, timing what it lacks), off (the built-in
+    /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
+    #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
+    tune: ten::tune::Mode,
 }
 
 pub fn config(a: &Args) -> Config {
@@ -143,6 +147,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::ALL)?;
     eprintln!("ten: {}", engine.describe());
     eprintln!("recipe: {}", cfg.recipe());
+    // The training step's shapes, and validation's tiles (centre crops of --val-crop px).
+    let v = if cfg.val_crop > 0 { cfg.val_crop } else { 256 };
+    let work = ten::tune::Workload { frame: Some((v, v)), train: Some((cfg.batch, cfg.patch)) };
+    super::report_tune(Some(ten::tune::prepare(&engine, work, a.tune, None)?), a.quiet);
     let p = train::run_with(&engine, &cfg, &mut Reporter::new(a.quiet).callback())?;
     eprintln!("train: stopped at step {}, epoch {}; best val gain {:.3} dB", p.step, p.epoch, p.best_gain);
     Ok(ExitCode::SUCCESS)

@@ -4,6 +4,7 @@
 //! that maps buffers back to the host. It knows kernels only as [`KernelSpec`]s: the registry is
 //! `kernels::ALL`, above it.
 
+mod choices;
 mod pipeline;
 mod recorder;
 
@@ -12,6 +13,8 @@ use std::sync::{Arc, Mutex};
 use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
+pub use choices::Choice;
+use choices::Choices;
 use pipeline::Pipeline;
 pub use pipeline::{Binding, KernelSpec};
 pub use recorder::Recorder;
@@ -45,6 +48,8 @@ pub struct Engine {
     /// Why the subgroup kernels are not used although the adapter offers subgroups (shown by
     /// `describe`).
     fallback_note: Option<String>,
+    /// Tuned kernel choices (`crate::tune`); empty: the launchers' rules.
+    choices: Choices,
 }
 
 /// Host-side counters of an engine: dispatches recorded and bind groups created (a cached bind
@@ -146,6 +151,7 @@ impl Engine {
             staging: Mutex::new(None),
             subgroups,
             fallback_note,
+            choices: Choices::default(),
         })
     }
 
@@ -175,6 +181,29 @@ impl Engine {
     /// Dispatches recorded and bind groups created since the engine was built.
     pub fn counters(&self) -> Counters {
         self.submissions.lock().map(|s| Counters { dispatches: s.dispatches, bind_groups: s.groups_created }).unwrap_or_default()
+    }
+
+    /// Replaces the tuned choices (`crate::tune` installs them; an empty list restores the
+    /// launchers' rules).
+    pub fn set_choices(&self, choices: Vec<Choice>) {
+        self.choices.set(choices);
+    }
+
+    /// The tuned choices in use.
+    pub fn choices(&self) -> Vec<Choice> {
+        self.choices.all()
+    }
+
+    /// The tuned pick for `kernel` on `shape`, from the timing at the size nearest `size`
+    /// pixels, if the engine was tuned for that shape.
+    pub fn choice(&self, kernel: &str, shape: &str, size: u64) -> Option<String> {
+        self.choices.get(kernel, shape, size)
+    }
+
+    /// Whether a pipeline is built for `spec` (subgroup specs only where the engine has
+    /// subgroups).
+    pub fn has(&self, spec: &'static KernelSpec) -> bool {
+        self.pipelines.iter().any(|p| std::ptr::eq(p.spec, spec))
     }
 
     /// The pipeline built for `spec` and its index, or why there is none.

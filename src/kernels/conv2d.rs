@@ -52,8 +52,9 @@ pub static SPEC_SG_K3: KernelSpec = KernelSpec { name: "conv2d_sg_k3", ..SPEC_SG
 pub static SPEC_SG_K5: KernelSpec = KernelSpec { name: "conv2d_sg_k5", constants: &[("K", 5.0)], ..SPEC_SG };
 pub static SPEC_SG_K7: KernelSpec = KernelSpec { name: "conv2d_sg_k7", constants: &[("K", 7.0)], ..SPEC_SG };
 
-/// `shaders/conv2d_rows.wgsl`: one output channel x 16 px x 4 rows per invocation (for c4's single
-/// output channel), one pipeline per kernel size; same params, packed weights and result.
+/// `shaders/conv2d_rows.wgsl`: one output channel x 16 px x R rows per invocation (for c4's single
+/// output channel), one pipeline per kernel size and R (2, 4 or 8); same params, packed weights
+/// and result.
 pub static SPEC_ROWS: KernelSpec = KernelSpec {
     name: "conv2d_rows",
     source: include_str!("../../shaders/conv2d_rows.wgsl"),
@@ -66,21 +67,35 @@ pub static SPEC_ROWS_K1: KernelSpec = KernelSpec { name: "conv2d_rows_k1", const
 pub static SPEC_ROWS_K3: KernelSpec = KernelSpec { name: "conv2d_rows_k3", ..SPEC_ROWS };
 pub static SPEC_ROWS_K5: KernelSpec = KernelSpec { name: "conv2d_rows_k5", constants: &[("K", 5.0)], ..SPEC_ROWS };
 pub static SPEC_ROWS_K7: KernelSpec = KernelSpec { name: "conv2d_rows_k7", constants: &[("K", 7.0)], ..SPEC_ROWS };
+pub static SPEC_ROWS2_K1: KernelSpec = KernelSpec { name: "conv2d_rows2_k1", constants: &[("K", 1.0), ("R", 2.0)], ..SPEC_ROWS };
+pub static SPEC_ROWS2_K3: KernelSpec = KernelSpec { name: "conv2d_rows2_k3", constants: &[("K", 3.0), ("R", 2.0)], ..SPEC_ROWS };
+pub static SPEC_ROWS2_K5: KernelSpec = KernelSpec { name: "conv2d_rows2_k5", constants: &[("K", 5.0), ("R", 2.0)], ..SPEC_ROWS };
+pub static SPEC_ROWS2_K7: KernelSpec = KernelSpec { name: "conv2d_rows2_k7", constants: &[("K", 7.0), ("R", 2.0)], ..SPEC_ROWS };
+pub static SPEC_ROWS8_K1: KernelSpec = KernelSpec { name: "conv2d_rows8_k1", constants: &[("K", 1.0), ("R", 8.0)], ..SPEC_ROWS };
+pub static SPEC_ROWS8_K3: KernelSpec = KernelSpec { name: "conv2d_rows8_k3", constants: &[("K", 3.0), ("R", 8.0)], ..SPEC_ROWS };
+pub static SPEC_ROWS8_K5: KernelSpec = KernelSpec { name: "conv2d_rows8_k5", constants: &[("K", 5.0), ("R", 8.0)], ..SPEC_ROWS };
+pub static SPEC_ROWS8_K7: KernelSpec = KernelSpec { name: "conv2d_rows8_k7", constants: &[("K", 7.0), ("R", 8.0)], ..SPEC_ROWS };
 
 /// Register-blocking variant: 8 pixels x 4 output channels, or x 8 output channels
 /// (`conv2d.wgsl`), or 8 pixels x 8 output channels with the weights shared through subgroup
 /// broadcasts (`conv2d_sg.wgsl`, only where the engine has subgroups), or one output channel x
-/// 16 pixels x 4 rows (`conv2d_rows.wgsl`, for the last layer).
+/// 16 pixels x 4 rows (`conv2d_rows.wgsl`, for the last layer; Rows2 and Rows8 take 2 and 8 rows,
+/// for tuning).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Variant {
     C4,
     C8,
     Sg,
     Rows,
+    Rows2,
+    Rows8,
 }
 
+/// Every variant, in the order `ten bench` and `ten tune` list them.
+const ALL_VARIANTS: [Variant; 6] = [Variant::C4, Variant::C8, Variant::Sg, Variant::Rows, Variant::Rows2, Variant::Rows8];
+
 impl Variant {
-    /// What `conv2d` picks: Rows for a single output channel (c4 at 640x512 on lavapipe: 10 ms,
+    /// The rule (no tuning): Rows for a single output channel (c4 at 640x512 on lavapipe: 10 ms,
     /// SG 37-41 ms, C4 48-54 ms), else Sg where the engine has subgroups, else C8 for at least 8
     /// output channels, else C4.
     pub fn auto(engine: &Engine, cout: usize) -> Variant {
@@ -95,19 +110,36 @@ impl Variant {
         }
     }
 
-    /// The variants this engine can run (Sg needs subgroups).
-    pub fn available(engine: &Engine) -> Vec<Variant> {
-        let mut v = vec![Variant::C4, Variant::C8, Variant::Rows];
-        if engine.subgroups() {
-            v.push(Variant::Sg);
-        }
-        v
+    /// What `conv2d` runs on `shape`: the engine's tuned pick for it where there is one it can
+    /// run, else [`Variant::auto`].
+    pub fn choose(engine: &Engine, shape: &Conv2dShape) -> Variant {
+        engine
+            .choice("conv2d", &tune_key(shape), (shape.h * shape.w) as u64)
+            .and_then(|p| Variant::from_name(&p))
+            .filter(|v| Variant::available(engine).contains(v))
+            .unwrap_or_else(|| Variant::auto(engine, shape.f.cout))
     }
 
-    /// The available variants worth timing for a layer with `cout` output channels: Rows (one
-    /// output channel per invocation, the input read once per channel) only where cout <= 4.
+    /// The variants this engine can run (Sg needs subgroups).
+    pub fn available(engine: &Engine) -> Vec<Variant> {
+        ALL_VARIANTS.into_iter().filter(|&v| v != Variant::Sg || engine.subgroups()).collect()
+    }
+
+    /// The available variants worth timing for a layer with `cout` output channels: the Rows
+    /// family (one output channel per invocation, the input read once per channel) only where
+    /// cout <= 4.
     pub fn candidates(engine: &Engine, cout: usize) -> Vec<Variant> {
-        Variant::available(engine).into_iter().filter(|&v| v != Variant::Rows || cout <= 4).collect()
+        Variant::available(engine).into_iter().filter(|&v| v.rows().is_none() || cout <= 4).collect()
+    }
+
+    /// Output rows per unit of the Rows family.
+    pub fn rows(self) -> Option<usize> {
+        match self {
+            Variant::Rows => Some(4),
+            Variant::Rows2 => Some(2),
+            Variant::Rows8 => Some(8),
+            _ => None,
+        }
     }
 
     pub fn name(self) -> &'static str {
@@ -116,8 +148,19 @@ impl Variant {
             Variant::C8 => "C8",
             Variant::Sg => "SG",
             Variant::Rows => "ROWS",
+            Variant::Rows2 => "ROWS2",
+            Variant::Rows8 => "ROWS8",
         }
     }
+
+    pub fn from_name(name: &str) -> Option<Variant> {
+        ALL_VARIANTS.into_iter().find(|v| v.name() == name)
+    }
+}
+
+/// The tuning key of a conv2d shape without its size: batch, channels and kernel.
+pub fn tune_key(shape: &Conv2dShape) -> String {
+    format!("n{} {}->{} k{}", shape.n, shape.f.cin, shape.f.cout, shape.f.k)
 }
 
 /// How a launch numbers its work units (8-px blocks, or 16 px x 4 rows for Rows): 8x8-unit
@@ -142,8 +185,11 @@ pub struct Plan {
 pub fn plan(shape: &Conv2dShape, relu: bool, variant: Variant) -> Plan {
     let Conv2dShape { n, h, w, f } = *shape;
     let l = shape.input();
-    // Units of the mapping: 8 px of one row (C4, C8, SG), or 16 px x 4 rows (Rows).
-    let (across, down) = if variant == Variant::Rows { (w.div_ceil(16), h.div_ceil(4)) } else { (w.div_ceil(8), h) };
+    // Units of the mapping: 8 px of one row (C4, C8, SG), or 16 px x R rows (the Rows family).
+    let (across, down) = match variant.rows() {
+        Some(r) => (w.div_ceil(16), h.div_ceil(r)),
+        None => (w.div_ceil(8), h),
+    };
     let tiles = tiling(across, down);
     let params = Conv2dParams {
         n: n as u32,
@@ -165,9 +211,14 @@ pub fn plan(shape: &Conv2dShape, relu: bool, variant: Variant) -> Plan {
     let (spec, grid) = match variant {
         // Rows: z = output channel; tiles of every image side by side in x, or units row after
         // row over all images.
-        Variant::Rows => {
+        Variant::Rows | Variant::Rows2 | Variant::Rows8 => {
             let groups_x = tiles.map_or_else(|| n * across * down, |t| n * t.1 * 64).div_ceil(64);
-            (f.per_k([&SPEC_ROWS_K1, &SPEC_ROWS_K3, &SPEC_ROWS_K5, &SPEC_ROWS_K7]), [u(groups_x), 1, u(f.cout)])
+            let spec = match variant {
+                Variant::Rows2 => f.per_k([&SPEC_ROWS2_K1, &SPEC_ROWS2_K3, &SPEC_ROWS2_K5, &SPEC_ROWS2_K7]),
+                Variant::Rows8 => f.per_k([&SPEC_ROWS8_K1, &SPEC_ROWS8_K3, &SPEC_ROWS8_K5, &SPEC_ROWS8_K7]),
+                _ => f.per_k([&SPEC_ROWS_K1, &SPEC_ROWS_K3, &SPEC_ROWS_K5, &SPEC_ROWS_K7]),
+            };
+            (spec, [u(groups_x), 1, u(f.cout)])
         }
         // 8-px mappings: z = image x channel group (4 channels for C4, 8 for C8 and SG).
         _ => {
@@ -184,9 +235,10 @@ pub fn plan(shape: &Conv2dShape, relu: bool, variant: Variant) -> Plan {
 }
 
 /// Y = conv(X, W) + b (ReLU if `relu`), `packed` from `conv2d_pack` for (x.c -> y.c, k), with the
-/// variant [`Variant::auto`] picks. Writes only Y's interior; its border must already be zero.
+/// variant [`Variant::choose`] picks. Writes only Y's interior; its border must already be zero.
 pub fn conv2d(rec: &mut Recorder, x: &GpuTensor, packed: &wgpu::Buffer, k: usize, relu: bool, y: &GpuTensor) -> Result<()> {
-    let v = Variant::auto(rec.engine(), y.layout.c);
+    let shape = Conv2dShape::between("conv2d", x.layout, y.layout, k)?;
+    let v = Variant::choose(rec.engine(), &shape);
     conv2d_variant(rec, x, packed, k, relu, y, v)
 }
 

@@ -79,6 +79,23 @@ pub static SPEC_SG8_K1: KernelSpec = KernelSpec { name: "conv2d_backward_weight_
 pub static SPEC_SG8_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg8_k3", constants: &[("K", 3.0), ("WG", 8.0)], ..SPEC_SG };
 pub static SPEC_SG8_K5: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg8_k5", constants: &[("K", 5.0), ("WG", 8.0)], ..SPEC_SG };
 pub static SPEC_SG8_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg8_k7", constants: &[("K", 7.0), ("WG", 8.0)], ..SPEC_SG };
+/// Workgroups of 16 and 32 (for tuning: between the narrow and the full mapping).
+pub static SPEC_SG16_K1: KernelSpec =
+    KernelSpec { name: "conv2d_backward_weight_sg16_k1", constants: &[("K", 1.0), ("WG", 16.0)], ..SPEC_SG };
+pub static SPEC_SG16_K3: KernelSpec =
+    KernelSpec { name: "conv2d_backward_weight_sg16_k3", constants: &[("K", 3.0), ("WG", 16.0)], ..SPEC_SG };
+pub static SPEC_SG16_K5: KernelSpec =
+    KernelSpec { name: "conv2d_backward_weight_sg16_k5", constants: &[("K", 5.0), ("WG", 16.0)], ..SPEC_SG };
+pub static SPEC_SG16_K7: KernelSpec =
+    KernelSpec { name: "conv2d_backward_weight_sg16_k7", constants: &[("K", 7.0), ("WG", 16.0)], ..SPEC_SG };
+pub static SPEC_SG32_K1: KernelSpec =
+    KernelSpec { name: "conv2d_backward_weight_sg32_k1", constants: &[("K", 1.0), ("WG", 32.0)], ..SPEC_SG };
+pub static SPEC_SG32_K3: KernelSpec =
+    KernelSpec { name: "conv2d_backward_weight_sg32_k3", constants: &[("K", 3.0), ("WG", 32.0)], ..SPEC_SG };
+pub static SPEC_SG32_K5: KernelSpec =
+    KernelSpec { name: "conv2d_backward_weight_sg32_k5", constants: &[("K", 5.0), ("WG", 32.0)], ..SPEC_SG };
+pub static SPEC_SG32_K7: KernelSpec =
+    KernelSpec { name: "conv2d_backward_weight_sg32_k7", constants: &[("K", 7.0), ("WG", 32.0)], ..SPEC_SG };
 
 /// How invocations map to work: the UCO constant of `conv2d_backward_weight.wgsl`, or its
 /// subgroup variant.
@@ -95,7 +112,14 @@ pub enum Mapping {
     /// The subgroup shader with workgroups of 8 (one (ci, ky) row per lane): for layers with at
     /// most 8 rows (C1: 7), where 64-lane workgroups would leave 57 lanes idle.
     SubgroupNarrow,
+    /// The subgroup shader with workgroups of 16 or 32 (tuning candidates).
+    Subgroup16,
+    Subgroup32,
 }
+
+/// Every mapping, in the order `ten tune` lists them.
+const ALL_MAPPINGS: [Mapping; 6] =
+    [Mapping::UniformChannels, Mapping::Packed, Mapping::Subgroup, Mapping::SubgroupNarrow, Mapping::Subgroup16, Mapping::Subgroup32];
 
 impl Mapping {
     /// The default, by the layer's (ci, ky) row count: at most 8 -> SubgroupNarrow (C1's weight
@@ -113,15 +137,51 @@ impl Mapping {
         }
     }
 
-    /// The mappings this engine can run.
-    pub fn available(engine: &Engine) -> Vec<Mapping> {
-        let mut v = vec![Mapping::UniformChannels, Mapping::Packed];
-        if engine.subgroups() {
-            v.push(Mapping::Subgroup);
-            v.push(Mapping::SubgroupNarrow);
-        }
-        v
+    /// What `conv2d_backward_weight` runs for filters `f` on a batch of `n` images of `pixels`
+    /// each: the engine's tuned pick where there is one it can run, else [`Mapping::pick`].
+    pub fn choose(engine: &Engine, n: usize, f: Filter, pixels: usize) -> Mapping {
+        engine
+            .choice("conv2d_backward_weight", &tune_key(n, f), pixels as u64)
+            .and_then(|p| Mapping::from_name(&p))
+            .filter(|m| Mapping::available(engine).contains(m))
+            .unwrap_or_else(|| Mapping::pick(engine, f))
     }
+
+    /// The mappings this engine can run (the subgroup ones need its subgroups).
+    pub fn available(engine: &Engine) -> Vec<Mapping> {
+        ALL_MAPPINGS.into_iter().filter(|m| m.workgroup().is_none() || engine.subgroups()).collect()
+    }
+
+    /// Workgroup size of the subgroup mappings.
+    pub fn workgroup(self) -> Option<usize> {
+        match self {
+            Mapping::Subgroup => Some(64),
+            Mapping::SubgroupNarrow => Some(8),
+            Mapping::Subgroup16 => Some(16),
+            Mapping::Subgroup32 => Some(32),
+            Mapping::UniformChannels | Mapping::Packed => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Mapping::UniformChannels => "UCO",
+            Mapping::Packed => "PACKED",
+            Mapping::Subgroup => "SG64",
+            Mapping::SubgroupNarrow => "SG8",
+            Mapping::Subgroup16 => "SG16",
+            Mapping::Subgroup32 => "SG32",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Mapping> {
+        ALL_MAPPINGS.into_iter().find(|m| m.name() == name)
+    }
+}
+
+/// The tuning key of a weight gradient without its size: batch and filters.
+pub fn tune_key(n: usize, f: Filter) -> String {
+    format!("n{n} {}->{} k{}", f.cin, f.cout, f.k)
 }
 
 /// The stage-1 pipeline for filters `f` under mapping `m`. The subgroup shader has one per k;
@@ -131,6 +191,8 @@ fn spec_for(f: Filter, m: Mapping) -> &'static KernelSpec {
     match m {
         Mapping::Subgroup => f.per_k([&SPEC_SG_K1, &SPEC_SG_K3, &SPEC_SG, &SPEC_SG_K7]),
         Mapping::SubgroupNarrow => f.per_k([&SPEC_SG8_K1, &SPEC_SG8_K3, &SPEC_SG8_K5, &SPEC_SG8_K7]),
+        Mapping::Subgroup16 => f.per_k([&SPEC_SG16_K1, &SPEC_SG16_K3, &SPEC_SG16_K5, &SPEC_SG16_K7]),
+        Mapping::Subgroup32 => f.per_k([&SPEC_SG32_K1, &SPEC_SG32_K3, &SPEC_SG32_K5, &SPEC_SG32_K7]),
         Mapping::UniformChannels => f.per_k([&SPEC_K3, &SPEC_K3, &SPEC, &SPEC_K7]),
         Mapping::Packed => f.per_k([&SPEC_K3_PACKED, &SPEC_K3_PACKED, &SPEC_K5_PACKED, &SPEC_K7_PACKED]),
     }
@@ -168,7 +230,8 @@ pub fn conv2d_backward_weight(
     part: &wgpu::Buffer,
     grad: &wgpu::Buffer,
 ) -> Result<()> {
-    let m = Mapping::pick(rec.engine(), slot.f);
+    let l = x.layout;
+    let m = Mapping::choose(rec.engine(), l.n, slot.f, l.h * l.w);
     conv2d_backward_weight_with(rec, x, dy, slot, part, grad, m)
 }
 
@@ -209,8 +272,9 @@ pub fn conv2d_backward_weight_with(
     };
     let grid = match mapping {
         Mapping::UniformChannels => [groups(jcount, 64), cobs as u32, c as u32],
-        Mapping::Subgroup => [groups(jcount, 64), cobs.div_ceil(2) as u32, c as u32],
-        Mapping::SubgroupNarrow => [groups(jcount, 8), cobs.div_ceil(2) as u32, c as u32],
+        Mapping::Subgroup | Mapping::SubgroupNarrow | Mapping::Subgroup16 | Mapping::Subgroup32 => {
+            [groups(jcount, mapping.workgroup().unwrap_or(64)), cobs.div_ceil(2) as u32, c as u32]
+        }
         Mapping::Packed => [groups(cobs * jcount, 64), c as u32, 1],
     };
     rec.dispatch(spec_for(f, mapping), &p, &[&x.buffer, &dy.buffer, part], grid)?;

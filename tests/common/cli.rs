@@ -4,8 +4,17 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// The `ten` binary with kernel tuning off (`TEN_TUNE=off`: the launchers' rules, so outputs
+/// never depend on timings and no test waits for a tuning pass) and a private cache directory.
+/// Tests of tuning pass `--tune` themselves, which wins over the variable.
+pub fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_ten"));
+    c.env("TEN_TUNE", "off").env("XDG_CACHE_HOME", std::env::temp_dir().join(format!("ten-test-cache-{}", std::process::id())));
+    c
+}
+
 pub fn ten(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ten")).args(args).output().expect("run ten")
+    bin().args(args).output().expect("run ten")
 }
 
 pub fn s(p: &Path) -> &str {

@@ -1,0 +1,316 @@
+//! Autotuning: times every variant of the tunable kernels (conv2d's register blockings and row
+//! counts, the weight gradient's mappings and workgroup sizes) on the shapes a run will use, keeps
+//! the fastest per (kernel, shape, size), installs the picks into the [`Engine`] (the launchers
+//! read them, falling back to their rules where none is stored) and keeps them in a per-adapter
+//! JSON cache, as MIOpen's find-db does.
+//!
+//! Cache: `$XDG_CACHE_HOME/ten/tune-<adapter hash>.json` (else `~/.cache/ten/`), written atomically
+//! (a temporary file renamed into place, so two processes tuning at once never leave a torn file;
+//! the last one wins). Its key is the adapter's name, driver, driver version and backend, ten's
+//! version and a hash of every shader source and pipeline constant: a cache written under another
+//! key is stale, and a stale or unreadable cache is reported as a warning, ignored and rewritten.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde_json::{json, Value};
+
+use crate::engine::{Choice, Engine};
+use crate::error::{Error, Result};
+use crate::kernels::conv2d::{conv2d_variant, Variant};
+use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
+use crate::model::{LayerSlot, TEN};
+use crate::op::Conv2dShape;
+use crate::tensor::GpuTensor;
+
+/// `--tune`: `auto` uses the cache and times what it lacks; `off` uses the launchers' rules;
+/// `force` times everything again and rewrites the cache.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum Mode {
+    #[default]
+    Auto,
+    Off,
+    Force,
+}
+
+/// The shapes a run will use: the forward layers on one tile of `frame` (output pixels, w x h),
+/// and the training step's layers on `train` = (batch, patch).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Workload {
+    pub frame: Option<(usize, usize)>,
+    pub train: Option<(usize, usize)>,
+}
+
+/// One tuned shape: every candidate's time (seconds, best of the timed runs) and the pick.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Entry {
+    pub kernel: String,
+    pub shape: String,
+    pub size: u64,
+    /// What the shape is in the network (e.g. `forward c2`), for people.
+    pub role: String,
+    pub times: Vec<(String, f64)>,
+    pub pick: String,
+}
+
+/// What [`prepare`] did.
+#[derive(Clone, Debug, Default)]
+pub struct Outcome {
+    /// The entries the engine now uses, timed now or read from the cache.
+    pub entries: Vec<Entry>,
+    /// How many of them were timed now.
+    pub timed: usize,
+    /// Seconds spent timing.
+    pub seconds: f64,
+    /// The cache file, if there is a cache directory.
+    pub cache: Option<PathBuf>,
+    /// A stale or unreadable cache, a cache that could not be written: one line each.
+    pub warnings: Vec<String>,
+}
+
+/// Timed runs per candidate (the best counts); a candidate slower than `CUT` times the best so
+/// far after its first run is not run again. Frames are timed on a crop of at most `PROXY` x
+/// `PROXY` pixels of the tile (what each variant costs per pixel settles well below a whole
+/// 640x512 frame, which takes seconds per layer on lavapipe), and the choice is kept for the
+/// proxy's size (the launchers look up the nearest size, so it serves every larger tile).
+const RUNS: usize = 2;
+const CUT: f64 = 1.5;
+pub const PROXY: usize = 256;
+
+/// Tunes `engine` for `work` by `mode` (see [`Mode`]), with the cache in `cache_dir` (None:
+/// [`cache_dir`]'s default; no directory at all: no cache).
+pub fn prepare(engine: &Engine, work: Workload, mode: Mode, cache_dir: Option<&Path>) -> Result<Outcome> {
+    let mut out = Outcome::default();
+    if mode == Mode::Off {
+        engine.set_choices(Vec::new());
+        return Ok(out);
+    }
+    let key = cache_key(engine);
+    let dir = cache_dir.map(Path::to_path_buf).or_else(self::cache_dir);
+    out.cache = dir.as_ref().map(|d| d.join(format!("tune-{}.json", fnv(key["adapter_id"].to_string().as_bytes()))));
+    let mut cached = match &out.cache {
+        Some(p) if p.exists() => match read_cache(p, &key) {
+            Ok(v) => v,
+            Err(why) => {
+                out.warnings.push(format!("warning: tuning cache {} ignored ({why}); it will be rewritten", p.display()));
+                Vec::new()
+            }
+        },
+        _ => Vec::new(),
+    };
+    let t0 = Instant::now();
+    let mut changed = false;
+    for job in jobs(work) {
+        let have = cached.iter().position(|e| e.kernel == job.kernel && e.shape == job.shape && e.size == job.size);
+        let entry = match have.map(|i| cached.remove(i)) {
+            Some(e) if mode == Mode::Auto => e,
+            _ => {
+                changed = true;
+                out.timed += 1;
+                time_job(engine, &job)?
+            }
+        };
+        out.entries.push(entry);
+    }
+    out.seconds = t0.elapsed().as_secs_f64();
+    // Entries of other workloads stay in the cache (and in use: the nearest size serves).
+    out.entries.append(&mut cached);
+    engine.set_choices(
+        out.entries
+            .iter()
+            .map(|e| Choice { kernel: e.kernel.clone(), shape: e.shape.clone(), size: e.size, pick: e.pick.clone() })
+            .collect(),
+    );
+    if let (Some(p), true) = (&out.cache, changed || !out.warnings.is_empty()) {
+        if let Err(e) = write_cache(p, &key, &out.entries) {
+            out.warnings.push(format!("warning: tuning cache not written: {e}"));
+        }
+    }
+    Ok(out)
+}
+
+/// The default cache directory: `$XDG_CACHE_HOME/ten`, else `$HOME/.cache/ten` (None without
+/// either).
+pub fn cache_dir() -> Option<PathBuf> {
+    let abs = |v: std::ffi::OsString| Some(PathBuf::from(v)).filter(|p| p.is_absolute());
+    std::env::var_os("XDG_CACHE_HOME")
+        .and_then(abs)
+        .or_else(|| std::env::var_os("HOME").and_then(abs).map(|h| h.join(".cache")))
+        .map(|d| d.join("ten"))
+}
+
+/// The cache key of `engine`: what a stored choice is only valid for.
+pub fn cache_key(engine: &Engine) -> Value {
+    let i = engine.info();
+    let adapter = json!({"name": i.name, "driver": i.driver, "driver_info": i.driver_info, "backend": format!("{:?}", i.backend)});
+    let mut h = Vec::new();
+    for s in crate::kernels::ALL {
+        h.extend_from_slice(s.name.as_bytes());
+        h.extend_from_slice(s.source.as_bytes());
+        h.extend_from_slice(format!("{:?}", s.constants).as_bytes());
+    }
+    json!({"adapter_id": adapter, "ten": env!("CARGO_PKG_VERSION"), "shaders": format!("fnv1a64:{:016x}", fnv(&h))})
+}
+
+fn fnv(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
+}
+
+fn read_cache(path: &Path, key: &Value) -> std::result::Result<Vec<Entry>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| format!("not JSON: {e}"))?;
+    if v.get("key") != Some(key) {
+        return Err("written for another adapter, driver, ten version or shader set".into());
+    }
+    let bad = || "malformed entries".to_string();
+    let entries = v.get("entries").and_then(Value::as_array).ok_or_else(bad)?;
+    entries
+        .iter()
+        .map(|e| {
+            let s = |k: &str| e.get(k).and_then(Value::as_str).map(str::to_string).ok_or_else(bad);
+            let times = e
+                .get("times")
+                .and_then(Value::as_object)
+                .ok_or_else(bad)?
+                .iter()
+                .map(|(k, t)| t.as_f64().map(|t| (k.clone(), t)).ok_or_else(bad))
+                .collect::<std::result::Result<Vec<_>, _>>()?;
+            Ok(Entry {
+                kernel: s("kernel")?,
+                shape: s("shape")?,
+                size: e.get("size").and_then(Value::as_u64).ok_or_else(bad)?,
+                role: s("role")?,
+                times,
+                pick: s("pick")?,
+            })
+        })
+        .collect()
+}
+
+fn write_cache(path: &Path, key: &Value, entries: &[Entry]) -> Result<()> {
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
+    }
+    let doc = json!({"key": key, "entries": entries.iter().map(entry_json).collect::<Vec<_>>()});
+    let text = serde_json::to_string_pretty(&doc).map_err(|e| Error::Internal(format!("tuning cache: {e}")))?;
+    crate::atomic::write_bytes(path, true, text.as_bytes())
+}
+
+/// An entry as the cache and `ten tune --json` write it.
+pub fn entry_json(e: &Entry) -> Value {
+    let times: serde_json::Map<String, Value> = e.times.iter().map(|(k, t)| (k.clone(), json!(t))).collect();
+    json!({"kernel": e.kernel, "shape": e.shape, "size": e.size, "role": e.role, "times": times, "pick": e.pick})
+}
+
+/// One shape to time: a conv2d call (its candidates are variants) or a weight gradient (its
+/// candidates are mappings).
+struct Job {
+    kernel: &'static str,
+    shape: String,
+    size: u64,
+    role: String,
+    conv: Conv2dShape,
+    relu: bool,
+}
+
+fn jobs(work: Workload) -> Vec<Job> {
+    let conv = |role: String, s: Conv2dShape, size: usize, relu: bool| Job {
+        kernel: "conv2d",
+        shape: crate::kernels::conv2d::tune_key(&s),
+        size: size as u64,
+        role,
+        conv: s,
+        relu,
+    };
+    let mut v = Vec::new();
+    if let Some((w, h)) = work.frame {
+        let (tw, th) = (w.min(PROXY), h.min(PROXY));
+        let at = if (tw, th) == (w, h) { String::new() } else { format!(" (timed at {tw}x{th})") };
+        for l in TEN {
+            // Keyed by the size timed: every frame of at least PROXY x PROXY shares one tuning.
+            v.push(conv(format!("forward {} {w}x{h}{at}", l.name), Conv2dShape::new(1, th, tw, l.f), tw * th, l.relu));
+        }
+    }
+    if let Some((n, p)) = work.train {
+        for l in TEN {
+            v.push(conv(format!("train forward {} batch {n}", l.name), Conv2dShape::new(n, p, p, l.f), p * p, l.relu));
+        }
+        for l in TEN.iter().skip(1) {
+            v.push(conv(format!("train dX {} batch {n}", l.name), Conv2dShape::new(n, p, p, l.f.transposed()), p * p, false));
+        }
+        for l in TEN {
+            let s = Conv2dShape::new(n, p, p, l.f);
+            v.push(Job {
+                kernel: "conv2d_backward_weight",
+                shape: crate::kernels::conv2d_backward_weight::tune_key(n, l.f),
+                size: (p * p) as u64,
+                role: format!("train dW {} batch {n}", l.name),
+                conv: s,
+                relu: false,
+            });
+        }
+    }
+    // One job per (kernel, shape, size): the training step's c3 dX is c3's own shape, say.
+    let mut seen = std::collections::HashSet::new();
+    v.retain(|j| seen.insert((j.kernel, j.shape.clone(), j.size)));
+    v
+}
+
+/// Deterministic filler in [-0.5, 0.5).
+fn fill(n: usize, seed: usize) -> Vec<f32> {
+    (0..n).map(|i| ((i * 7919 + seed * 104_729) % 1000) as f32 * 1e-3 - 0.5).collect()
+}
+
+fn time_job(engine: &Engine, job: &Job) -> Result<Entry> {
+    let s = job.conv;
+    let f = s.f;
+    let tensor = |l: crate::tensor::Layout, seed: usize| -> Result<GpuTensor> {
+        Ok(GpuTensor { buffer: engine.upload("tune", &l.pad(&fill(l.count(), seed)))?, layout: l })
+    };
+    let x = tensor(s.input(), 1)?;
+    let mut times = Vec::new();
+    if job.kernel == "conv2d" {
+        let y = GpuTensor { buffer: engine.storage("tune out", s.output().bytes())?, layout: s.output() };
+        let packed = engine.upload("tune packed", &fill(f.packed_len() * 4, 2))?;
+        // The rule's pick first, so that the cut applies to the others at once.
+        let rule = Variant::auto(engine, f.cout);
+        let mut cands = Variant::candidates(engine, f.cout);
+        cands.sort_by_key(|&v| v != rule);
+        for v in cands {
+            let t = best_time(&times, || engine.run("tuning", |rec| conv2d_variant(rec, &x, &packed, f.k, job.relu, &y, v)))?;
+            times.push((v.name().to_string(), t));
+        }
+    } else {
+        let dy = tensor(s.output(), 3)?;
+        let part = engine.storage("tune partials", (partial_len(s.n, f) * 16) as u64)?;
+        let grad = engine.storage("tune grad", (f.len() * 4) as u64)?;
+        let slot = LayerSlot { f, offset: 0 };
+        let rule = Mapping::pick(engine, f);
+        let mut cands = Mapping::available(engine);
+        cands.sort_by_key(|&m| m != rule);
+        for m in cands {
+            let t = best_time(&times, || engine.run("tuning", |rec| conv2d_backward_weight_with(rec, &x, &dy, slot, &part, &grad, m)))?;
+            times.push((m.name().to_string(), t));
+        }
+    }
+    let pick = times.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map(|t| t.0.clone()).unwrap_or_default();
+    Ok(Entry { kernel: job.kernel.into(), shape: job.shape.clone(), size: job.size, role: job.role.clone(), times, pick })
+}
+
+/// The best of [`RUNS`] timed runs (one only when the first is [`CUT`] times slower than the
+/// best candidate so far). Pipelines are built with the engine, so a first run pays no
+/// compilation.
+fn best_time(so_far: &[(String, f64)], mut run: impl FnMut() -> Result<()>) -> Result<f64> {
+    let best_other = so_far.iter().map(|t| t.1).fold(f64::INFINITY, f64::min);
+    let mut best = f64::INFINITY;
+    for i in 0..RUNS {
+        let t0 = Instant::now();
+        run()?;
+        best = best.min(t0.elapsed().as_secs_f64());
+        if i == 0 && best > CUT * best_other {
+            break;
+        }
+    }
+    Ok(best)
+}
