@@ -1,5 +1,5 @@
-//! Batch enhancement as a three-stage pipeline: loader threads read and decode, the calling
-//! thread runs the network (it owns the GPU queue), saver threads assemble, encode and write.
+//! Batch enhancement as a three-stage pipeline: loader threads read and decode, one compute thread
+//! per device runs the network, saver threads assemble, encode and write.
 //! Bounded queues between the stages (like `-j load:proc:save` in the ncnn tools) keep at most
 //! `depth` frames waiting on each side, so memory stays bounded and the GPU is fed while the
 //! previous frame is encoded and the next one decoded.
@@ -95,7 +95,7 @@ pub struct Outcome {
 
 /// Where the time went: `compute` is the time the network stage was busy (upload, dispatches,
 /// read-back), so `1 - compute / wall` is the share of the run the GPU queue sat idle.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct Stats {
     pub done: usize,
     pub skipped: usize,
@@ -104,6 +104,15 @@ pub struct Stats {
     pub compute: Duration,
     pub load: Duration,
     pub save: Duration,
+    /// Per compute device (in the order given to [`run_on`]): frames it enhanced and its busy
+    /// time.
+    pub devices: Vec<DeviceStats>,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DeviceStats {
+    pub frames: usize,
+    pub compute: Duration,
 }
 
 impl Stats {
@@ -179,15 +188,27 @@ fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane, s: usize) -> Result<
 
 /// Runs every job through load -> `enhance` (an s-times upscaler of the luma plane, e.g.
 /// [`crate::Runner::enhance`]) -> save; `report` sees each outcome in input order, as soon as it
-/// and every earlier one are final.
-///
-/// `o.loaders` loader threads and `o.savers` saver threads share the work round-robin: job i is
-/// loaded by loader i % L and saved by saver i % S, each stage reads its inputs from those
-/// threads' queues in the same rotation, so the order holds and every queue stays bounded by
-/// `depth` without a reorder buffer.
+/// and every earlier one are final. One device: [`run_on`] with one enhancer.
 pub fn run(
     s: usize,
-    mut enhance: impl FnMut(&Plane) -> Result<Plane>,
+    enhance: impl FnMut(&Plane) -> Result<Plane> + Send,
+    jobs: &[Job],
+    o: &Options,
+    report: impl FnMut(&Outcome) + Send,
+) -> Stats {
+    run_on(s, vec![enhance], jobs, o, report)
+}
+
+/// [`run`] with one compute thread per enhancer (one per device): each takes the next loaded
+/// frame as it becomes free, so a faster device enhances more frames; the reporter puts the
+/// outcomes back in input order. A failing enhancer fails its own frames only.
+///
+/// `o.loaders` loader threads and `o.savers` saver threads share the work round-robin: job i is
+/// loaded by loader i % L and saved by saver i % S; compute threads take frames in input order
+/// (one at a time, under a lock), so every queue stays bounded by `depth`.
+pub fn run_on<E: FnMut(&Plane) -> Result<Plane> + Send>(
+    s: usize,
+    enhancers: Vec<E>,
     jobs: &[Job],
     o: &Options,
     report: impl FnMut(&Outcome) + Send,
@@ -216,13 +237,12 @@ pub fn run(
             }));
         }
         let mut to_savers = Vec::new();
-        let mut outcome_rx = Vec::new();
+        let (otx, outcomes) = sync_channel::<(Outcome, Duration)>(depth * ns);
         let mut savers = Vec::new();
         for _ in 0..ns {
             let (tx, rx): (SyncSender<Item<Computed>>, Receiver<Item<Computed>>) = sync_channel(depth);
-            let (otx, orx) = sync_channel::<(Outcome, Duration)>(depth);
+            let otx = otx.clone();
             to_savers.push(tx);
-            outcome_rx.push(orx);
             savers.push(scope.spawn(move || {
                 for it in rx {
                     let t = Instant::now();
@@ -242,37 +262,69 @@ pub fn run(
                 }
             }));
         }
-        // The reporter takes the savers' outcomes in input order.
+        drop(otx);
+        // The reporter puts the savers' outcomes back in input order (several compute threads
+        // may finish out of order).
         let n = jobs.len();
         let reporter = scope.spawn(move || {
             let mut report = report;
             let mut st = Stats::default();
-            for i in 0..n {
-                let Ok((out, busy)) = outcome_rx[i % ns].recv() else { break };
+            let mut waiting = std::collections::BTreeMap::new();
+            let mut next = 0;
+            for (out, busy) in outcomes {
                 st.save += busy;
-                match out.status {
-                    Status::Done { .. } => st.done += 1,
-                    Status::Skipped => st.skipped += 1,
-                    Status::Failed(_) => st.failed += 1,
+                waiting.insert(out.index, out);
+                while let Some(out) = waiting.remove(&next) {
+                    match out.status {
+                        Status::Done { .. } => st.done += 1,
+                        Status::Skipped => st.skipped += 1,
+                        Status::Failed(_) => st.failed += 1,
+                    }
+                    report(&out);
+                    next += 1;
                 }
-                report(&out);
+                if next == n {
+                    break;
+                }
             }
             st
         });
-        let mut compute = Duration::ZERO;
-        for i in 0..n {
-            let Ok(it) = from_loaders[i % nl].recv() else { break };
-            let data = it.data.and_then(|frame| {
-                let t = Instant::now();
-                let r = enhance(&frame.luma);
-                let dt = t.elapsed();
-                compute += dt;
-                r.map(|luma| (frame, luma, dt.as_secs_f64())).map_err(Status::Failed)
-            });
-            if to_savers[i % ns].send(Item { index: it.index, job: it.job, data }).is_err() {
-                break;
-            }
-        }
+        // Compute threads: the next frame in input order goes to whichever is free.
+        let feed = std::sync::Arc::new(std::sync::Mutex::new((0usize, from_loaders)));
+        let computes: Vec<_> = enhancers
+            .into_iter()
+            .map(|mut enhance| {
+                let (feed, to_savers) = (feed.clone(), to_savers.clone());
+                scope.spawn(move || {
+                    let mut dev = DeviceStats::default();
+                    loop {
+                        let it = {
+                            let Ok(mut g) = feed.lock() else { break };
+                            let i = g.0;
+                            if i >= n {
+                                break;
+                            }
+                            g.0 += 1;
+                            let Ok(it) = g.1[i % nl].recv() else { break };
+                            it
+                        };
+                        let data = it.data.and_then(|frame| {
+                            let t = Instant::now();
+                            let r = enhance(&frame.luma);
+                            let dt = t.elapsed();
+                            dev.compute += dt;
+                            dev.frames += r.is_ok() as usize;
+                            r.map(|luma| (frame, luma, dt.as_secs_f64())).map_err(Status::Failed)
+                        });
+                        if to_savers[it.index % ns].send(Item { index: it.index, job: it.job, data }).is_err() {
+                            break;
+                        }
+                    }
+                    dev
+                })
+            })
+            .collect();
+        let devices: Vec<DeviceStats> = computes.into_iter().map(|c| c.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).collect();
         drop(to_savers);
         // A panicking stage is a bug; re-raise it rather than report a partial batch as done.
         let load = loaders.into_iter().map(|l| l.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).sum();
@@ -281,7 +333,8 @@ pub fn run(
         }
         let mut st = reporter.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
         st.load = load;
-        st.compute = compute;
+        st.compute = devices.iter().map(|d| d.compute).sum();
+        st.devices = devices;
         st
     });
     stats.wall = t0.elapsed();

@@ -150,3 +150,45 @@ fn default_jobs_and_jobs_parsing() {
         assert!(batch::parse_jobs(bad).is_err(), "{bad:?}");
     }
 }
+
+#[test]
+fn several_devices_keep_the_order_and_a_failing_one_fails_its_frames_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = write_inputs(dir.path());
+    let inputs: Vec<PathBuf> = (0..4).flat_map(|_| inputs.clone()).collect();
+    let run = |name: &str, healthy: bool| {
+        let out = dir.path().join(name);
+        std::fs::create_dir(&out).unwrap();
+        let jobs: Vec<Job> =
+            inputs.iter().enumerate().map(|(i, f)| Job { input: f.clone(), output: out.join(format!("{i:02}.png")) }).collect();
+        let mut order = Vec::new();
+        // Device 0 upscales; device 1 upscales too, or fails every frame it takes (a lost GPU).
+        let fault = || ten::Error::Gpu { what: "conv2d".into(), message: "simulated device fault".into() };
+        let enhancers: Vec<Box<dyn FnMut(&ten::Plane) -> ten::Result<ten::Plane> + Send>> = vec![
+            Box::new(|p: &ten::Plane| Ok(p.upscale(2))),
+            Box::new(move |p: &ten::Plane| if healthy { Ok(p.upscale(2)) } else { Err(fault()) }),
+        ];
+        let stats = batch::run_on(2, enhancers, &jobs, &Options { loaders: 2, savers: 2, ..opts(2, false) }, |o| {
+            order.push((o.index, matches!(o.status, Status::Done { .. })))
+        });
+        (jobs, order, stats)
+    };
+    let (jobs, order, stats) = run("two", true);
+    assert_eq!(order.iter().map(|o| o.0).collect::<Vec<_>>(), (0..jobs.len()).collect::<Vec<_>>(), "outcomes in input order");
+    assert_eq!((stats.done, stats.failed), (16, 4), "the 4 copies of the bad file fail, the rest are done");
+    assert_eq!(stats.devices.len(), 2);
+    assert_eq!(stats.devices.iter().map(|d| d.frames).sum::<usize>(), 16);
+    let (fjobs, forder, fstats) = run("one_faulty", false);
+    assert_eq!(forder.iter().map(|o| o.0).collect::<Vec<_>>(), (0..fjobs.len()).collect::<Vec<_>>());
+    assert_eq!(fstats.done + fstats.failed, 20);
+    assert_eq!(fstats.done, fstats.devices[0].frames, "only device 0's frames are done");
+    assert_eq!(fstats.devices[1].frames, 0);
+    for ((j, o), (fj, fo)) in jobs.iter().zip(&order).zip(fjobs.iter().zip(&forder)) {
+        if fo.1 {
+            assert!(o.1);
+            assert_eq!(std::fs::read(&j.output).unwrap(), std::fs::read(&fj.output).unwrap(), "{}", fj.output.display());
+        } else {
+            assert!(!fj.output.exists(), "a failed frame leaves no file: {}", fj.output.display());
+        }
+    }
+}

@@ -29,9 +29,13 @@ fn bench_json_has_every_row() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let rows = v["rows"].as_array().unwrap();
     let variants = v["conv2d_variants"].as_array().unwrap().len();
-    assert_eq!(variants, if v["subgroups"].as_bool().unwrap() { 4 } else { 3 });
-    // ROWS (one output channel per invocation) is timed for c4 only.
-    assert_eq!(rows.len(), 1 + 1 + 4 * variants - 3 + 1, "ceiling, bicubic, 4 layers x {variants} variants less 3 ROWS, whole");
+    assert_eq!(variants, if v["subgroups"].as_bool().unwrap() { 6 } else { 5 });
+    // The ROWS family (ROWS, ROWS2, ROWS8: one output channel per invocation) is timed for c4 only.
+    assert_eq!(
+        rows.len(),
+        1 + 1 + 3 * (variants - 3) + variants + 1,
+        "ceiling, bicubic, c1..c3 without the 3 ROWS variants, c4 with all {variants}, whole"
+    );
     assert!(v["ceiling_gflops"].as_f64().unwrap() > 0.0 && v["frames_per_second"].as_f64().unwrap() > 0.0);
     assert!(v["peak_rss_mib"].as_f64().unwrap() > 0.0);
 }

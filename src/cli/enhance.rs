@@ -33,8 +33,9 @@ pub struct Args {
     /// Where to run: auto (GPU if found, else CPU), gpu, cpu (the reference loops).
     #[arg(long, value_enum, default_value_t = Device::Auto)]
     device: Device,
-    /// Adapter to use: a substring of its name or its index in `ten devices`
-    /// (default: WGPU_ADAPTER_NAME, else the high-performance adapter).
+    /// Adapter to use: a substring of its name or its index in `ten devices` (default:
+    /// WGPU_ADAPTER_NAME, else the high-performance adapter). For a batch, several: `0,1` (one
+    /// engine and compute thread each; the same one twice is two devices on one adapter) or `all`.
     #[arg(long)]
     adapter: Option<String>,
     /// 16-bit value mapping: auto stretches the frame's min..max to 0..1 and back (for --raw
@@ -167,15 +168,22 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if !single {
         std::fs::create_dir_all(&a.output).map_err(|e| Error::io(&a.output, e))?;
     }
-    let runner = super::runner(a.device, &a.adapter, weights, a.memory_budget << 20)?;
-    eprintln!("ten: {}", runner.describe());
-    if a.method == Method::Ten {
-        // Tuned for the first input's size (the nearest tuned size serves the others).
-        let s = runner.scale();
-        let (w, h) =
-            files.iter().find_map(|f| image::image_dimensions(f).ok()).map_or((640, 512), |(w, h)| (w as usize * s, h as usize * s));
-        super::report_tune(runner.tune(a.tune, w, h)?, a.quiet);
+    // One runner per adapter of --adapter (`0,1`, `all`): frames go to whichever is free.
+    let runners = super::adapters(&a.adapter)
+        .iter()
+        .map(|name| super::runner(a.device, name, weights.clone(), a.memory_budget << 20))
+        .collect::<Result<Vec<_>>>()?;
+    for r in &runners {
+        eprintln!("ten: {}", r.describe());
+        if a.method == Method::Ten {
+            // Tuned for the first input's size (the nearest tuned size serves the others).
+            let s = r.scale();
+            let (w, h) =
+                files.iter().find_map(|f| image::image_dimensions(f).ok()).map_or((640, 512), |(w, h)| (w as usize * s, h as usize * s));
+            super::report_tune(r.tune(a.tune, w, h)?, a.quiet);
+        }
     }
+    let scale = runners.first().map_or(a.scale as usize, |r| r.scale());
     let jobs: Vec<Job> = files
         .iter()
         .map(|f| {
@@ -216,18 +224,14 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let (quiet, json) = (a.quiet, a.json);
     let mut records = Vec::new();
     let mut failed = Vec::new();
-    let stats = batch::run(
-        runner.scale(),
-        |p| runner.upscale(p, a.method),
-        &jobs,
-        &opts,
-        |o| {
-            let say = |m: String| match &bar {
-                Some(b) => b.println(m),
-                None => eprintln!("{m}"),
-            };
-            let (input, output) = (o.job.input.display().to_string(), o.job.output.display().to_string());
-            records.push(match &o.status {
+    let method = a.method;
+    let stats = batch::run_on(scale, runners.iter().map(|r| move |p: &ten::Plane| r.upscale(p, method)).collect(), &jobs, &opts, |o| {
+        let say = |m: String| match &bar {
+            Some(b) => b.println(m),
+            None => eprintln!("{m}"),
+        };
+        let (input, output) = (o.job.input.display().to_string(), o.job.output.display().to_string());
+        records.push(match &o.status {
             Status::Done { width, height, compute_seconds } => {
                 if !quiet && !json {
                     say(format!("ok {input} -> {output} ({width}x{height}, {compute_seconds:.2} s)"));
@@ -241,11 +245,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 serde_json::json!({"input": input, "status": "failed", "error": e.to_string()})
             }
         });
-            if let Some(b) = &bar {
-                b.inc(1);
-            }
-        },
-    );
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    });
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
@@ -256,7 +259,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
             "summary": {"done": stats.done, "failed": stats.failed, "skipped": stats.skipped, "seconds": secs,
                         "images_per_second": stats.frames_per_second(), "gpu_idle_share": stats.gpu_idle_share(),
                         "compute_seconds": stats.compute.as_secs_f64(), "load_seconds": stats.load.as_secs_f64(),
-                        "save_seconds": stats.save.as_secs_f64(), "device": runner.describe()},
+                        "save_seconds": stats.save.as_secs_f64(),
+                        "device": runners.first().map(|r| r.describe()),
+                        "devices": runners.iter().zip(&stats.devices).map(|(r, d)| serde_json::json!({
+                            "device": r.describe(), "frames": d.frames, "compute_seconds": d.compute.as_secs_f64(),
+                            "images_per_second": d.frames as f64 / secs.max(1e-9)})).collect::<Vec<_>>()},
         });
         println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
     }
@@ -270,6 +277,17 @@ pub fn run(a: Args) -> Result<ExitCode> {
             stats.compute.as_secs_f64(),
             100.0 * stats.gpu_idle_share()
         );
+        if runners.len() > 1 {
+            for (i, (r, d)) in runners.iter().zip(&stats.devices).enumerate() {
+                eprintln!(
+                    "device {i}: {} frames ({:.2} images/s, compute busy {:.1} s) on {}",
+                    d.frames,
+                    d.frames as f64 / secs.max(1e-9),
+                    d.compute.as_secs_f64(),
+                    r.describe()
+                );
+            }
+        }
         for f in &failed {
             eprintln!("failed file: {}", f.display());
         }

@@ -74,3 +74,20 @@ fn report_tune(outcome: Option<ten::tune::Outcome>, quiet: bool) {
         eprintln!("tune: timed {} shapes in {:.1}s ({cache}; --tune off skips it)", o.timed, o.seconds);
     }
 }
+
+/// `--adapter` as a list: `0,1` (indices or names, the same one twice for two devices on one
+/// adapter) or `all` (every adapter `ten devices` lists); one name or none is a list of one.
+fn adapters(spec: &Option<String>) -> Vec<Option<String>> {
+    match spec.as_deref() {
+        Some("all") => {
+            let n = ten::engine::list_adapters(&ten::engine::instance()).len();
+            if n == 0 {
+                vec![None]
+            } else {
+                (0..n).map(|i| Some(i.to_string())).collect()
+            }
+        }
+        Some(s) if s.contains(',') => s.split(',').map(|p| Some(p.trim().to_string())).collect(),
+        other => vec![other.map(str::to_string)],
+    }
+}

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# One Markdown report of what ten does on this machine's adapters: the adapter list, the tuning
+# table, the forward pass at 1280x1024, a training step and the batch pipeline. Run it where a GPU
+# is, and add its figures to the README's performance table.
+#   scripts/gpu-report.sh [OUT.md] [--adapter NAME|INDEX]
+# SIZE (default 1280x1024), RUNS (5) and FRAMES (64) shrink it for a quick check on a software
+# adapter: SIZE=64x64 RUNS=1 FRAMES=4 scripts/gpu-report.sh /tmp/r.md
+# It builds ten in release mode first (cargo). Exit non-zero if any step fails; the report so far
+# is kept.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out="${1:-gpu-report-$(date -u +%Y%m%d-%H%M%S).md}"
+shift || true
+adapter=()
+if [ "${1:-}" = "--adapter" ] && [ -n "${2:-}" ]; then
+  adapter=(--adapter "$2")
+fi
+size="${SIZE:-1280x1024}"
+runs="${RUNS:-5}"
+frames="${FRAMES:-64}"
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
+cargo build --release --quiet
+ten=target/release/ten
+commit="$(git describe --always --dirty 2>/dev/null || echo unknown)"
+section() {
+  local title="$1"
+  shift
+  {
+    printf '\n## %s\n\n`%s`\n\n```\n' "$title" "$*"
+    "$@" 2>&1
+    printf '```\n'
+  } >>"$out"
+}
+{
+  printf '# ten GPU report\n\n'
+  printf -- '- date: %s\n- commit: %s\n- host: %s, %s cores\n' "$(date -u +%Y-%m-%dT%H:%MZ)" "$commit" \
+    "$(grep -m1 'model name' /proc/cpuinfo 2>/dev/null | cut -d: -f2- | sed 's/^ //' || uname -m)" "$(nproc 2>/dev/null || echo '?')"
+} >"$out"
+section "Adapters" "$ten" devices
+section "Tuning (640x512 and the training step)" "$ten" tune --size 640x512 --train "${adapter[@]}"
+section "Forward pass, $size" "$ten" bench --size "$size" --runs "$runs" "${adapter[@]}"
+section "Training step, batch 64" "$ten" bench --train --runs "$runs" "${adapter[@]}"
+section "Batch pipeline, $frames frames 320x256 -> 640x512" "$ten" bench --frames "$frames" "${adapter[@]}"
+echo "wrote $out"
