@@ -151,6 +151,9 @@ fn default_jobs_and_jobs_parsing() {
     }
 }
 
+/// One device's compute stage, as `batch::run_on` takes it.
+type Enhancer = Box<dyn FnMut(&ten::Plane) -> ten::Result<ten::Plane> + Send>;
+
 #[test]
 fn several_devices_keep_the_order_and_a_failing_one_fails_its_frames_only() {
     let dir = tempfile::tempdir().unwrap();
@@ -164,7 +167,7 @@ fn several_devices_keep_the_order_and_a_failing_one_fails_its_frames_only() {
         let mut order = Vec::new();
         // Device 0 upscales; device 1 upscales too, or fails every frame it takes (a lost GPU).
         let fault = || ten::Error::Gpu { what: "conv2d".into(), message: "simulated device fault".into() };
-        let enhancers: Vec<Box<dyn FnMut(&ten::Plane) -> ten::Result<ten::Plane> + Send>> = vec![
+        let enhancers: Vec<Enhancer> = vec![
             Box::new(|p: &ten::Plane| Ok(p.upscale(2))),
             Box::new(move |p: &ten::Plane| if healthy { Ok(p.upscale(2)) } else { Err(fault()) }),
         ];

@@ -405,3 +405,29 @@ fn subgroup_and_fallback_kernels_enhance_alike() {
     let differing = ia.pixels().zip(ib.pixels()).filter(|(p, q)| p != q).count();
     assert!(differing * 100 < 512 * 512, "{differing} pixels differ");
 }
+
+#[test]
+fn two_devices_on_one_adapter_give_the_bytes_of_one() {
+    let d = tempfile::tempdir().unwrap();
+    let indir = dir_of_images(d.path(), 5);
+    let w = weights(d.path(), 2);
+    let one = d.path().join("one");
+    let two = d.path().join("two");
+    let a = ten(&["enhance", s(&indir), "-o", s(&one), "--weights", s(&w), "--quiet"]);
+    assert!(a.status.success(), "{}", stderr(&a));
+    let b = ten(&["enhance", s(&indir), "-o", s(&two), "--weights", s(&w), "--adapter", "0,0", "--json"]);
+    assert!(b.status.success(), "{}", stderr(&b));
+    let doc: serde_json::Value = serde_json::from_slice(&b.stdout).unwrap();
+    let devices = doc["summary"]["devices"].as_array().unwrap();
+    assert_eq!(devices.len(), 2);
+    assert_eq!(devices.iter().map(|d| d["frames"].as_u64().unwrap()).sum::<u64>(), 5);
+    let names: Vec<_> = doc["files"].as_array().unwrap().iter().map(|f| f["input"].as_str().unwrap().to_string()).collect();
+    let mut sorted = names.clone();
+    sorted.sort();
+    assert_eq!(names, sorted, "--json lists the files in input order");
+    for f in std::fs::read_dir(&one).unwrap() {
+        let f = f.unwrap().path();
+        let other = two.join(f.file_name().unwrap());
+        assert_eq!(std::fs::read(&f).unwrap(), std::fs::read(&other).unwrap(), "{}", other.display());
+    }
+}

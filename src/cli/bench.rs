@@ -250,17 +250,24 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         Some(w) => w?,
         None => Weights::he_init(a.scale, 1),
     };
-    let runner = Runner::new(Device::Gpu, &AdapterChoice { name: a.adapter.clone() }, weights, 512 << 20)?;
-    eprintln!("ten: {}", runner.describe());
-    if a.method == ten::runner::Method::Ten {
-        super::report_tune(runner.tune(a.tune, lw * a.scale as usize, lh * a.scale as usize)?, a.json);
+    // One runner per adapter of --adapter (`0,1`, `all`; the raw stream uses the first).
+    let runners = super::adapters(&a.adapter)
+        .iter()
+        .map(|name| Runner::new(Device::Gpu, &AdapterChoice { name: name.clone() }, weights.clone(), 512 << 20))
+        .collect::<Result<Vec<_>>>()?;
+    for r in &runners {
+        eprintln!("ten: {}", r.describe());
+        if a.method == ten::runner::Method::Ten {
+            super::report_tune(r.tune(a.tune, lw * a.scale as usize, lh * a.scale as usize)?, a.json);
+        }
     }
+    let runner = runners.first().ok_or_else(|| Error::Internal("no runner".into()))?;
     if ![8, 16].contains(&a.bits) {
         return Err(Error::Usage(format!("--bits {}: expected 8 or 16", a.bits)));
     }
     let value = |i: usize, x: u32, y: u32| ((x as f32 * 0.11 + i as f32).sin() * (y as f32 * 0.07).cos() * 0.4 + 0.5).clamp(0.0, 1.0);
     if a.raw_stream {
-        return bench_stream(a, &runner, n, lw, lh, &value);
+        return bench_stream(a, runner, n, lw, lh, &value);
     }
     let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
     let out = dir.path().join("out");
@@ -291,20 +298,19 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         loaders: threads.0,
         savers: threads.1,
     };
-    // Warm-up on the first frame (pipeline caches, tile workspace), then the timed batch.
-    batch::run(runner.scale(), |p| runner.upscale(p, a.method), &jobs[..1], &opts, |_| {});
+    // Warm-up on the first frame of each device (pipeline caches, tile workspace), then the
+    // timed batch.
+    let method = a.method;
+    for r in &runners {
+        batch::run(r.scale(), |p| r.upscale(p, method), &jobs[..1], &opts, |_| {});
+    }
     let mut failures = Vec::new();
-    let st = batch::run(
-        runner.scale(),
-        |p| runner.upscale(p, a.method),
-        &jobs,
-        &opts,
-        |o| {
+    let st =
+        batch::run_on(runner.scale(), runners.iter().map(|r| move |p: &ten::Plane| r.upscale(p, method)).collect(), &jobs, &opts, |o| {
             if let batch::Status::Failed(e) = &o.status {
                 failures.push(e.to_string());
             }
-        },
-    );
+        });
     if let Some(e) = failures.first() {
         return Err(Error::Usage(format!("bench frame failed: {e}")));
     }
@@ -314,13 +320,15 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     // Bicubic alone: no network FLOPs to rate.
     let fl = (a.method == ten::runner::Method::Ten).then_some(fl);
     rep.line(format!(
-        "batch of {} {}-bit PNG frames {lw}x{lh} -> x{}, {:?} (loaders:savers {}:{}, compute on the main thread)",
+        "batch of {} {}-bit PNG frames {lw}x{lh} -> x{}, {:?} (loaders:savers {}:{}, {} compute thread{})",
         jobs.len(),
         a.bits,
         a.scale,
         a.method,
         threads.0,
-        threads.1
+        threads.1,
+        runners.len(),
+        if runners.len() == 1 { "" } else { "s, one per device" }
     ));
     rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "per frame", "ms", "GFLOP", "GFLOP/s", ""));
     rep.row("load (read + decode), busy", st.load.as_secs_f64() / k, None, None);
@@ -334,10 +342,29 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         1.0 / serial,
         100.0 * st.gpu_idle_share()
     ));
-    rep.finish(serde_json::json!({"adapter": runner.describe(), "frames": jobs.len(), "input_width": lw, "input_height": lh,
+    let wall = st.wall.as_secs_f64().max(1e-9);
+    if runners.len() > 1 {
+        for (i, (r, d)) in runners.iter().zip(&st.devices).enumerate() {
+            rep.line(format!(
+                "device {i}: {} frames, {:.2} frames/s, compute busy {:.1} s ({})",
+                d.frames,
+                d.frames as f64 / wall,
+                d.compute.as_secs_f64(),
+                r.describe()
+            ));
+        }
+    }
+    let devices: Vec<serde_json::Value> = runners
+        .iter()
+        .zip(&st.devices)
+        .map(|(r, d)| serde_json::json!({"device": r.describe(), "frames": d.frames, "frames_per_second": d.frames as f64 / wall}))
+        .collect();
+    rep.finish(
+        serde_json::json!({"adapter": runner.describe(), "devices": devices, "frames": jobs.len(), "input_width": lw, "input_height": lh,
         "bits": a.bits, "method": format!("{:?}", a.method).to_lowercase(), "loaders": threads.0, "savers": threads.1,
         "scale": a.scale, "frames_per_second": st.frames_per_second(), "serial_frames_per_second": 1.0 / serial,
-        "gpu_idle_share": st.gpu_idle_share()}));
+        "gpu_idle_share": st.gpu_idle_share()}),
+    );
     Ok(ExitCode::SUCCESS)
 }
 
