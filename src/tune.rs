@@ -17,6 +17,7 @@ use serde_json::{json, Value};
 
 use crate::engine::{Choice, Engine};
 use crate::error::{Error, Result};
+use crate::hash::Fnv1a;
 use crate::kernels::conv2d::{conv2d_variant, Variant};
 use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
 use crate::model::{LayerSlot, TEN};
@@ -88,7 +89,7 @@ pub fn prepare(engine: &Engine, work: Workload, mode: Mode, cache_dir: Option<&P
     }
     let key = cache_key(engine);
     let dir = cache_dir.map(Path::to_path_buf).or_else(self::cache_dir);
-    out.cache = dir.as_ref().map(|d| d.join(format!("tune-{}.json", fnv(key["adapter_id"].to_string().as_bytes()))));
+    out.cache = dir.as_ref().map(|d| d.join(format!("tune-{}.json", Fnv1a::of(key["adapter_id"].to_string().as_bytes()))));
     let mut cached = match &out.cache {
         Some(p) if p.exists() => match read_cache(p, &key) {
             Ok(v) => v,
@@ -144,17 +145,13 @@ pub fn cache_dir() -> Option<PathBuf> {
 pub fn cache_key(engine: &Engine) -> Value {
     let i = engine.info();
     let adapter = json!({"name": i.name, "driver": i.driver, "driver_info": i.driver_info, "backend": format!("{:?}", i.backend)});
-    let mut h = Vec::new();
+    let mut h = Fnv1a::default();
     for s in crate::kernels::ALL {
-        h.extend_from_slice(s.name.as_bytes());
-        h.extend_from_slice(s.source.as_bytes());
-        h.extend_from_slice(format!("{:?}", s.constants).as_bytes());
+        h.eat(s.name.as_bytes());
+        h.eat(s.source.as_bytes());
+        h.eat(format!("{:?}", s.constants).as_bytes());
     }
-    json!({"adapter_id": adapter, "ten": env!("CARGO_PKG_VERSION"), "shaders": format!("fnv1a64:{:016x}", fnv(&h))})
-}
-
-fn fnv(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
+    json!({"adapter_id": adapter, "ten": env!("CARGO_PKG_VERSION"), "shaders": h.hex()})
 }
 
 fn read_cache(path: &Path, key: &Value) -> std::result::Result<Vec<Entry>, String> {

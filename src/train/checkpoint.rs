@@ -26,20 +26,14 @@ pub fn best_path(out: &Path) -> PathBuf {
 
 /// FNV-1a 64 over the names, sizes and bytes of the files of `dir`, sorted: a manifest hash.
 pub fn manifest_hash(dir: &Path) -> Result<String> {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |b: &[u8]| {
-        for &x in b {
-            h ^= x as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    };
+    let mut h = crate::hash::Fnv1a::default();
     for f in crate::imageio::image_files(dir)? {
         let bytes = std::fs::read(&f).map_err(|e| Error::io(&f, e))?;
-        eat(f.file_name().unwrap_or_default().as_encoded_bytes());
-        eat(&(bytes.len() as u64).to_le_bytes());
-        eat(&bytes);
+        h.eat(f.file_name().unwrap_or_default().as_encoded_bytes());
+        h.eat(&(bytes.len() as u64).to_le_bytes());
+        h.eat(&bytes);
     }
-    Ok(format!("fnv1a64:{h:016x}"))
+    Ok(h.hex())
 }
 
 /// The commit this binary was built from (`git describe --dirty` at build time).
