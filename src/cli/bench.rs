@@ -245,19 +245,15 @@ fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {
 /// atomic write) on `n` synthetic frames, and where the time went.
 fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     use ten::batch::{self, Job, Options};
-    use ten::{Device, Error, Runner};
+    use ten::{Device, Error};
     let weights = match Weights::shipped(a.scale) {
         Some(w) => w?,
         None => Weights::he_init(a.scale, 1),
     };
     // One runner per adapter of --adapter (`0,1`, `all`; the raw stream uses the first).
-    let runners = super::adapters(&a.adapter)
-        .iter()
-        .map(|name| Runner::new(Device::Gpu, &AdapterChoice { name: name.clone() }, weights.clone(), 512 << 20))
-        .collect::<Result<Vec<_>>>()?;
-    for r in &runners {
-        eprintln!("ten: {}", r.describe());
-        if a.method == ten::runner::Method::Ten {
+    let runners = super::runners(Device::Gpu, &a.adapter, &weights, 512 << 20)?;
+    if a.method == ten::runner::Method::Ten {
+        for r in &runners {
             super::report_tune(r.tune(a.tune, lw * a.scale as usize, lh * a.scale as usize)?, a.json);
         }
     }

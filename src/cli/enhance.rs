@@ -169,21 +169,18 @@ pub fn run(a: Args) -> Result<ExitCode> {
         std::fs::create_dir_all(&a.output).map_err(|e| Error::io(&a.output, e))?;
     }
     // One runner per adapter of --adapter (`0,1`, `all`): frames go to whichever is free.
-    let runners = super::adapters(&a.adapter)
-        .iter()
-        .map(|name| super::runner(a.device, name, weights.clone(), a.memory_budget << 20))
-        .collect::<Result<Vec<_>>>()?;
-    for r in &runners {
-        eprintln!("ten: {}", r.describe());
-        if a.method == Method::Ten {
-            // Tuned for the first input's size (the nearest tuned size serves the others).
-            let s = r.scale();
-            let (w, h) =
-                files.iter().find_map(|f| image::image_dimensions(f).ok()).map_or((640, 512), |(w, h)| (w as usize * s, h as usize * s));
+    let runners = super::runners(a.device, &a.adapter, &weights, a.memory_budget << 20)?;
+    let scale = runners.first().map_or(a.scale as usize, |r| r.scale());
+    if a.method == Method::Ten {
+        // Tuned for the first input's size (the nearest tuned size serves the others).
+        let (w, h) = files
+            .iter()
+            .find_map(|f| image::image_dimensions(f).ok())
+            .map_or((640, 512), |(w, h)| (w as usize * scale, h as usize * scale));
+        for r in &runners {
             super::report_tune(r.tune(a.tune, w, h)?, a.quiet);
         }
     }
-    let scale = runners.first().map_or(a.scale as usize, |r| r.scale());
     let jobs: Vec<Job> = files
         .iter()
         .map(|f| {

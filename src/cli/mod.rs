@@ -91,3 +91,15 @@ fn adapters(spec: &Option<String>) -> Vec<Option<String>> {
         other => vec![other.map(str::to_string)],
     }
 }
+
+/// One runner per adapter of `--adapter` (see [`adapters`]), each announced on stderr.
+fn runners(device: ten::Device, adapter: &Option<String>, weights: &ten::Weights, budget: u64) -> ten::Result<Vec<ten::Runner>> {
+    adapters(adapter)
+        .iter()
+        .map(|name| {
+            let r = runner(device, name, weights.clone(), budget)?;
+            eprintln!("ten: {}", r.describe());
+            Ok(r)
+        })
+        .collect()
+}
