@@ -50,6 +50,8 @@ pub struct Options {
     /// Loader (read and decode) and saver (encode and write) threads (>= 1 each).
     pub loaders: usize,
     pub savers: usize,
+    /// PNG encoder effort for PNG outputs (standard output included).
+    pub png: imageio::PngLevel,
 }
 
 /// Default loader and saver threads for `cores` CPU cores: the compute thread keeps one core,
@@ -165,7 +167,7 @@ fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane, s: usize) -> Result<
         let side = |suffix: &str| out.with_extension(format!("{suffix}.png"));
         let write = |path: PathBuf, img: image::RgbImage| {
             crate::atomic::write_with(&path, o.overwrite, |w| {
-                img.write_to(w, image::ImageFormat::Png).map_err(|e| Error::image(&path, format!("cannot encode: {e}")))
+                imageio::write_png(&image::DynamicImage::ImageRgb8(img), w, o.png).map_err(|e| Error::image(&path, format!("cannot encode: {e}")))
             })
         };
         if o.compare {
@@ -178,11 +180,11 @@ fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane, s: usize) -> Result<
     }
     let result = imageio::assemble(frame, luma, s);
     if job.stdout() {
-        let png = imageio::encode_png(&result)?;
+        let png = imageio::encode_png(&result, o.png)?;
         let mut so = std::io::stdout().lock();
         std::io::Write::write_all(&mut so, &png).and_then(|_| std::io::Write::flush(&mut so)).map_err(|e| Error::io("<stdout>", e))
     } else {
-        imageio::save(out, &result, o.overwrite)
+        imageio::save(out, &result, o.overwrite, o.png)
     }
 }
 

@@ -23,6 +23,37 @@ pub enum Range {
     Auto,
 }
 
+/// PNG encoder effort (`--png`). The outputs decode to the same pixels; only the time to
+/// encode and the bytes differ (measured figures: docs/performance.md, "Host pipeline").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum PngLevel {
+    /// Fast deflate: the quickest encode, fine for intermediates (the default).
+    #[default]
+    Fast,
+    /// zlib's default level: smaller files, several times the encode time.
+    Balanced,
+    /// The strongest level: smallest files, slowest.
+    Best,
+}
+
+impl PngLevel {
+    fn compression(self) -> image::codecs::png::CompressionType {
+        use image::codecs::png::CompressionType as C;
+        match self {
+            PngLevel::Fast => C::Fast,
+            PngLevel::Balanced => C::Default,
+            PngLevel::Best => C::Best,
+        }
+    }
+}
+
+/// Writes `img` as PNG with `level` (adaptive row filters, as the image crate's default).
+pub fn write_png<W: std::io::Write>(img: &DynamicImage, w: W, level: PngLevel) -> image::ImageResult<()> {
+    use image::codecs::png::{FilterType, PngEncoder};
+    img.write_with_encoder(PngEncoder::new_with_quality(w, level.compression(), FilterType::Adaptive))
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Depth {
     U8,
@@ -230,19 +261,23 @@ pub fn format_for(path: &Path) -> Result<ImageFormat> {
 }
 
 /// Encodes the frame as PNG (standard output).
-pub fn encode_png(f: &Frame) -> Result<Vec<u8>> {
-    let mut v = std::io::Cursor::new(Vec::new());
-    to_dynamic(f).write_to(&mut v, ImageFormat::Png).map_err(|e| Error::image("<stdout>", format!("cannot encode: {e}")))?;
-    Ok(v.into_inner())
+pub fn encode_png(f: &Frame, level: PngLevel) -> Result<Vec<u8>> {
+    let mut v = Vec::new();
+    write_png(&to_dynamic(f), &mut v, level).map_err(|e| Error::image("<stdout>", format!("cannot encode: {e}")))?;
+    Ok(v)
 }
 
 /// Writes the frame to `path` atomically (temp file + rename) in the format of its extension.
-/// JPEG has no 16-bit or alpha: such frames are reduced to 8-bit RGB/gray there.
-pub fn save(path: &Path, f: &Frame, overwrite: bool) -> Result<()> {
+/// JPEG has no 16-bit or alpha: such frames are reduced to 8-bit RGB/gray there. `png`: the
+/// encoder effort when the format is PNG.
+pub fn save(path: &Path, f: &Frame, overwrite: bool, png: PngLevel) -> Result<()> {
     let fmt = format_for(path)?;
     let mut img = to_dynamic(f);
     if fmt == ImageFormat::Jpeg {
         img = if f.chroma.is_none() { DynamicImage::ImageLuma8(img.to_luma8()) } else { DynamicImage::ImageRgb8(img.to_rgb8()) };
     }
-    crate::atomic::write_with(path, overwrite, |w| img.write_to(w, fmt).map_err(|e| Error::image(path, format!("cannot encode: {e}"))))
+    crate::atomic::write_with(path, overwrite, |w| {
+        let r = if fmt == ImageFormat::Png { write_png(&img, w, png) } else { img.write_to(w, fmt) };
+        r.map_err(|e| Error::image(path, format!("cannot encode: {e}")))
+    })
 }

@@ -40,6 +40,28 @@ fn sixteen_bit_stays_sixteen_bit_and_colour_stays_colour() {
 }
 
 #[test]
+fn every_png_level_writes_the_same_pixels_and_best_is_no_larger_than_fast() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("in16.png");
+    // A noisy 16-bit ramp: compresses differently at each level, unlike a flat frame.
+    image::ImageBuffer::<image::Luma<u16>, _>::from_fn(40, 30, |x, y| image::Luma([9000 + (x * 37 + y * 11) as u16 + ((x * 7919 + y * 104_729) % 97) as u16]))
+        .save(&input)
+        .unwrap();
+    let mut outs = Vec::new();
+    for level in ["fast", "balanced", "best"] {
+        let out = d.path().join(format!("{level}.png"));
+        let o = ten(&["enhance", s(&input), "-o", s(&out), "--method", "bicubic", "--png", level]);
+        assert!(o.status.success(), "--png {level}: {}", stderr(&o));
+        let img = image::open(&out).unwrap().into_luma16();
+        outs.push((level, std::fs::metadata(&out).unwrap().len(), img));
+    }
+    for (level, _, img) in &outs[1..] {
+        assert!(img == &outs[0].2, "--png {level} decodes to other pixels than --png fast");
+    }
+    assert!(outs[2].1 <= outs[0].1, "--png best wrote {} bytes, fast {}", outs[2].1, outs[0].1);
+}
+
+#[test]
 fn cpu_reference_and_gpu_give_the_same_image() {
     let d = tempfile::tempdir().unwrap();
     let w = weights(d.path(), 2);

@@ -27,7 +27,7 @@ fn load_checked(f: &Path) -> bool {
                 assert!(fr.luma.w > 0 && fr.luma.h > 0, "{}", f.display());
                 let inside = fr.luma.data.iter().all(|v| v.is_finite() && (-1e-6..=1.0 + 1e-6).contains(v));
                 assert!(inside, "{}: luma out of [0, 1]", f.display());
-                ten::imageio::encode_png(&fr).unwrap();
+                ten::imageio::encode_png(&fr, Default::default()).unwrap();
             }
             Err(e) => {
                 assert!(e.to_string().contains(&*f.to_string_lossy()), "error does not name the file: {e}");

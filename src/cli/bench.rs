@@ -52,6 +52,9 @@ pub struct Args {
     /// write to a sink) instead of as PNG files.
     #[arg(long, requires = "frames")]
     raw_stream: bool,
+    /// With --frames (PNG files): the PNG encoder effort of the outputs.
+    #[arg(long, value_enum, default_value_t = ten::imageio::PngLevel::Fast, requires = "frames")]
+    png: ten::imageio::PngLevel,
     /// With --frames: what upscales (bicubic: the host pipeline's ceiling, negligible compute).
     #[arg(long, value_enum, default_value_t = ten::runner::Method::Ten, requires = "frames")]
     method: ten::runner::Method,
@@ -293,6 +296,7 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         depth: 2,
         loaders: threads.0,
         savers: threads.1,
+        png: a.png,
     };
     // Warm-up on the first frame of each device (pipeline caches, tile workspace), then the
     // timed batch.
@@ -332,6 +336,8 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     rep.row("save (encode + atomic write), busy", st.save.as_secs_f64() / k, None, None);
     rep.row("wall (pipelined)", st.wall.as_secs_f64() / k, fl, None);
     let serial = (st.load + st.compute + st.save).as_secs_f64() / k;
+    let bytes: u64 = jobs.iter().filter_map(|j| std::fs::metadata(&j.output).ok()).map(|m| m.len()).sum();
+    rep.line(format!("output: {:.0} bytes per frame (--png {:?}; synthetic frames, see docs/performance.md for photos)", bytes as f64 / k, a.png));
     rep.line(format!(
         "frames/s: {:.2} pipelined (stages one after another would give {:.2}); GPU queue idle {:.1}% of the run",
         st.frames_per_second(),
@@ -359,7 +365,7 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         serde_json::json!({"adapter": runner.describe(), "devices": devices, "frames": jobs.len(), "input_width": lw, "input_height": lh,
         "bits": a.bits, "method": format!("{:?}", a.method).to_lowercase(), "loaders": threads.0, "savers": threads.1,
         "scale": a.scale, "frames_per_second": st.frames_per_second(), "serial_frames_per_second": 1.0 / serial,
-        "gpu_idle_share": st.gpu_idle_share()}),
+        "gpu_idle_share": st.gpu_idle_share(), "png": format!("{:?}", a.png).to_lowercase(), "output_bytes_per_frame": bytes as f64 / k}),
     );
     Ok(ExitCode::SUCCESS)
 }

@@ -82,6 +82,11 @@ pub struct Args {
     /// cores, 1:6 on 8, 2:13 on 16); results keep input order.
     #[arg(long, value_name = "LOAD:SAVE", value_parser = ten::batch::parse_jobs)]
     jobs: Option<(usize, usize)>,
+    /// PNG encoder effort for PNG outputs: fast (the default; about 8 ms per 640x512 16-bit
+    /// frame here), balanced or best (smaller files, several times the encode time; see
+    /// docs/performance.md). The pixels are the same.
+    #[arg(long, value_enum, default_value_t = imageio::PngLevel::Fast)]
+    png: imageio::PngLevel,
     /// Print one JSON document (per-file results and the summary) on stdout.
     #[arg(long)]
     json: bool,
@@ -209,6 +214,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         depth: a.queue as usize,
         loaders: threads.0,
         savers: threads.1,
+        png: a.png,
     };
     let bar = (!a.quiet && jobs.len() > 1 && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
         let b = indicatif::ProgressBar::new(jobs.len() as u64);
