@@ -35,6 +35,7 @@ fn opts(depth: usize, skip_existing: bool) -> Options {
         depth,
         loaders: 1,
         savers: 1,
+        png: Default::default(),
     }
 }
 
