@@ -11,7 +11,7 @@ use crate::model::{channels, slots, Weights, LAYERS, TEN};
 use crate::op::{BicubicShape, Conv2dShape};
 use crate::plane::Plane;
 use crate::tensor::{GpuTensor, Layout, Rect};
-use crate::tiling::{max_region, plan, MIN_REGION};
+use crate::tiling::{max_region, shaped, MIN_REGION};
 
 /// One packed-weights buffer per layer, sized for `conv2d`.
 pub fn packed_buffers(engine: &Engine) -> Result<Vec<wgpu::Buffer>> {
@@ -76,9 +76,11 @@ impl GpuNet {
     }
 }
 
-/// Device buffers for one tile of up to `region` x `region` output pixels.
+/// Device buffers for one tile of up to `region` x `region` output pixels, or any other
+/// shape that needs no more memory ([`Workspace::fits`]: a wide strip of a wide image).
 pub struct Workspace {
     pub region: usize,
+    scale: usize,
     lr: wgpu::Buffer,
     acts: Vec<wgpu::Buffer>,
 }
@@ -89,9 +91,16 @@ impl Workspace {
         let acts = activations(engine, |c| Layout::new(1, c, region, region))?.into_iter().map(|t| t.buffer).collect();
         // A region of r output pixels reads source taps floor((d+0.5)/s-0.5)-1 ..= +2 over its
         // span: at most ceil(r/s) + 4 per side (found by tests/tiling.rs; r/s + 4 was short).
-        let lr_side = region.div_ceil(scale) + 5;
-        let lr = engine.storage("lowres", (lr_side * lr_side * 4) as u64)?;
-        Ok(Workspace { region, lr, acts })
+        // Twice the square's crop, so that strip-shaped regions of the same area fit too.
+        let lr = engine.storage("lowres", (2 * lr_floats(region, region, scale) * 4) as u64)?;
+        Ok(Workspace { region, scale, lr, acts })
+    }
+
+    /// Whether a tile region of rw x rh output pixels fits: every activation plane no larger
+    /// than the square region's, and its low-resolution crop within the crop buffer.
+    pub fn fits(&self, rw: usize, rh: usize) -> bool {
+        let plane = |w: usize, h: usize| Layout::new(1, 1, h, w).plane();
+        plane(rw, rh) <= plane(self.region, self.region) && (lr_floats(rw, rh, self.scale) * 4) as u64 <= self.lr.size()
     }
 
     /// The largest workspace within `budget` bytes and the adapter's binding limit; an error
@@ -130,8 +139,8 @@ impl Workspace {
     /// `forward_region`, or with `convs` false the bicubic kernel alone (its output read back).
     fn run_region(&self, engine: &Engine, net: &GpuNet, lr: &Plane, region: Rect, convs: bool) -> Result<Vec<f32>> {
         let s = net.scale;
-        if region.w > self.region || region.h > self.region {
-            return Err(Error::Shape(format!("tile {region:?} larger than the workspace ({})", self.region)));
+        if !self.fits(region.w, region.h) {
+            return Err(Error::Shape(format!("tile {region:?} larger than the workspace ({0}x{0})", self.region)));
         }
         let crop = source_crop(region, s, lr.w, lr.h);
         let data = lr.crop(crop.x, crop.y, crop.w, crop.h).data;
@@ -173,36 +182,41 @@ pub fn border(s: usize) -> usize {
     crate::model::RADIUS.div_ceil(s.max(1))
 }
 
-/// Enhances `lr` by the model's scale on the GPU, tile by tile (see [`border`]).
+/// Most low-resolution floats the bicubic source crop of a rw x rh region holds: a region of r
+/// output pixels reads source taps floor((d+0.5)/s-0.5)-1 ..= +2 over its span, at most
+/// ceil(r/s) + 4 per side (found by tests/tiling.rs; r/s + 4 was short).
+fn lr_floats(rw: usize, rh: usize, s: usize) -> usize {
+    (rw.div_ceil(s) + 5) * (rh.div_ceil(s) + 5)
+}
+
+/// Enhances `lr` by the model's scale on the GPU, tile by tile (see [`border`]). The tiles
+/// cover only the image itself: the border is what their halos read, never an output.
 pub fn enhance(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Result<Plane> {
-    let p = border(net.scale);
-    let out = enhance_padded(engine, net, ws, &lr.pad_edges(p))?;
-    let q = p * net.scale;
-    Ok(out.crop(q, q, out.w - 2 * q, out.h - 2 * q))
+    let (p, s) = (border(net.scale), net.scale);
+    let keep = Rect { x: p * s, y: p * s, w: lr.w * s, h: lr.h * s };
+    tiled(engine, net, ws, &lr.pad_edges(p), keep, true)
 }
 
 /// The bicubic upscale alone on the GPU (`--method bicubic`), through the same tiles and
 /// kernel as [`enhance`]; bicubic replicates edges itself, so no border is added.
 pub fn upscale_bicubic(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Result<Plane> {
-    tiled(engine, net, ws, lr, false)
+    let s = net.scale;
+    tiled(engine, net, ws, lr, Rect { x: 0, y: 0, w: lr.w * s, h: lr.h * s }, false)
 }
 
-fn enhance_padded(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Result<Plane> {
-    tiled(engine, net, ws, lr, true)
-}
-
-fn tiled(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, convs: bool) -> Result<Plane> {
+/// Runs `keep` (a rectangle of the image upscaled from `lr`) in tiles shaped by
+/// [`crate::tiling::shaped`]; returns that rectangle.
+fn tiled(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, keep: Rect, convs: bool) -> Result<Plane> {
     let s = net.scale;
     let (w, h) = (lr.w * s, lr.h * s);
-    let core = ws.region.saturating_sub(2 * crate::model::RADIUS).max(1);
-    let mut out = Plane::zeros(w, h);
-    for t in plan(w, h, core) {
+    let mut out = Plane::zeros(keep.w, keep.h);
+    for t in shaped(w, h, keep, |rw, rh| ws.fits(rw, rh)) {
         let r = t.region;
         let v = ws.run_region(engine, net, lr, r, convs)?;
         for y in 0..t.core.h {
             let sy = t.core.y + y - r.y;
             let sx = t.core.x - r.x;
-            let dst = (t.core.y + y) * w + t.core.x;
+            let dst = (t.core.y - keep.y + y) * keep.w + t.core.x - keep.x;
             out.data[dst..dst + t.core.w].copy_from_slice(&v[sy * r.w + sx..sy * r.w + sx + t.core.w]);
         }
     }

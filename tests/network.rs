@@ -5,7 +5,7 @@ mod common;
 
 use common::{assert_close, engine, rand_vec};
 use ten::network::{enhance, enhance_cpu, GpuNet, Workspace};
-use ten::tiling::plan;
+use ten::tiling::shaped;
 use ten::{Plane, Weights};
 
 fn lowres(seed: u64, w: usize, h: usize) -> Plane {
@@ -38,8 +38,10 @@ fn tiled_forward_equals_untiled() {
     let net = GpuNet::new(e, &weights).unwrap();
     let big = Workspace::new(e, 80, 2).unwrap();
     let small = Workspace::new(e, 27, 2).unwrap();
-    // 74x46 output in cores of 27 - 14 = 13: 6 x 4 tiles, every kind of edge.
-    assert!(plan(74, 46, 13).len() > 12);
+    // The 74x46 output (90x62 with its border) in tiles of at most a 27x27 region's memory:
+    // more than a dozen, every kind of edge.
+    let keep = ten::tensor::Rect { x: 8, y: 8, w: 74, h: 46 };
+    assert!(shaped(90, 62, keep, |w, h| small.fits(w, h)).len() > 12);
     let whole = enhance(e, &net, &big, &lr).unwrap();
     let tiled = enhance(e, &net, &small, &lr).unwrap();
     // Same arithmetic on the same pixels: the only difference allowed is none at all... except

@@ -10,7 +10,7 @@ use ten::kernels::bicubic::source_crop;
 use ten::model::RADIUS;
 use ten::network::{enhance, GpuNet, Workspace};
 use ten::tensor::Rect;
-use ten::tiling::plan;
+use ten::tiling::{plan, shaped, MAX_SIDE};
 use ten::{Plane, Weights};
 
 proptest! {
@@ -36,6 +36,31 @@ proptest! {
     }
 
     #[test]
+    fn shaped_tiles_partition_keep_and_fit(w in 1usize..400, h in 1usize..400, kx in 0usize..40, ky in 0usize..40, area in 225usize..20000) {
+        let keep = Rect { x: kx.min(w - 1), y: ky.min(h - 1), w: w - kx.min(w - 1), h: h - ky.min(h - 1) };
+        let fits = |rw: usize, rh: usize| rw * rh <= area.max(15 * 15);
+        let tiles = shaped(w, h, keep, fits);
+        let mut cover = vec![0u8; w * h];
+        for t in &tiles {
+            let (c, r) = (t.core, t.region);
+            prop_assert!(fits(r.w, r.h), "region {:?} does not fit an area of {}", r, area);
+            prop_assert_eq!(r.x, c.x.saturating_sub(RADIUS));
+            prop_assert_eq!(r.y + r.h, (c.y + c.h + RADIUS).min(h));
+            for y in c.y..c.y + c.h {
+                for x in c.x..c.x + c.w {
+                    cover[y * w + x] += 1;
+                }
+            }
+        }
+        for y in 0..h {
+            for x in 0..w {
+                let inside = x >= keep.x && y >= keep.y;
+                prop_assert_eq!(cover[y * w + x], inside as u8, "pixel ({}, {}) of keep {:?} covered {} times", x, y, keep, cover[y * w + x]);
+            }
+        }
+    }
+
+    #[test]
     fn source_crop_holds_every_bicubic_tap(sw in 1usize..60, sh in 1usize..60, s in 2usize..5, x0 in 0usize..200, y0 in 0usize..200, rw in 1usize..50, rh in 1usize..50) {
         let (w, h) = (sw * s, sh * s);
         let r = Rect { x: x0 % w, y: y0 % h, w: rw.min(w - x0 % w), h: rh.min(h - y0 % h) };
@@ -55,6 +80,36 @@ proptest! {
             }
         }
     }
+}
+
+/// Pixels the network computes per output pixel, and tiles, for a `lw` x `lh` image at x2 in a
+/// workspace of lavapipe's 711-px tiles (the default memory budget there).
+fn work(lw: usize, lh: usize) -> (f64, usize) {
+    let (s, p) = (2, ten::network::border(2));
+    let (w, h) = ((lw + 2 * p) * s, (lh + 2 * p) * s);
+    let keep = Rect { x: p * s, y: p * s, w: lw * s, h: lh * s };
+    let plane = |w: usize, h: usize| ten::tensor::Layout::new(1, 1, h, w).plane();
+    let tiles = shaped(w, h, keep, |rw, rh| plane(rw, rh) <= plane(711, 711));
+    let px: usize = tiles.iter().map(|t| t.region.w * t.region.h).sum();
+    (px as f64 / (keep.w * keep.h) as f64, tiles.len())
+}
+
+/// Tiles follow the image's shape: a strip is one row of wide tiles, a column one column, and
+/// what is left over the output pixels is the 7-px halo each output row or column needs (the
+/// network's receptive radius), not tile seams. A 640x512 output runs as one tile.
+#[test]
+fn tiles_follow_the_shape_of_the_image() {
+    let (frame, n) = work(320, 256);
+    assert_eq!(n, 1, "a 640x512 output in {n} tiles");
+    assert!(frame < 1.06, "640x512: {frame:.3} computed pixels per output pixel");
+    for (lw, lh) in [(65536, 2), (2, 65536)] {
+        let (ratio, n) = work(lw, lh);
+        let halo = (4.0 + 2.0 * RADIUS as f64) / 4.0;
+        assert!(n <= (2 * 65536 + 40usize).div_ceil(MAX_SIDE - 2 * RADIUS), "{lw}x{lh}: {n} tiles");
+        assert!(ratio <= halo * 1.01, "{lw}x{lh}: {ratio:.3} computed pixels per output pixel, halo alone {halo:.3}");
+    }
+    let (ratio, n) = work(8192, 16);
+    assert!(n <= 2 && ratio <= (32.0 + 14.0) / 32.0 * 1.01, "8192x16: {n} tiles, {ratio:.3} per output pixel");
 }
 
 #[test]
