@@ -133,21 +133,27 @@ impl Workspace {
     /// Runs bicubic + the network on `region` (output coordinates) of the image upscaled from
     /// `lr`; returns the region's output, row-major.
     pub fn forward_region(&self, engine: &Engine, net: &GpuNet, lr: &Plane, region: Rect) -> Result<Vec<f32>> {
-        self.run_region(engine, net, lr, region, true)
+        let lay = Layout::new(1, 1, region.h, region.w);
+        self.run_region(engine, net, lr, region, true, |v| lay.unpad(v))
     }
 
-    /// `forward_region`, or with `convs` false the bicubic kernel alone (its output read back).
-    fn run_region(&self, engine: &Engine, net: &GpuNet, lr: &Plane, region: Rect, convs: bool) -> Result<Vec<f32>> {
+    /// `forward_region`, or with `convs` false the bicubic kernel alone; lends the output (one
+    /// plane, padded [`Layout`]) to `take` while it is mapped.
+    fn run_region<T>(&self, engine: &Engine, net: &GpuNet, lr: &Plane, region: Rect, convs: bool, take: impl FnOnce(&[f32]) -> T) -> Result<T> {
         let s = net.scale;
         if !self.fits(region.w, region.h) {
             return Err(Error::Shape(format!("tile {region:?} larger than the workspace ({0}x{0})", self.region)));
         }
         let crop = source_crop(region, s, lr.w, lr.h);
-        let data = lr.crop(crop.x, crop.y, crop.w, crop.h).data;
-        if (data.len() * 4) as u64 > self.lr.size() {
+        if (crop.w * crop.h * 4) as u64 > self.lr.size() {
             return Err(Error::Shape(format!("crop {crop:?} larger than the workspace")));
         }
-        engine.write(&self.lr, 0, &data);
+        // The whole plane (one tile per frame) goes up as it is, without a cropped copy.
+        if (crop.w, crop.h) == (lr.w, lr.h) {
+            engine.write(&self.lr, 0, &lr.data);
+        } else {
+            engine.write(&self.lr, 0, &lr.crop(crop.x, crop.y, crop.w, crop.h).data);
+        }
         let lay = |c: usize| Layout::new(1, c, region.h, region.w);
         let t = self.tensors(region.w, region.h);
         engine.run("forward pass", |rec| {
@@ -167,8 +173,7 @@ impl Workspace {
             }
             Ok(())
         })?;
-        let out = engine.read(&self.acts[if convs { LAYERS } else { 0 }], 0, lay(1).len())?;
-        Ok(lay(1).unpad(&out))
+        engine.read_with(&self.acts[if convs { LAYERS } else { 0 }], 0, lay(1).len(), take)
     }
 }
 
@@ -211,14 +216,16 @@ fn tiled(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, keep: Rect, 
     let (w, h) = (lr.w * s, lr.h * s);
     let mut out = Plane::zeros(keep.w, keep.h);
     for t in shaped(w, h, keep, |rw, rh| ws.fits(rw, rh)) {
-        let r = t.region;
-        let v = ws.run_region(engine, net, lr, r, convs)?;
-        for y in 0..t.core.h {
-            let sy = t.core.y + y - r.y;
-            let sx = t.core.x - r.x;
-            let dst = (t.core.y - keep.y + y) * keep.w + t.core.x - keep.x;
-            out.data[dst..dst + t.core.w].copy_from_slice(&v[sy * r.w + sx..sy * r.w + sx + t.core.w]);
-        }
+        let (r, c) = (t.region, t.core);
+        let lay = Layout::new(1, 1, r.h, r.w);
+        // The core's rows go straight from the mapped read-back into the output.
+        ws.run_region(engine, net, lr, r, convs, |v| {
+            for y in 0..c.h {
+                let src = lay.index(0, c.y - r.y + y, c.x - r.x);
+                let dst = (c.y - keep.y + y) * keep.w + c.x - keep.x;
+                out.data[dst..dst + c.w].copy_from_slice(&v[src..src + c.w]);
+            }
+        })?;
     }
     Ok(out)
 }

@@ -309,11 +309,17 @@ impl Engine {
         Ok(())
     }
 
-    /// The one place buffers come back to the host: copies `len` floats from `offset` (floats)
-    /// into a staging buffer, maps it and returns them.
+    /// Copies `len` floats from `offset` (floats) of `buffer` to the host and returns them.
     pub fn read(&self, buffer: &wgpu::Buffer, offset: usize, len: usize) -> Result<Vec<f32>> {
+        self.read_with(buffer, offset, len, <[f32]>::to_vec)
+    }
+
+    /// The one place buffers come back to the host: copies `len` floats from `offset` (floats)
+    /// into a staging buffer, maps it and lends them to `f` (which copies out only what it
+    /// needs: a tile's core, not its padded planes).
+    pub fn read_with<T>(&self, buffer: &wgpu::Buffer, offset: usize, len: usize, f: impl FnOnce(&[f32]) -> T) -> Result<T> {
         if len == 0 {
-            return Ok(Vec::new());
+            return Ok(f(&[]));
         }
         let bytes = (len * 4) as u64;
         let mut cache = self.staging.lock().map_err(|_| Error::Internal("staging buffer lock poisoned".into()))?;
@@ -341,7 +347,7 @@ impl Engine {
             .map_err(|e| Error::Gpu { what: "mapping".into(), message: e.to_string() })?;
         let data = {
             let view = slice.get_mapped_range().map_err(|e| Error::Gpu { what: "mapping".into(), message: e.to_string() })?;
-            bytemuck::cast_slice::<u8, f32>(&view).to_vec()
+            f(bytemuck::cast_slice::<u8, f32>(&view))
         };
         staging.unmap();
         Ok(data)
