@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One Markdown report of what ten does on this machine's adapters: the adapter list, the tuning
 # table, the forward pass at 1280x1024, a training step and the batch pipeline. Run it where a GPU
-# is, and add its figures to the README's performance table.
+# is, and add its figures to docs/performance.md.
 #   scripts/gpu-report.sh [OUT.md] [--adapter NAME|INDEX]
 # SIZE (default 1280x1024), RUNS (5) and FRAMES (64) shrink it for a quick check on a software
 # adapter: SIZE=64x64 RUNS=1 FRAMES=4 scripts/gpu-report.sh /tmp/r.md
