@@ -39,6 +39,7 @@ pub mod model;
 pub mod network;
 pub mod op;
 pub mod plane;
+pub mod register;
 pub mod render;
 pub mod runner;
 pub mod stream;

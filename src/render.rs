@@ -92,7 +92,7 @@ fn glyph(c: char) -> [u8; 5] {
     }
 }
 
-fn label(img: &mut RgbImage, x0: u32, text: &str) {
+pub(crate) fn label(img: &mut RgbImage, x0: u32, text: &str) {
     let s = (img.width() / 160).clamp(1, 4);
     for (i, c) in text.chars().enumerate() {
         for (row, bits) in glyph(c).iter().enumerate() {

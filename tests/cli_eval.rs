@@ -27,3 +27,66 @@ fn eval_json_fields_and_plot_png() {
     let p = image::open(&plot).unwrap();
     assert!(p.width() > 100 && p.height() > 100);
 }
+
+/// Dark pixels in the plot's left 50 columns: the y axis' label and tick values (a chart drawn
+/// without text leaves that band white).
+fn text_pixels_left(p: &image::RgbImage) -> usize {
+    p.enumerate_pixels().filter(|(x, _, px)| *x < 50 && px.0.iter().all(|&c| c < 128)).count()
+}
+
+#[test]
+fn eval_plot_has_labels() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let gt = d.path().join("gt");
+    std::fs::create_dir(&gt).unwrap();
+    gray_png(&gt.join("a.png"), 40, 30);
+    let plot = d.path().join("gain.png");
+    let o = ten(&["eval", "--data", s(&gt), "--scale", "2", "--weights", s(&w), "--plot", s(&plot), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let p = image::open(&plot).unwrap().into_rgb8();
+    assert!(text_pixels_left(&p) > 100, "no axis text in the plot ({} dark pixels)", text_pixels_left(&p));
+}
+
+#[test]
+fn registration_json_plot_and_match_pictures() {
+    let d = tempfile::tempdir().unwrap();
+    let gt = d.path().join("gt");
+    std::fs::create_dir(&gt).unwrap();
+    let camera = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/camera_256.png");
+    std::fs::copy(camera, gt.join("a.png")).unwrap();
+    std::fs::copy(camera, gt.join("b.png")).unwrap();
+    let (plot, draw) = (d.path().join("hist.png"), d.path().join("draw"));
+    let args = ["eval", "--task", "registration", "--data", s(&gt), "--scale", "2", "--json", "--plot", s(&plot), "--draw", s(&draw)];
+    let o = ten(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let pairs = v["pairs"].as_array().unwrap();
+    assert_eq!(pairs.len(), 2);
+    for p in pairs {
+        let m = p["methods"].as_array().unwrap();
+        let names: Vec<&str> = m.iter().map(|o| o["method"].as_str().unwrap()).collect();
+        assert_eq!(names, ["bicubic", "ten", "ground truth"]);
+        for o in m {
+            for k in ["keypoints", "matches", "inliers", "inlier_ratio", "registered"] {
+                assert!(!o[k].is_null(), "{k} missing in {o}");
+            }
+        }
+        // The full-resolution views of a textured photo register within the 3-px criterion.
+        assert_eq!(m[2]["registered"].as_bool(), Some(true), "{}", m[2]);
+        assert!(m[2]["corner_error_px"].as_f64().is_some_and(|e| e < 1.0), "{}", m[2]);
+    }
+    for s in v["mean"].as_array().unwrap() {
+        assert!(s["registered_share"].as_f64().is_some() && s["keypoints_per_view"].as_f64().is_some_and(|k| k > 0.0), "{s}");
+    }
+    let p = image::open(&plot).unwrap().into_rgb8();
+    assert!(p.width() > 500 && text_pixels_left(&p) > 100, "histogram plot without axis text");
+    for i in 1..=2 {
+        let pic = image::open(draw.join(format!("pair{i:03}.png"))).unwrap();
+        // Two rows (bicubic, TEN) of the two 210x210 views side by side, 4-px gaps.
+        assert_eq!((pic.width(), pic.height()), (2 * 210 + 4, 2 * 210 + 4));
+    }
+    // --draw belongs to the registration task.
+    let o = ten(&["eval", "--data", s(&gt), "--draw", s(&draw)]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}

@@ -1,4 +1,5 @@
-//! `ten eval`: PSNR and SSIM of bicubic and TEN against ground truth, per image and mean.
+//! `ten eval`: PSNR and SSIM of bicubic and TEN against ground truth, per image and mean; with
+//! `--task registration`, keypoints, matches and homography estimates (`ten::register`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,53 +13,86 @@ use ten::{Device, Result};
 /// K1 0.01, K2 0.03, averaged where the window fits (scikit-image's gaussian_weights=True,
 /// use_sample_covariance=False). The ground truth is cropped to a multiple of s, degraded by
 /// --degrade to the low-resolution input, then upscaled by bicubic and by TEN.
+///
+/// `--task registration` (the paper's Sec. IV-B): pairs of views (see --pairs) are degraded
+/// alike, upscaled by bicubic and by TEN, and also taken at full resolution (the upper bound);
+/// FAST-9 keypoints on a 4-octave pyramid, 256-bit BRIEF descriptors, nearest-neighbour matching
+/// with Lowe's ratio test (0.8), RANSAC homography (2000 seeded samples, inliers within 3 px). A
+/// pair is registered when the mean corner error is at most 3 px (homography pairs) or when at
+/// least 8 inliers support an estimate (sequence pairs).
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Folder of ground-truth images.
     #[arg(long)]
-    data: PathBuf,
+    pub(super) data: PathBuf,
+    /// What to measure: psnr (PSNR and SSIM) or registration (features, matches, homography).
+    #[arg(long, value_enum, default_value_t = Task::Psnr)]
+    pub(super) task: Task,
+    /// Registration pairs: homography (each image and its seeded random warp; the truth is
+    /// known) or sequence (consecutive images of the sorted folder, frames of one camera).
+    #[arg(long, value_enum, default_value_t = ten::register::Pairs::Homography)]
+    pub(super) pairs: ten::register::Pairs,
+    /// Registration: seed of the random homographies (image i uses seed + i) and of RANSAC.
+    #[arg(long, default_value_t = 1)]
+    pub(super) pair_seed: u64,
+    /// Registration, homography pairs: the largest corner move, as a share of the side, 0..=0.25.
+    #[arg(long, default_value_t = 0.08, value_parser = super::values::share)]
+    pub(super) pair_range: f64,
+    /// Registration: write one picture per pair into DIR, its inlier matches for bicubic (top)
+    /// and TEN (bottom).
+    #[arg(long, value_name = "DIR")]
+    pub(super) draw: Option<PathBuf>,
     /// Upscaling factor, 2..=8 (shipped models: 2, 3, 4).
     #[arg(short, long, default_value_t = 2, value_parser = super::values::scale())]
-    scale: u32,
+    pub(super) scale: u32,
     /// Weights (default: the shipped model for --scale).
     #[arg(short, long)]
-    weights: Option<PathBuf>,
+    pub(super) weights: Option<PathBuf>,
     /// bicubic: antialiased bicubic downscale (the usual benchmark protocol); gaussian: the
     /// paper's blur (sigma 0.5 s) and decimation.
     #[arg(long, value_enum, default_value_t = Degrade::Bicubic)]
-    degrade: Degrade,
+    pub(super) degrade: Degrade,
     /// Gaussian noise added to the low-resolution input, sigma in 8-bit gray levels, 0..=64
     /// (a raw uncooled LWIR frame has about 1-3); the same noise reaches bicubic and TEN.
     #[arg(long, default_value_t = 0.0, value_parser = super::values::levels)]
-    noise: f64,
+    pub(super) noise: f64,
     /// Seed of the --noise stream (image i uses seed + i), any u64.
     #[arg(long, default_value_t = 1)]
-    noise_seed: u64,
+    pub(super) noise_seed: u64,
     /// One JSON document instead of the table.
     #[arg(long)]
-    json: bool,
+    pub(super) json: bool,
     /// Also draw the per-image PSNR gain as a bar chart (PNG), bars in table order.
     #[arg(long)]
-    plot: Option<PathBuf>,
+    pub(super) plot: Option<PathBuf>,
     /// No progress bar.
     #[arg(short, long)]
-    quiet: bool,
+    pub(super) quiet: bool,
     /// Replace an existing --plot file.
     #[arg(long)]
-    overwrite: bool,
+    pub(super) overwrite: bool,
     /// Where to run: auto (GPU if found, else CPU), gpu, cpu.
     #[arg(long, value_enum, default_value_t = Device::Auto)]
-    device: Device,
+    pub(super) device: Device,
     /// Adapter: substring of its name or its index in `ten devices`.
     #[arg(long)]
-    adapter: Option<String>,
+    pub(super) adapter: Option<String>,
     /// Kernel tuning: auto (the per-adapter cache, timing what it lacks), off (the built-in
     /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
     #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
-    tune: ten::tune::Mode,
+    pub(super) tune: ten::tune::Mode,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Task {
+    Psnr,
+    Registration,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
+    if a.task == Task::Psnr && a.draw.is_some() {
+        return Err(ten::Error::Usage("--draw needs --task registration".into()));
+    }
     let weights = super::enhance::load_weights(&a.weights, a.scale)?;
     let files = ten::imageio::image_files(&a.data)?;
     let runner = super::runner(a.device, &a.adapter, weights, 512 << 20)?;
@@ -74,6 +108,12 @@ pub fn run(a: Args) -> Result<ExitCode> {
         b
     });
     let noise = ten::eval::Noise { sigma: a.noise, seed: a.noise_seed };
+    if a.task == Task::Registration {
+        if let Some(b) = &bar {
+            b.set_length(files.len() as u64);
+        }
+        return super::eval_registration::run(&a, &runner, &files, noise, bar);
+    }
     let rows = evaluate(&runner, &files, a.scale as usize, a.degrade, noise, &|i| {
         if let Some(b) = &bar {
             b.set_position(i as u64);
@@ -84,7 +124,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     let m = mean(&rows);
     if let Some(p) = &a.plot {
-        super::plot::plot_gains(&rows, p, a.overwrite)?;
+        let title = format!("TEN x{} on {} ({:?} degradation)", a.scale, a.data.display(), a.degrade);
+        super::plot::plot_gains(&rows, &title, p, a.overwrite)?;
     }
     if a.json {
         let doc = serde_json::json!({

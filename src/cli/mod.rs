@@ -4,6 +4,7 @@ mod bench;
 mod devices;
 mod enhance;
 mod eval;
+mod eval_registration;
 mod init_weights;
 mod plot;
 mod train;

@@ -68,3 +68,13 @@ pub fn levels(s: &str) -> Result<f64, String> {
         Err(format!("{v} is outside 0..=64 gray levels"))
     }
 }
+
+/// A homography's largest corner move as a share of the side, finite, 0..=0.25.
+pub fn share(s: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if v.is_finite() && (0.0..=0.25).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is outside 0..=0.25 of the side"))
+    }
+}

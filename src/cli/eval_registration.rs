@@ -1,0 +1,90 @@
+//! `ten eval --task registration`: the table (per pair and per method, then the means), the JSON
+//! document, the histograms (`--plot`) and the match pictures (`--draw`).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use ten::register::{self, Method, Options, Pairs};
+use ten::{Error, Result, Runner};
+
+pub fn run(a: &super::eval::Args, runner: &Runner, files: &[PathBuf], noise: ten::eval::Noise, bar: Option<indicatif::ProgressBar>) -> Result<ExitCode> {
+    let o = Options { pairs: a.pairs, degrade: a.degrade, noise, seed: a.pair_seed, range: a.pair_range, ..Options::default() };
+    if a.pairs == Pairs::Sequence && files.len() < 2 {
+        return Err(Error::Usage(format!("{}: sequence pairs need at least 2 images, found {}", a.data.display(), files.len())));
+    }
+    if let Some(d) = &a.draw {
+        std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
+    }
+    let results = register::evaluate(runner, files, a.scale as usize, &o, &|i, n| {
+        if let Some(b) = &bar {
+            b.set_length(n as u64);
+            b.set_position(i as u64);
+        }
+    })?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let summary = register::summarise(&results);
+    let title = format!("x{} on {} ({:?} degradation, {:?} pairs)", a.scale, a.data.display(), a.degrade, a.pairs);
+    if let Some(p) = &a.plot {
+        super::plot::plot_registration(&results, &title, p, a.overwrite)?;
+    }
+    if let Some(d) = &a.draw {
+        for (i, r) in results.iter().enumerate() {
+            let path = d.join(format!("pair{:03}.png", i + 1));
+            let img = register::draw::matches(r, &[Method::Bicubic, Method::Ten]);
+            ten::atomic::write_with(&path, a.overwrite, |w| {
+                img.write_to(w, image::ImageFormat::Png).map_err(|e| Error::image(&path, format!("cannot encode: {e}")))
+            })?;
+        }
+    }
+    if a.json {
+        let pairs: Vec<serde_json::Value> = results
+            .iter()
+            .map(|r| serde_json::json!({"pair": r.name, "methods": r.outcomes.iter().map(|o| o.json()).collect::<Vec<_>>()}))
+            .collect();
+        let doc = serde_json::json!({
+            "task": "registration", "data": a.data.display().to_string(), "scale": a.scale,
+            "degrade": format!("{:?}", a.degrade).to_lowercase(), "pairs_kind": format!("{:?}", a.pairs).to_lowercase(),
+            "pair_seed": a.pair_seed, "pair_range": a.pair_range, "noise_sigma_levels": a.noise, "noise_seed": a.noise_seed,
+            "ransac_threshold_px": o.threshold, "registered_within_px": register::REGISTERED_PX,
+            "pairs": pairs, "mean": summary.iter().map(|s| s.json()).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!("registration, {title}");
+    let err = |e: Option<f64>| e.map_or("-".to_string(), |v| format!("{v:.2}"));
+    println!("{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>9} {:>5}", "pair", "method", "keypoints", "matches", "inliers", "ratio", "error px", "reg.");
+    for r in &results {
+        for o in &r.outcomes {
+            println!(
+                "{:<40} {:<13} {:>5}/{:<5} {:>8} {:>8} {:>7.3} {:>9} {:>5}",
+                r.name.chars().take(40).collect::<String>(),
+                o.method.name(),
+                o.keypoints[0],
+                o.keypoints[1],
+                o.matches,
+                o.inliers,
+                o.inlier_ratio(),
+                err(o.corner_error),
+                if o.registered { "yes" } else { "no" }
+            );
+        }
+    }
+    println!("{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>9} {:>5}", "mean", "method", "per view", "matches", "inliers", "ratio", "median px", "reg.");
+    for s in &summary {
+        println!(
+            "{:<40} {:<13} {:>11.1} {:>8.1} {:>8.1} {:>7.3} {:>9} {:>4.0}%",
+            format!("{} pairs", s.pairs),
+            s.method.name(),
+            s.keypoints,
+            s.matches,
+            s.inliers,
+            s.inlier_ratio,
+            err(s.median_corner_error),
+            100.0 * s.registered
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
