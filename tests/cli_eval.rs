@@ -90,3 +90,34 @@ fn registration_json_plot_and_match_pictures() {
     let o = ten(&["eval", "--data", s(&gt), "--draw", s(&draw)]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+#[test]
+fn registration_sequence_pairs_have_no_truth_and_need_two_frames() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = d.path().join("seq");
+    std::fs::create_dir(&seq).unwrap();
+    let camera = image::open(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/camera_256.png")).unwrap().into_luma8();
+    // Three frames of a camera panning by (5, 4) px per frame.
+    for i in 0..3u32 {
+        image::imageops::crop_imm(&camera, 5 * i, 4 * i, 200, 200).to_image().save(seq.join(format!("f{i}.png"))).unwrap();
+    }
+    let o = ten(&["eval", "--task", "registration", "--pairs", "sequence", "--data", s(&seq), "--scale", "2", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let pairs = v["pairs"].as_array().unwrap();
+    assert_eq!(pairs.len(), 2, "3 frames make 2 consecutive pairs");
+    assert_eq!(pairs[0]["pair"].as_str(), Some("f0.png -> f1.png"));
+    for p in pairs {
+        for m in p["methods"].as_array().unwrap() {
+            assert!(m["corner_error_px"].is_null(), "no truth, no corner error: {m}");
+        }
+        assert_eq!(p["methods"][2]["registered"].as_bool(), Some(true), "{}", p["methods"][2]);
+    }
+    // One frame is no sequence: a usage error naming the folder.
+    let one = d.path().join("one");
+    std::fs::create_dir(&one).unwrap();
+    std::fs::copy(seq.join("f0.png"), one.join("f0.png")).unwrap();
+    let o = ten(&["eval", "--task", "registration", "--pairs", "sequence", "--data", s(&one)]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("at least 2 images"), "{}", stderr(&o));
+}
