@@ -59,22 +59,22 @@ pub fn size(s: &str) -> Result<(usize, usize), String> {
     }
 }
 
-/// Noise sigma in 8-bit gray levels, finite, 0..=64.
-pub fn levels(s: &str) -> Result<f64, String> {
+/// A finite number in lo..=hi; the error names the range and its `unit`.
+fn finite_in(s: &str, lo: f64, hi: f64, unit: &str) -> Result<f64, String> {
     let v: f64 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;
-    if v.is_finite() && (0.0..=64.0).contains(&v) {
+    if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(v)
     } else {
-        Err(format!("{v} is outside 0..=64 gray levels"))
+        Err(format!("{v} is outside {lo}..={hi} {unit}"))
     }
+}
+
+/// Noise sigma in 8-bit gray levels, finite, 0..=64.
+pub fn levels(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.0, 64.0, "gray levels")
 }
 
 /// A homography's largest corner move as a share of the side, finite, 0..=0.25.
 pub fn share(s: &str) -> Result<f64, String> {
-    let v: f64 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;
-    if v.is_finite() && (0.0..=0.25).contains(&v) {
-        Ok(v)
-    } else {
-        Err(format!("{v} is outside 0..=0.25 of the side"))
-    }
+    finite_in(s, 0.0, 0.25, "of the side")
 }
