@@ -49,7 +49,7 @@ fn solve8(mut a: [[f64; 8]; 8], mut b: [f64; 8]) -> Option<[f64; 8]> {
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
-/// The homography H (h33 = 1) with H * from[i] ~ to[i], least squares over all pairs (exact for
+/// The homography H (h33 = 1) with H * `from[i]` ~ `to[i]`, least squares over all pairs (exact for
 /// 4 in general position); `None` for fewer than 4 pairs or a degenerate set.
 pub fn fit(from: &[DVec2], to: &[DVec2]) -> Option<DMat3> {
     fit_weighted(from, to, &vec![1.0; from.len()])
