@@ -31,6 +31,16 @@ fn fit_recovers_a_homography_from_four_and_from_many_points() {
 }
 
 #[test]
+fn hull_area_of_a_square_with_inner_points_and_of_a_line() {
+    let mut pts = vec![DVec2::new(0.0, 0.0), DVec2::new(10.0, 0.0), DVec2::new(10.0, 10.0), DVec2::new(0.0, 10.0)];
+    pts.extend((1..9).map(|i| DVec2::new(i as f64, (i * 7 % 9) as f64 + 0.5)));
+    assert!((homography::hull_area(&pts) - 100.0).abs() < 1e-9, "{}", homography::hull_area(&pts));
+    let line: Vec<DVec2> = (0..5).map(|i| DVec2::new(i as f64, 2.0 * i as f64)).collect();
+    assert_eq!(homography::hull_area(&line), 0.0);
+    assert_eq!(homography::hull_area(&pts[..2]), 0.0);
+}
+
+#[test]
 fn ransac_ignores_outliers() {
     let h = homography::random(300, 200, 0.06, 9);
     let mut from = Vec::new();
@@ -57,6 +67,7 @@ fn identity_pair_every_match_an_inlier_and_no_corner_error() {
     assert_eq!(o.inliers, o.matches, "every match of an image with itself is an inlier");
     let e = o.corner_error.unwrap();
     assert!(e < 0.1, "corner error {e} px");
+    assert!(o.residual.is_some_and(|r| r < 1e-9), "an image against itself: residual {:?}", o.residual);
     assert!(o.registered);
 }
 
@@ -81,7 +92,9 @@ fn random_homography_on_a_textured_image_registers_within_a_pixel() {
     let e = o.corner_error.unwrap_or(f64::INFINITY);
     assert!(e < 1.0, "corner error {e} px ({} keypoints, {} matches, {} inliers)", o.keypoints[0], o.matches, o.inliers);
     let j = o.json();
-    for k in ["method", "keypoints", "matches", "inliers", "inlier_ratio", "corner_error_px", "registered"] {
+    assert!(o.spread > 0.2 && o.spread <= 1.0, "inliers span {} of the view", o.spread);
+    assert!(o.residual.is_some_and(|r| r < 3.0), "inlier residual {:?}", o.residual);
+    for k in ["method", "keypoints", "matches", "inliers", "inlier_ratio", "inlier_spread", "inlier_residual_px", "corner_error_px", "registered"] {
         assert!(j.get(k).is_some(), "JSON field {k} missing: {j}");
     }
 }
@@ -91,7 +104,7 @@ fn flat_image_has_no_keypoints_and_is_not_registered() {
     let flat = Plane::new(160, 120, vec![0.5; 160 * 120]);
     let o = register::register(&flat, &flat, Some(&DMat3::IDENTITY), Method::Truth, &Options::default());
     assert_eq!((o.keypoints, o.matches, o.inliers), ([0, 0], 0, 0));
-    assert!(!o.registered && o.corner_error.is_none() && o.inlier_ratio() == 0.0);
+    assert!(!o.registered && o.corner_error.is_none() && o.inlier_ratio() == 0.0 && o.spread == 0.0 && o.residual.is_none());
     let s = register::summarise(&[register::PairResult { name: "flat".into(), views: vec![], outcomes: vec![o] }]);
     assert!(s[0].median_corner_error.is_none() && s[0].registered == 0.0 && s[0].inlier_ratio == 0.0);
     assert!(!s[0].json().to_string().contains("NaN"));

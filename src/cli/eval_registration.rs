@@ -55,11 +55,11 @@ pub fn run(a: &super::eval::Args, runner: &Runner, files: &[PathBuf], noise: ten
     }
     println!("registration, {title}");
     let err = |e: Option<f64>| e.map_or("-".to_string(), |v| format!("{v:.2}"));
-    println!("{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>9} {:>5}", "pair", "method", "keypoints", "matches", "inliers", "ratio", "error px", "reg.");
+    println!("{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>7} {:>8} {:>9} {:>5}", "pair", "method", "keypoints", "matches", "inliers", "ratio", "spread", "resid px", "error px", "reg.");
     for r in &results {
         for o in &r.outcomes {
             println!(
-                "{:<40} {:<13} {:>5}/{:<5} {:>8} {:>8} {:>7.3} {:>9} {:>5}",
+                "{:<40} {:<13} {:>5}/{:<5} {:>8} {:>8} {:>7.3} {:>7.3} {:>8} {:>9} {:>5}",
                 r.name.chars().take(40).collect::<String>(),
                 o.method.name(),
                 o.keypoints[0],
@@ -67,21 +67,25 @@ pub fn run(a: &super::eval::Args, runner: &Runner, files: &[PathBuf], noise: ten
                 o.matches,
                 o.inliers,
                 o.inlier_ratio(),
+                o.spread,
+                err(o.residual),
                 err(o.corner_error),
                 if o.registered { "yes" } else { "no" }
             );
         }
     }
-    println!("{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>9} {:>5}", "mean", "method", "per view", "matches", "inliers", "ratio", "median px", "reg.");
+    println!("{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>7} {:>8} {:>9} {:>5}", "mean", "method", "per view", "matches", "inliers", "ratio", "spread", "resid px", "median px", "reg.");
     for s in &summary {
         println!(
-            "{:<40} {:<13} {:>11.1} {:>8.1} {:>8.1} {:>7.3} {:>9} {:>4.0}%",
+            "{:<40} {:<13} {:>11.1} {:>8.1} {:>8.1} {:>7.3} {:>7.3} {:>8} {:>9} {:>4.0}%",
             format!("{} pairs", s.pairs),
             s.method.name(),
             s.keypoints,
             s.matches,
             s.inliers,
             s.inlier_ratio,
+            s.spread,
+            err(s.residual),
             err(s.median_corner_error),
             100.0 * s.registered
         );

@@ -173,6 +173,32 @@ pub fn random(w: usize, h: usize, range: f64, seed: u64) -> DMat3 {
     fit(&from, &to).unwrap_or(DMat3::IDENTITY)
 }
 
+/// Area of the convex hull of `pts` (Andrew's monotone chain, then the shoelace formula); 0 for
+/// fewer than 3 points or collinear ones.
+pub fn hull_area(pts: &[DVec2]) -> f64 {
+    let mut p: Vec<DVec2> = pts.to_vec();
+    p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    p.dedup();
+    if p.len() < 3 {
+        return 0.0;
+    }
+    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<DVec2> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &DVec2>> = if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
+        for &q in iter {
+            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    let n = hull.len();
+    (0..n).map(|i| hull[i].perp_dot(hull[(i + 1) % n])).sum::<f64>().abs() / 2.0
+}
+
 /// The translation by (tx, ty).
 pub fn translation(tx: f64, ty: f64) -> DMat3 {
     DMat3::from_translation(DVec2::new(tx, ty))

@@ -2,8 +2,8 @@
 //! views are degraded and upscaled by bicubic and by TEN (and taken at full resolution, the upper
 //! bound), then keypoints are detected, described and matched ([`features`]) and a homography is
 //! estimated by RANSAC ([`homography`]). Reported per pair and method: keypoints per view,
-//! ratio-test matches, RANSAC inliers, inlier ratio and, where the true homography is known,
-//! the mean corner error.
+//! ratio-test matches, RANSAC inliers, inlier ratio, the share of the view the inliers span and,
+//! where the true homography is known, the mean corner error.
 //!
 //! Pairs: `Homography` makes view B of each image by a seeded random homography; both views are
 //! the same central window (a margin of `range` x the side keeps the warped window inside the
@@ -106,6 +106,12 @@ pub struct Outcome {
     pub registered: bool,
     /// The inlier matches (view A point, view B point), for `--draw`.
     pub inlier_points: Vec<(DVec2, DVec2)>,
+    /// Share of view A covered by the convex hull of its inliers: how far the estimate is
+    /// constrained towards the corners (many inliers in one band constrain little).
+    pub spread: f64,
+    /// Mean distance (px) of the inliers' points in B from where the true homography puts their
+    /// points of A: how precisely the keypoints are placed (homography pairs with an estimate).
+    pub residual: Option<f64>,
 }
 
 impl Outcome {
@@ -121,7 +127,7 @@ impl Outcome {
         serde_json::json!({
             "method": self.method.name(), "keypoints": self.keypoints, "matches": self.matches,
             "inliers": self.inliers, "inlier_ratio": self.inlier_ratio(), "corner_error_px": self.corner_error,
-            "registered": self.registered,
+            "inlier_spread": self.spread, "inlier_residual_px": self.residual, "registered": self.registered,
         })
     }
 }
@@ -151,12 +157,20 @@ pub fn register(a: &Plane, b: &Plane, truth: Option<&DMat3>, method: Method, o: 
         Some(_) => corner_error.is_some_and(|c| c <= REGISTERED_PX),
         None => est.is_some(),
     };
-    let inlier_points = est
+    let inlier_points: Vec<(DVec2, DVec2)> = est
         .as_ref()
         .map(|e| (0..from.len()).filter(|&i| e.inliers[i]).map(|i| (from[i], to[i])).collect())
         .unwrap_or_default();
+    let hull: Vec<DVec2> = inlier_points.iter().map(|(p, _)| *p).collect();
+    let spread = homography::hull_area(&hull) / (a.w.max(1) * a.h.max(1)) as f64;
+    let residual = truth.filter(|_| !inlier_points.is_empty()).and_then(|t| {
+        let d: Option<Vec<f64>> = inlier_points.iter().map(|(p, q)| homography::apply(t, *p).map(|r| (r - *q).length())).collect();
+        d.map(|d| d.iter().sum::<f64>() / d.len() as f64)
+    });
     Outcome {
         method,
+        spread,
+        residual,
         keypoints: [fa.len(), fb.len()],
         matches: m.len(),
         inliers: est.as_ref().map_or(0, |e| e.count()),
@@ -240,6 +254,10 @@ pub struct Summary {
     pub matches: f64,
     pub inliers: f64,
     pub inlier_ratio: f64,
+    /// Mean share of view A covered by the inliers' convex hull.
+    pub spread: f64,
+    /// Mean over pairs of the inliers' mean residual against the truth (px), where known.
+    pub residual: Option<f64>,
     pub median_corner_error: Option<f64>,
     pub registered: f64,
     pub pairs: usize,
@@ -249,7 +267,8 @@ impl Summary {
     pub fn json(&self) -> serde_json::Value {
         serde_json::json!({
             "method": self.method.name(), "pairs": self.pairs, "keypoints_per_view": self.keypoints, "matches": self.matches,
-            "inliers": self.inliers, "inlier_ratio": self.inlier_ratio, "median_corner_error_px": self.median_corner_error,
+            "inliers": self.inliers, "inlier_ratio": self.inlier_ratio, "inlier_spread": self.spread,
+            "inlier_residual_px": self.residual, "median_corner_error_px": self.median_corner_error,
             "registered_share": self.registered,
         })
     }
@@ -279,6 +298,11 @@ pub fn summarise(results: &[PairResult]) -> Vec<Summary> {
                 matches: mean(&|o| o.matches as f64),
                 inliers: mean(&|o| o.inliers as f64),
                 inlier_ratio: mean(&|o| o.inlier_ratio()),
+                spread: mean(&|o| o.spread),
+                residual: {
+                    let r: Vec<f64> = os.iter().filter_map(|o| o.residual).collect();
+                    (!r.is_empty()).then(|| r.iter().sum::<f64>() / r.len() as f64)
+                },
                 median_corner_error: median,
                 registered: mean(&|o| o.registered as u8 as f64),
                 pairs: os.len(),
