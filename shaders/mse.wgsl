@@ -1,9 +1,11 @@
-// mse: loss partial sums and gradient of the squared error between Y and the ground truth G.
-//   part[wg] = sum over the workgroup's elements of (Y - G)^2   (f32, fixed tree order)
-//   dY = grad_scale * (Y - G)
+// mse: loss partial sums and gradient of the error between Y and the ground truth G, squared or
+// (l1 = 1) absolute, counted only at pixels `margin` px or more inside every edge of a plane:
+//   part[wg] = sum over the workgroup's counted elements of (Y - G)^2 or |Y - G|  (f32, fixed
+//              tree order)
+//   dY = grad_scale * (Y - G), or grad_scale * sign(Y - G), at counted pixels; 0 elsewhere
 // The host adds the partials in order (f64) and divides as its loss convention says: mean
-// (grad_scale = 2/count) or Caffe's EuclideanLoss 1/(2N) sum (grad_scale = 1/N). No atomics: the
-// same inputs give the same bits.
+// (grad_scale = 2/count, or 1/count for l1) or Caffe's EuclideanLoss 1/(2N) sum (grad_scale =
+// 1/N). No atomics: the same inputs give the same bits.
 // Layout: Y, G and dY in the padded activation layout (PAD 3, pitch, rows), `planes` = N*C planes
 // of h x w; only interior elements are read and written (dY's border stays zero).
 // Grid: gx x gy x 1, workgroup 256; element i = (wid.y*gx + wid.x)*256 + local index.
@@ -18,7 +20,11 @@ struct Params {
     count: u32,
     gx: u32,
     grad_scale: f32,
+    margin: u32,
+    l1: u32,
     _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 const PAD: u32 = 3u;
@@ -40,10 +46,22 @@ fn main(@builtin(local_invocation_index) li: u32, @builtin(workgroup_id) wid: ve
         let hw = P.h * P.w;
         let plane = i / hw;
         let r = i % hw;
-        let idx = (plane * P.rows + r / P.w + PAD) * P.pitch + r % P.w + PAD;
-        let d = yv[idx] - gv[idx];
-        dy[idx] = P.grad_scale * d;
-        sq = d * d;
+        let y = r / P.w;
+        let x = r % P.w;
+        let idx = (plane * P.rows + y + PAD) * P.pitch + x + PAD;
+        let m = P.margin;
+        if (y >= m && x >= m && y + m < P.h && x + m < P.w) {
+            let d = yv[idx] - gv[idx];
+            if (P.l1 != 0u) {
+                dy[idx] = P.grad_scale * sign(d);
+                sq = abs(d);
+            } else {
+                dy[idx] = P.grad_scale * d;
+                sq = d * d;
+            }
+        } else {
+            dy[idx] = 0.0;
+        }
     }
     sums[li] = sq;
     workgroupBarrier();

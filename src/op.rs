@@ -137,3 +137,29 @@ impl AdamStep {
         ((1.0 - (self.beta1 as f64).powf(self.t as f64)) as f32, (1.0 - (self.beta2 as f64).powf(self.t as f64)) as f32)
     }
 }
+
+/// The loss kernel's op (`mse`): the error of `planes` h x w outputs against the ground truth,
+/// squared or, with `l1`, absolute, counted only at pixels `margin` px or more inside every
+/// edge (margin = the network's radius: only pixels whose receptive field lies in the patch);
+/// dY = grad_scale * (Y - G), or grad_scale * sign(Y - G), there and 0 elsewhere.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LossOp {
+    pub planes: usize,
+    pub h: usize,
+    pub w: usize,
+    pub margin: usize,
+    pub l1: bool,
+    pub grad_scale: f32,
+}
+
+impl LossOp {
+    /// Whether pixel (y, x) of a plane counts.
+    pub fn inside(&self, y: usize, x: usize) -> bool {
+        y >= self.margin && x >= self.margin && y + self.margin < self.h && x + self.margin < self.w
+    }
+
+    /// Pixels that count, over all planes.
+    pub fn count(&self) -> usize {
+        self.planes * self.h.saturating_sub(2 * self.margin) * self.w.saturating_sub(2 * self.margin)
+    }
+}

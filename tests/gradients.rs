@@ -63,11 +63,18 @@ fn conv2d_backward_weight_matches_finite_differences() {
 fn mse_and_relu_backward_match_finite_differences() {
     let y = rand_vec(9, 50, 0.0, 1.0);
     let g = rand_vec(10, 50, 0.0, 1.0);
-    let scale = 2.0 / 50.0;
-    let (_, grad) = cpu::mse(&y, &g, scale);
     let eps = 1e-2f32;
-    let l = |y: &[f32]| cpu::mse(y, &g, scale).0 / 50.0;
-    check_fd("mse", &grad, &y, eps, l, 1e-6, 1e-4);
+    // Squared error over every pixel and inside a 1-px margin of 5x10 planes; absolute error
+    // where |y - g| stays clear of the kink by more than eps.
+    let g_l1: Vec<f32> = y.iter().zip(&g).map(|(a, b)| if (a - b).abs() < 0.05 { a + 0.1 } else { *b }).collect();
+    for (margin, l1, g) in [(0, false, &g), (1, false, &g), (0, true, &g_l1)] {
+        let mut op = ten::op::LossOp { planes: 1, h: 5, w: 10, margin, l1, grad_scale: 0.0 };
+        let count = op.count() as f64;
+        op.grad_scale = if l1 { 1.0 } else { 2.0 } / count as f32;
+        let (_, grad) = cpu::mse(&y, g, op);
+        let l = |y: &[f32]| cpu::mse(y, g, op).0 / count;
+        check_fd(&format!("loss {op:?}"), &grad, &y, eps, l, 1e-6, 1e-4);
+    }
     // relu: inputs kept away from the kink by more than eps.
     let x: Vec<f32> = rand_vec(11, 40, -1.0, 1.0).into_iter().map(|v| if v.abs() < 0.05 { v + 0.1 } else { v }).collect();
     let r = rand_vec(12, 40, -1.0, 1.0);
@@ -89,7 +96,7 @@ fn network_gradient_matches_finite_differences() {
     let x = rand_vec(14, n * p * p, 0.0, 1.0);
     let g = rand_vec(15, n * p * p, 0.0, 1.0);
     let opt = Opt::Sgd(SgdStep { lr: 0.0, momentum: 0.0, wd: 0.0 });
-    let batch = Batch { input: &x, gt: &g, n, p };
+    let batch = Batch { input: &x, gt: &g, n, p, margin: 0 };
     let loss = |params: &[f32]| {
         let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
         reference::step(params, &mut m, &mut v, batch, Loss::Mean, opt).0

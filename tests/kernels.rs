@@ -15,7 +15,7 @@ use ten::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_
 use ten::kernels::conv2d_pack::conv2d_pack;
 use ten::kernels::{adam, mse, relu_backward, sgd};
 use ten::model::LayerSlot;
-use ten::op::{AdamStep, BicubicShape, Conv2dShape, Filter, SgdStep};
+use ten::op::{LossOp, AdamStep, BicubicShape, Conv2dShape, Filter, SgdStep};
 use ten::tensor::{Layout, Rect};
 
 /// f32 accumulation on the GPU vs f64 on the CPU: rounding grows like sqrt(terms) (values are
@@ -308,21 +308,28 @@ fn relu_backward_matches_cpu() {
     assert_close("relu_backward", &expected, &read(&gt), 0.0, 0.0);
 }
 
+/// Every loss the kernel computes: squared and absolute error, over every pixel and inside
+/// margins of 3 and 7 (7 leaves a 0-px interior in 13-px-high planes: nothing counts).
 #[test]
-fn mse_matches_cpu() {
+fn mse_matches_cpu_squared_absolute_and_margins() {
     let e = engine();
     let l = Layout::new(3, 1, 13, 7 + 30);
     let y = rand_vec(70, l.count(), 0.0, 1.0);
     let g = rand_vec(71, l.count(), 0.0, 1.0);
-    let scale = 2.0 / l.count() as f32;
-    let (sum, grad) = cpu::mse(&y, &g, scale);
-    let (yt, gt, dt) = (tensor(l, &y), tensor(l, &g), zeros(l));
-    let n = mse::partial_len(l.count());
-    let part = e.storage("part", (n * 4) as u64).unwrap();
-    e.run("test", |rec| mse::mse(rec, &yt, &gt, scale, &dt, &part)).unwrap();
-    let gsum: f64 = e.read(&part, 0, n).unwrap().iter().map(|&v| v as f64).sum();
-    assert!((gsum - sum).abs() <= 1e-5 * sum, "mse sum: expected {sum}, actual {gsum}");
-    assert_close("mse gradient", &grad, &read(&dt), 1e-9, 1e-6);
+    for (margin, l1) in [(0, false), (3, false), (0, true), (3, true), (7, false)] {
+        let mut op = LossOp { planes: 3, h: 13, w: 37, margin, l1, grad_scale: 0.0 };
+        op.grad_scale = 2.0 / op.count().max(1) as f32;
+        let (sum, grad) = cpu::mse(&y, &g, op);
+        let (yt, gt, dt) = (tensor(l, &y), tensor(l, &g), zeros(l));
+        let n = mse::partial_len(l.count());
+        let part = e.storage("part", (n * 4) as u64).unwrap();
+        e.run("test", |rec| mse::mse(rec, &yt, &gt, op, &dt, &part)).unwrap();
+        let gsum: f64 = e.read(&part, 0, n).unwrap().iter().map(|&v| v as f64).sum();
+        assert!((gsum - sum).abs() <= 1e-5 * sum.max(1e-9), "loss sum {op:?}: expected {sum}, actual {gsum}");
+        assert_close(&format!("loss gradient {op:?}"), &grad, &read(&dt), 1e-9, 1e-6);
+        let counted = grad.iter().filter(|&&v| v != 0.0).count();
+        assert!(counted <= op.count(), "{op:?}: {counted} nonzero gradients for {} counted pixels", op.count());
+    }
 }
 
 #[test]

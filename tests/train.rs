@@ -23,24 +23,30 @@ fn gpu_training_step_matches_cpu_reference_step() {
     let w = Weights::he_init(2, 21);
     let x = rand_vec(22, n * p * p, 0.0, 1.0);
     let g = rand_vec(23, n * p * p, 0.0, 1.0);
+    let adam = Opt::Adam(AdamStep { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, wd: 0.0, t: 1 });
+    // Every loss, over every pixel and inside a 3-px margin (a 7x7 interior of the 13-px patch).
     let cases = [
-        (Loss::Caffe, Opt::Sgd(SgdStep { lr: 1e-3, momentum: 0.9, wd: 5e-4 })),
-        (Loss::Mean, Opt::Adam(AdamStep { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, wd: 0.0, t: 1 })),
+        (Loss::Caffe, 0, Opt::Sgd(SgdStep { lr: 1e-3, momentum: 0.9, wd: 5e-4 })),
+        (Loss::Mean, 0, adam),
+        (Loss::Mean, 3, adam),
+        (Loss::L1, 0, adam),
+        (Loss::L1, 3, Opt::Sgd(SgdStep { lr: 1e-3, momentum: 0.9, wd: 0.0 })),
     ];
-    for (loss, opt) in cases {
-        let tr = Trainer::new(e, &w.params, n, p).unwrap();
+    for (loss, margin, opt) in cases {
+        let mut tr = Trainer::new(e, &w.params, n, p).unwrap();
+        tr.margin = margin;
         let gl = tr.step(e, &x, &g, loss, opt).unwrap();
         let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
-        let (cl, cg, cw) = reference::step(&w.params, &mut m, &mut v, reference::Batch { input: &x, gt: &g, n, p }, loss, opt);
-        assert!((gl - cl).abs() <= 1e-5 * cl, "{loss:?}: loss GPU {gl} vs CPU {cl}");
+        let (cl, cg, cw) = reference::step(&w.params, &mut m, &mut v, reference::Batch { input: &x, gt: &g, n, p, margin }, loss, opt);
+        assert!((gl - cl).abs() <= 1e-5 * cl, "{loss:?} margin {margin}: loss GPU {gl} vs CPU {cl}");
         let gg = tr.read_grad(e).unwrap();
         let gmax = cg.iter().fold(0.0f32, |a, b| a.max(b.abs()));
         // Gradients are sums over 507 pixels through four f32 layers: 1e-4 of the largest
         // gradient absolute plus 1e-3 relative.
-        assert_close(&format!("{loss:?} gradient"), &cg, &gg, 1e-4 * gmax, 1e-3);
+        assert_close(&format!("{loss:?} margin {margin} gradient"), &cg, &gg, 1e-4 * gmax, 1e-3);
         // Adam's first step moves each weight by ~lr whatever the gradient size, so near-zero
         // gradients may differ in sign between f32 paths: compare to 1e-5 absolute.
-        assert_close(&format!("{loss:?} updated params"), &cw, &tr.read_params(e).unwrap(), 2e-5, 1e-5);
+        assert_close(&format!("{loss:?} margin {margin} updated params"), &cw, &tr.read_params(e).unwrap(), 2e-5, 1e-5);
     }
 }
 
@@ -97,6 +103,7 @@ fn config(root: &Path, out: &str, epochs: u64, max_steps: Option<u64>, resume: b
         init_shipped: false,
         validate_first: false,
         loss: Loss::Mean,
+        loss_margin: 0,
         seed: 3,
         checkpoint_every: 0,
         val_crop: 0,

@@ -57,7 +57,7 @@ fn tuned_engine_matches_cpu_and_the_cache_round_trips() {
     let tr = Trainer::new(&e, &w.params, n, p).unwrap();
     tr.step(&e, &x, &g, Loss::Mean, opt).unwrap();
     let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
-    let (_, cg, _) = reference::step(&w.params, &mut m, &mut v, Batch { input: &x, gt: &g, n, p }, Loss::Mean, opt);
+    let (_, cg, _) = reference::step(&w.params, &mut m, &mut v, Batch { input: &x, gt: &g, n, p, margin: 0 }, Loss::Mean, opt);
     let gmax = cg.iter().fold(0.0f32, |a, b| a.max(b.abs()));
     assert_close("tuned training gradient", &cg, &tr.read_grad(&e).unwrap(), 1e-4 * gmax, 1e-3);
     // A second engine reads the same picks back from the cache and times nothing.

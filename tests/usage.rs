@@ -1,5 +1,5 @@
-//! Usage errors: the cases that once panicked give one-line errors naming the flag, exit code 2
-//! for usage and 1 for runtime failures, and the library's errors sort into kinds.
+//! Usage errors: values at the edges of the ranges give one-line errors naming the flag, exit
+//! code 2 for usage and 1 for runtime failures, and the library's errors sort into kinds.
 
 mod common;
 
@@ -90,12 +90,14 @@ fn config_validate_guards_library_callers_with_usage_errors() {
     let ok = Config::preset(Preset::Fast, 2, "d".into(), "v".into(), "o".into());
     assert!(ok.validate().is_ok());
     type Breaker = fn(&mut Config);
-    let cases: [(&str, Breaker); 5] = [
+    let cases: [(&str, Breaker); 6] = [
         ("--batch", |c| c.batch = 0),
         ("--lr", |c| c.lr = f32::NAN),
         ("--patch", |c| c.patch = 1),
         ("--scale", |c| c.scale = 1),
         ("--grid-stride", |c| c.sampling = ten::train::data::Sampling::Grid { stride: 0 }),
+        // A margin of half the patch leaves no pixel to train on.
+        ("--loss-margin", |c| c.loss_margin = c.patch / 2),
     ];
     for (flag, break_it) in cases {
         let mut c = ok.clone();

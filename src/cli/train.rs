@@ -75,10 +75,16 @@ pub struct Args {
     /// levels, 0..=64.
     #[arg(long, default_value_t = 3.0, value_parser = super::values::levels)]
     mix_noise: f64,
-    /// Loss convention: mean (mean squared error over pixels; the default) or caffe (Caffe's
-    /// EuclideanLoss 1/(2N) sum, the paper's eq. 4; diverges at the paper's lr 1e-3).
+    /// Loss convention: mean (mean squared error over pixels; the default), caffe (Caffe's
+    /// EuclideanLoss 1/(2N) sum, the paper's eq. 4; diverges at the paper's lr 1e-3) or l1 (mean
+    /// absolute error).
     #[arg(long, value_enum)]
     loss: Option<Loss>,
+    /// Pixels within this many of a patch's edge carry no loss, 0..=127 and under half of
+    /// --patch: 0 counts every pixel; 7 (the network's radius) only those whose receptive field
+    /// lies inside the patch, so none is trained on the zero padding.
+    #[arg(long, default_value_t = 0, value_parser = super::values::usize_in(0, 127))]
+    loss_margin: usize,
     /// Coupled L2 weight decay, in [0, 1) (default: 5e-4 paper, 0 fast).
     #[arg(long, value_parser = super::values::decay)]
     weight_decay: Option<f32>,
@@ -125,6 +131,7 @@ pub fn config(a: &Args) -> Config {
     c.batch = a.batch.unwrap_or(c.batch);
     c.degrade = a.degrade.unwrap_or(c.degrade);
     c.loss = a.loss.unwrap_or(c.loss);
+    c.loss_margin = a.loss_margin;
     if a.mix || c.mix.is_some() {
         c.mix = Some(ten::train::data::Mix { noise: a.mix_noise, ..Default::default() });
     }

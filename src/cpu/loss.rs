@@ -1,16 +1,31 @@
-//! cpu::mse: sum of squared errors and the gradient grad_scale * (y - g).
+//! cpu::mse: the loss of [`LossOp`] (squared or absolute error inside the margin) and its gradient.
 
-/// Returns (sum of (y-g)^2 in f64, gradient).
-pub fn mse(y: &[f32], g: &[f32], grad_scale: f32) -> (f64, Vec<f32>) {
+use crate::op::LossOp;
+
+/// Returns (sum of the counted errors, squared or absolute, in f64; gradient), on plain
+/// planes x h x w arrays.
+pub fn mse(y: &[f32], g: &[f32], op: LossOp) -> (f64, Vec<f32>) {
     assert_eq!(y.len(), g.len());
+    assert_eq!(y.len(), op.planes * op.h * op.w);
     let mut s = 0.0f64;
     let grad = y
         .iter()
         .zip(g)
-        .map(|(&a, &b)| {
+        .enumerate()
+        .map(|(i, (&a, &b))| {
+            let r = i % (op.h * op.w);
+            if !op.inside(r / op.w, r % op.w) {
+                return 0.0;
+            }
             let d = a - b;
-            s += (d as f64) * (d as f64);
-            grad_scale * d
+            if op.l1 {
+                s += (d as f64).abs();
+                // sign(0) = 0, as WGSL's sign().
+                op.grad_scale * if d > 0.0 { 1.0 } else if d < 0.0 { -1.0 } else { 0.0 }
+            } else {
+                s += (d as f64) * (d as f64);
+                op.grad_scale * d
+            }
         })
         .collect();
     (s, grad)

@@ -1,10 +1,12 @@
-//! mse launcher: `shaders/mse.wgsl`, squared-error partial sums and dL/dY.
+//! mse launcher: `shaders/mse.wgsl`, the loss of a [`LossOp`] (squared or absolute error inside a
+//! margin): per-workgroup partial sums and dL/dY.
 
 use bytemuck::{Pod, Zeroable};
 
 use super::{fold, groups, Binding, KernelSpec};
 use crate::engine::Recorder;
 use crate::error::{Error, Result};
+use crate::op::LossOp;
 use crate::tensor::GpuTensor;
 
 #[repr(C)]
@@ -17,7 +19,11 @@ pub struct MseParams {
     pub count: u32,
     pub gx: u32,
     pub grad_scale: f32,
+    pub margin: u32,
+    pub l1: u32,
     pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
 pub static SPEC: KernelSpec = KernelSpec {
@@ -35,10 +41,11 @@ pub fn partial_len(count: usize) -> usize {
     (g[0] * g[1]) as usize
 }
 
-/// dY = grad_scale * (Y - G); `part` receives the per-workgroup sums of (Y - G)^2.
-pub fn mse(rec: &mut Recorder, y: &GpuTensor, g: &GpuTensor, grad_scale: f32, dy: &GpuTensor, part: &wgpu::Buffer) -> Result<()> {
-    if y.layout != g.layout || y.layout != dy.layout {
-        return Err(Error::Shape(format!("mse: Y {:?}, G {:?}, dY {:?}", y.layout, g.layout, dy.layout)));
+/// The loss `op` of Y against G: dY as [`LossOp`] says; `part` receives the per-workgroup sums
+/// of the counted errors.
+pub fn mse(rec: &mut Recorder, y: &GpuTensor, g: &GpuTensor, op: LossOp, dy: &GpuTensor, part: &wgpu::Buffer) -> Result<()> {
+    if y.layout != g.layout || y.layout != dy.layout || (op.planes, op.h, op.w) != (y.layout.n * y.layout.c, y.layout.h, y.layout.w) {
+        return Err(Error::Shape(format!("mse: Y {:?}, G {:?}, dY {:?}, {op:?}", y.layout, g.layout, dy.layout)));
     }
     let l = y.layout;
     let count = l.count();
@@ -53,8 +60,12 @@ pub fn mse(rec: &mut Recorder, y: &GpuTensor, g: &GpuTensor, grad_scale: f32, dy
         rows: l.rows() as u32,
         count: count as u32,
         gx: grid[0],
-        grad_scale,
+        grad_scale: op.grad_scale,
+        margin: op.margin as u32,
+        l1: op.l1 as u32,
         _pad0: 0,
+        _pad1: 0,
+        _pad2: 0,
     };
     rec.dispatch(&SPEC, &p, &[&y.buffer, &g.buffer, &dy.buffer, part], grid)
 }

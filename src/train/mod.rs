@@ -63,6 +63,9 @@ pub struct Config {
     /// the clean bicubic and Gaussian protocols (the mixture's first two copies).
     pub mix: Option<Mix>,
     pub loss: Loss,
+    /// Pixels within this many of a patch's edge carry no loss (0: all; 7, the network's
+    /// radius: only pixels whose receptive field lies inside the patch).
+    pub loss_margin: usize,
     pub seed: u64,
     pub checkpoint_every: u64,
     pub val_crop: usize,
@@ -110,9 +113,12 @@ impl Config {
     /// A one-line description of the recipe, stored in every checkpoint.
     pub fn recipe(&self) -> String {
         format!(
-            "preset {} init {} opt {:?} lr {} schedule {:?} momentum {} wd {} epochs {} batch {} patch {} sampling {:?} degrade {} loss {:?} seed {}",
+            "preset {} init {} opt {:?} lr {} schedule {:?} momentum {} wd {} epochs {} batch {} patch {} sampling {:?} degrade {} loss {:?}{} seed {}",
             self.preset, self.init_name(), self.opt, self.lr, self.schedule, self.momentum, self.wd, self.epochs, self.batch, self.patch, self.sampling,
-            self.mix.map_or(format!("{:?}", self.degrade), |m| format!("{m:?}")), self.loss, self.seed
+            self.mix.map_or(format!("{:?}", self.degrade), |m| format!("{m:?}")), self.loss,
+            // Only when set, so that the recipe lines of runs without it read as before.
+            if self.loss_margin > 0 { format!(" margin {}", self.loss_margin) } else { String::new() },
+            self.seed
         )
     }
 }
@@ -136,6 +142,9 @@ impl Config {
         }
         if !(crate::model::RECEPTIVE_FIELD..=256).contains(&self.patch) {
             return bad("patch", self.patch.to_string(), &format!("{}..=256 (the receptive field)", crate::model::RECEPTIVE_FIELD));
+        }
+        if 2 * self.loss_margin >= self.patch {
+            return bad("loss-margin", self.loss_margin.to_string(), &format!("0..={} (under half of --patch {})", (self.patch - 1) / 2, self.patch));
         }
         if self.epochs == 0 {
             return bad("epochs", "0".into(), "1..=100000");
@@ -319,7 +328,8 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
     });
 
     let Checkpoint { mut weights, progress: mut prog, m, v } = start(cfg, on)?;
-    let trainer = Trainer::new(engine, &weights.params, cfg.batch, cfg.patch)?;
+    let mut trainer = Trainer::new(engine, &weights.params, cfg.batch, cfg.patch)?;
+    trainer.margin = cfg.loss_margin;
     if let (Some(m), Some(v)) = (m, v) {
         trainer.set_opt_state(engine, &m, &v);
     }

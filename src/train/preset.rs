@@ -73,6 +73,7 @@ impl Config {
             // The mission's "MSE": the mean over pixels. Caffe's 1/(2N) sum convention (the paper's
             // eq. 4) is `--loss caffe`; at lr 1e-3 it diverged within 3 steps here.
             loss: Loss::Mean,
+            loss_margin: 0,
             seed: 1,
             checkpoint_every: 50,
             val_crop: 256,

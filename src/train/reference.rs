@@ -4,28 +4,33 @@
 use super::step::{Loss, Opt};
 use crate::cpu;
 use crate::model::{slots, LAYERS};
-use crate::op::Conv2dShape;
+use crate::op::{Conv2dShape, LossOp};
 
-/// A batch of `n` plain 1 x p x p patches and their ground truth.
+/// A batch of `n` plain 1 x p x p patches and their ground truth; pixels within `margin` of a
+/// patch's edge carry no loss.
 #[derive(Clone, Copy, Debug)]
 pub struct Batch<'a> {
     pub input: &'a [f32],
     pub gt: &'a [f32],
     pub n: usize,
     pub p: usize,
+    pub margin: usize,
 }
 
-/// Returns (per-pixel MSE before the update, gradient, updated params); `m`, `v` are updated.
+/// Returns (per-pixel loss before the update, as `Trainer::step` reports it; gradient; updated
+/// params); `m`, `v` are updated.
 pub fn step(params: &[f32], m: &mut [f32], v: &mut [f32], batch: Batch, loss: Loss, opt: Opt) -> (f64, Vec<f32>, Vec<f32>) {
-    let Batch { input, gt, n, p } = batch;
+    let Batch { input, gt, n, p, margin } = batch;
     let ss = slots();
     let acts = crate::network::forward_cpu(params, input.to_vec(), n, p, p);
-    let count = n * p * p;
-    let scale = match loss {
+    let mut op = LossOp { planes: n, h: p, w: p, margin, l1: loss == Loss::L1, grad_scale: 0.0 };
+    let count = op.count().max(1);
+    op.grad_scale = match loss {
         Loss::Mean => 2.0 / count as f32,
+        Loss::L1 => 1.0 / count as f32,
         Loss::Caffe => 1.0 / n as f32,
     };
-    let (sum, mut dy) = cpu::mse(&acts[LAYERS], gt, scale);
+    let (sum, mut dy) = cpu::mse(&acts[LAYERS], gt, op);
     let mut grad = vec![0.0f32; params.len()];
     for li in (0..LAYERS).rev() {
         let (s, f) = (ss[li], ss[li].f);

@@ -12,7 +12,7 @@ use crate::kernels::relu_backward::relu_backward;
 use crate::kernels::sgd::sgd;
 use crate::model::{channels, param_count, slots, LAYERS, TEN};
 use crate::network::{activations, forward_layer, pack, packed_buffers};
-use crate::op::{AdamStep, Conv2dShape, SgdStep};
+use crate::op::{AdamStep, Conv2dShape, LossOp, SgdStep};
 use crate::tensor::{GpuTensor, Layout};
 
 /// The optimizer of a step.
@@ -22,19 +22,25 @@ pub enum Opt {
     Adam(AdamStep),
 }
 
-/// Loss convention: `Mean` = mean over all pixels of (Y-G)^2 (gradient 2(Y-G)/count);
+/// Loss convention: `Mean` = mean over the counted pixels of (Y-G)^2 (gradient 2(Y-G)/count);
 /// `Caffe` = Caffe's EuclideanLoss, the paper's eq. (4) averaged over the batch:
-/// 1/(2N) sum ||Y-G||^2 (gradient (Y-G)/N). The reported loss is always the per-pixel MSE.
+/// 1/(2N) sum ||Y-G||^2 (gradient (Y-G)/N); `L1` = mean absolute error (gradient
+/// sign(Y-G)/count). The reported loss is the per-pixel mean of the squared error (`Mean`,
+/// `Caffe`) or of the absolute error (`L1`) over the counted pixels (see [`Trainer::margin`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Loss {
     Mean,
     Caffe,
+    L1,
 }
 
 pub struct Trainer {
     pub batch: usize,
     pub patch: usize,
+    /// Pixels within `margin` of a patch's edge carry no loss (0: every pixel; the network's
+    /// radius, 7: only pixels whose receptive field lies inside the patch).
+    pub margin: usize,
     pub params: wgpu::Buffer,
     grad: wgpu::Buffer,
     /// Momentum (SGD) or first moment (Adam).
@@ -77,6 +83,7 @@ impl Trainer {
         Ok(Trainer {
             batch,
             patch,
+            margin: 0,
             params: engine.upload("params", params)?,
             grad: engine.upload("grad", &zeros)?,
             m: engine.upload("opt m", &zeros)?,
@@ -106,11 +113,16 @@ impl Trainer {
         Ok(())
     }
 
-    fn grad_scale(&self, loss: Loss) -> f32 {
-        match loss {
-            Loss::Mean => 2.0 / self.acts[LAYERS].layout.count() as f32,
+    /// The loss op of this trainer's output for `loss`.
+    fn loss_op(&self, loss: Loss) -> LossOp {
+        let mut op = LossOp { planes: self.batch, h: self.patch, w: self.patch, margin: self.margin, l1: loss == Loss::L1, grad_scale: 0.0 };
+        let count = op.count().max(1) as f32;
+        op.grad_scale = match loss {
+            Loss::Mean => 2.0 / count,
+            Loss::L1 => 1.0 / count,
             Loss::Caffe => 1.0 / self.batch as f32,
-        }
+        };
+        op
     }
 
     /// Records stage `i` of the step; returns its name and FLOPs. Stages: 0 pack, then the
@@ -131,7 +143,7 @@ impl Trainer {
                 (format!("forward {} {}->{} {}x{}", l.name, f.cin, f.cout, f.k, f.k), Conv2dShape::new(n, p, p, f).flops())
             }
             _ if i == lossi => {
-                mse(rec, &self.acts[LAYERS], &self.gt, self.grad_scale(loss), &self.grads[0], &self.loss_part)?;
+                mse(rec, &self.acts[LAYERS], &self.gt, self.loss_op(loss), &self.grads[0], &self.loss_part)?;
                 ("mse".into(), 0.0)
             }
             _ if i > lossi && i < opti => {
@@ -200,7 +212,7 @@ impl Trainer {
     fn loss(&self, engine: &Engine) -> Result<f64> {
         let n = mse::partial_len(self.acts[0].layout.count());
         let v = engine.read(&self.loss_part, 0, n)?;
-        Ok(v.iter().map(|&x| x as f64).sum::<f64>() / self.acts[0].layout.count() as f64)
+        Ok(v.iter().map(|&x| x as f64).sum::<f64>() / self.loss_op(Loss::Mean).count().max(1) as f64)
     }
 
     pub fn read_params(&self, engine: &Engine) -> Result<Vec<f32>> {
