@@ -206,3 +206,30 @@ fn adapt_starts_from_the_shipped_model_and_never_ends_below_it() {
     assert!(best_gain >= pm - pb - 1e-4, "best {best_gain} below the starting model's {}", pm - pb);
     assert!((best_gain - max_gain).abs() < 1e-4, "best {best_gain} is the best epoch {max_gain}");
 }
+
+/// Energy sampling draws patches where the ground truth has detail: on an image whose left half
+/// is flat and right half textured, most patches lie in the textured half (uniform sampling: about
+/// half), the same seed gives the same positions, and a flat image is still sampled.
+#[test]
+fn energy_sampling_prefers_detail_and_is_seeded() {
+    use ten::train::data::{epoch_positions, Pair};
+    use ten::Plane;
+    let (w, h, patch) = (120usize, 60usize, 20usize);
+    let gt = Plane::new(w, h, (0..w * h).map(|i| if i % w < w / 2 { 0.5 } else { ((i * 7919) % 97) as f32 / 97.0 }).collect());
+    let pair = |gt: Plane| Pair { name: "p".into(), low: gt.clone(), input: gt.clone(), gt };
+    let pairs = [pair(gt)];
+    let textured = |pos: &[(usize, usize, usize)]| pos.iter().filter(|(_, x, _)| x + patch > w / 2 + 2).count() as f64 / pos.len() as f64;
+    let energy = Sampling::Energy { per_epoch: 400, augment: false };
+    let uniform = Sampling::Random { per_epoch: 400, augment: false };
+    let e = epoch_positions(&pairs, patch, energy, 5, 0);
+    let u = epoch_positions(&pairs, patch, uniform, 5, 0);
+    assert!(textured(&e) > 0.9, "energy sampling: {:.2} of the patches touch the texture", textured(&e));
+    assert!(textured(&u) < 0.75, "uniform sampling: {:.2} of the patches touch the texture", textured(&u));
+    assert_eq!(e, epoch_positions(&pairs, patch, energy, 5, 0), "same seed and epoch, same positions");
+    assert_ne!(e, epoch_positions(&pairs, patch, energy, 5, 1), "another epoch, other positions");
+    for (_, x, y) in &e {
+        assert!(x + patch <= w && y + patch <= h);
+    }
+    let flat = [pair(Plane::new(w, h, vec![0.3; w * h]))];
+    assert_eq!(epoch_positions(&flat, patch, energy, 5, 0).len(), 400);
+}

@@ -62,6 +62,10 @@ pub struct Args {
     /// sampling).
     #[arg(long, value_parser = super::values::usize_in(1, 4096))]
     grid_stride: Option<usize>,
+    /// Draw the random patches in proportion to the ground truth's gradient energy inside them
+    /// (a floor of a tenth of the mean keeps flat regions in), instead of uniformly.
+    #[arg(long, conflicts_with = "grid_stride")]
+    energy_sampling: bool,
     /// How the low-resolution input is made: gaussian (blur sigma 0.5 s, decimate; paper default)
     /// or bicubic (antialiased bicubic downscale; fast default); then bicubic back up.
     #[arg(long, value_enum)]
@@ -123,6 +127,14 @@ pub fn config(a: &Args) -> Config {
         (Some(stride), _) => c.sampling = Sampling::Grid { stride },
         (None, Some(per_epoch)) => c.sampling = Sampling::Random { per_epoch, augment },
         (None, None) => {}
+    }
+    if a.energy_sampling {
+        let per_epoch = match c.sampling {
+            Sampling::Random { per_epoch, .. } | Sampling::Energy { per_epoch, .. } => per_epoch,
+            // The paper preset grids; energy sampling draws as many patches as the fast preset.
+            Sampling::Grid { .. } => a.patches_per_epoch.unwrap_or(6400),
+        };
+        c.sampling = Sampling::Energy { per_epoch, augment };
     }
     c.opt = a.optimizer.unwrap_or(c.opt);
     c.lr = a.lr.unwrap_or(c.lr);

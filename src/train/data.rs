@@ -126,6 +126,38 @@ pub enum Sampling {
     Random { per_epoch: usize, augment: bool },
     /// Every patch on a `stride` grid, shuffled each epoch (the paper: stride 6).
     Grid { stride: usize },
+    /// `per_epoch` patches at positions drawn in proportion to the ground truth's gradient energy
+    /// inside the patch (plus a floor of a tenth of the mean, so flat regions still appear):
+    /// flat sky teaches the network nothing. Positions on a 2-px grid.
+    Energy { per_epoch: usize, augment: bool },
+}
+
+/// Gradient energy of every patch position (top-left on a `step` grid) of one image: the sum
+/// over the patch of squared horizontal and vertical differences of `gt`, from an integral image.
+fn patch_energies(gt: &Plane, patch: usize, step: usize) -> Vec<(u32, u32, f64)> {
+    let (w, h) = (gt.w, gt.h);
+    let mut ii = vec![0.0f64; (w + 1) * (h + 1)];
+    for y in 0..h {
+        let mut row = 0.0;
+        for x in 0..w {
+            let v = gt.at(x, y) as f64;
+            let dx = if x + 1 < w { gt.at(x + 1, y) as f64 - v } else { 0.0 };
+            let dy = if y + 1 < h { gt.at(x, y + 1) as f64 - v } else { 0.0 };
+            row += dx * dx + dy * dy;
+            ii[(y + 1) * (w + 1) + x + 1] = ii[y * (w + 1) + x + 1] + row;
+        }
+    }
+    let sum = |x0: usize, y0: usize| {
+        let (x1, y1) = (x0 + patch, y0 + patch);
+        ii[y1 * (w + 1) + x1] - ii[y0 * (w + 1) + x1] - ii[y1 * (w + 1) + x0] + ii[y0 * (w + 1) + x0]
+    };
+    let mut out = Vec::new();
+    for y in (0..=h - patch).step_by(step) {
+        for x in (0..=w - patch).step_by(step) {
+            out.push((x as u32, y as u32, sum(x, y).max(0.0)));
+        }
+    }
+    out
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -135,6 +167,11 @@ struct Spot {
     y: u32,
     /// Dihedral transform 0..8 (0 = identity).
     t: u8,
+}
+
+/// The patch positions of one epoch, in order: (image, x, y) of each patch's top-left corner.
+pub fn epoch_positions(pairs: &[Pair], patch: usize, sampling: Sampling, seed: u64, epoch: u64) -> Vec<(usize, usize, usize)> {
+    epoch_spots(pairs, patch, sampling, seed, epoch).into_iter().map(|s| (s.img as usize, s.x as usize, s.y as usize)).collect()
 }
 
 /// The patches of one epoch, in order.
@@ -151,6 +188,31 @@ fn epoch_spots(pairs: &[Pair], patch: usize, sampling: Sampling, seed: u64, epoc
                 Spot { img: img as u32, x: x as u32, y: y as u32, t }
             })
             .collect(),
+        Sampling::Energy { per_epoch, augment } => {
+            let mut spots = Vec::new();
+            let mut cum = Vec::new();
+            for (i, p) in pairs.iter().enumerate() {
+                for (x, y, e) in patch_energies(&p.gt, patch, 2) {
+                    spots.push((i as u32, x, y));
+                    cum.push(e);
+                }
+            }
+            let floor = 0.1 * cum.iter().sum::<f64>() / cum.len().max(1) as f64;
+            let mut acc = 0.0;
+            for c in cum.iter_mut() {
+                acc += *c + floor.max(1e-12);
+                *c = acc;
+            }
+            (0..per_epoch)
+                .map(|_| {
+                    let r = rng.random_range(0.0..acc.max(1e-12));
+                    let k = cum.partition_point(|&c| c <= r).min(spots.len().saturating_sub(1));
+                    let (img, x, y) = spots[k];
+                    let t = if augment { rng.random_range(0..8u8) } else { 0 };
+                    Spot { img, x, y, t }
+                })
+                .collect()
+        }
         Sampling::Grid { stride } => {
             let mut v = Vec::new();
             for (i, p) in pairs.iter().enumerate() {
@@ -168,7 +230,7 @@ fn epoch_spots(pairs: &[Pair], patch: usize, sampling: Sampling, seed: u64, epoc
 
 pub fn patches_per_epoch(pairs: &[Pair], patch: usize, sampling: Sampling) -> usize {
     match sampling {
-        Sampling::Random { per_epoch, .. } => per_epoch,
+        Sampling::Random { per_epoch, .. } | Sampling::Energy { per_epoch, .. } => per_epoch,
         Sampling::Grid { stride } => pairs.iter().map(|p| ((p.gt.h - patch) / stride + 1) * ((p.gt.w - patch) / stride + 1)).sum(),
     }
 }

@@ -151,7 +151,7 @@ impl Config {
         }
         match self.sampling {
             Sampling::Grid { stride: 0 } => return bad("grid-stride", "0".into(), "1..=4096"),
-            Sampling::Random { per_epoch: 0, .. } => return bad("patches-per-epoch", "0".into(), "1..=10^8"),
+            Sampling::Random { per_epoch: 0, .. } | Sampling::Energy { per_epoch: 0, .. } => return bad("patches-per-epoch", "0".into(), "1..=10^8"),
             _ => {}
         }
         if self.val_crop != 0 && self.val_crop < 16 {
