@@ -121,3 +121,23 @@ fn registration_sequence_pairs_have_no_truth_and_need_two_frames() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("at least 2 images"), "{}", stderr(&o));
 }
+
+#[test]
+fn registration_goes_on_past_a_pair_that_fails_and_reports_it() {
+    let d = tempfile::tempdir().unwrap();
+    let gt = d.path().join("gt");
+    std::fs::create_dir(&gt).unwrap();
+    std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/camera_256.png"), gt.join("a.png")).unwrap();
+    // Too small for a homography pair with its 8 % margin, and a file that is no image.
+    gray_png(&gt.join("b_tiny.png"), 20, 20);
+    std::fs::write(gt.join("c_broken.png"), b"not a png").unwrap();
+    let o = ten(&["eval", "--task", "registration", "--data", s(&gt), "--scale", "2", "--json"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["pairs"].as_array().unwrap().len(), 1, "the good pair is still measured");
+    let failed: Vec<&str> = v["failed"].as_array().unwrap().iter().map(|f| f["pair"].as_str().unwrap()).collect();
+    assert_eq!(failed, ["b_tiny.png", "c_broken.png"]);
+    let err = stderr(&o);
+    assert!(err.contains("b_tiny.png") && err.contains("too small") && err.contains("c_broken.png"), "{err}");
+    assert!(err.contains("2 of 3 pairs failed"), "{err}");
+}

@@ -15,19 +15,20 @@ pub fn run(a: &super::eval::Args, runner: &Runner, files: &[PathBuf], noise: ten
     if let Some(d) = &a.draw {
         std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
     }
-    let results = register::evaluate(runner, files, a.scale as usize, &o, &|i, n| {
+    let ev = register::evaluate(runner, files, a.scale as usize, &o, &|i, n| {
         if let Some(b) = &bar {
             b.set_length(n as u64);
             b.set_position(i as u64);
         }
-    })?;
+    });
+    let results = &ev.pairs;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let summary = register::summarise(&results);
+    let summary = register::summarise(results);
     let title = format!("x{} on {} ({:?} degradation, {:?} pairs)", a.scale, a.data.display(), a.degrade, a.pairs);
     if let Some(p) = &a.plot {
-        super::plot::plot_registration(&results, &title, p, a.overwrite)?;
+        super::plot::plot_registration(results, &title, p, a.overwrite)?;
     }
     if let Some(d) = &a.draw {
         for (i, r) in results.iter().enumerate() {
@@ -49,14 +50,15 @@ pub fn run(a: &super::eval::Args, runner: &Runner, files: &[PathBuf], noise: ten
             "pair_seed": a.pair_seed, "pair_range": a.pair_range, "noise_sigma_levels": a.noise, "noise_seed": a.noise_seed,
             "ransac_threshold_px": o.threshold, "registered_within_px": register::REGISTERED_PX,
             "pairs": pairs, "mean": summary.iter().map(|s| s.json()).collect::<Vec<_>>(),
+            "failed": ev.failed.iter().map(|(p, e)| serde_json::json!({"pair": p, "error": e.to_string()})).collect::<Vec<_>>(),
         });
         println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
-        return Ok(ExitCode::SUCCESS);
+        return Ok(finish(&ev));
     }
     println!("registration, {title}");
     let err = |e: Option<f64>| e.map_or("-".to_string(), |v| format!("{v:.2}"));
     println!("{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>7} {:>8} {:>9} {:>5}", "pair", "method", "keypoints", "matches", "inliers", "ratio", "spread", "resid px", "error px", "reg.");
-    for r in &results {
+    for r in results {
         for o in &r.outcomes {
             println!(
                 "{:<40} {:<13} {:>5}/{:<5} {:>8} {:>8} {:>7.3} {:>7.3} {:>8} {:>9} {:>5}",
@@ -90,5 +92,19 @@ pub fn run(a: &super::eval::Args, runner: &Runner, files: &[PathBuf], noise: ten
             100.0 * s.registered
         );
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(finish(&ev))
 }
+
+/// Names every pair that failed (one line each) and fails the run if any did.
+fn finish(ev: &register::Evaluation) -> ExitCode {
+    for (p, e) in &ev.failed {
+        eprintln!("error: pair {p}: {e}");
+    }
+    if ev.failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("registration: {} of {} pairs failed", ev.failed.len(), ev.failed.len() + ev.pairs.len());
+        ExitCode::from(1)
+    }
+}
+

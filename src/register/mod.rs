@@ -213,16 +213,23 @@ fn methods(runner: &Runner, a: &Plane, b: &Plane, s: usize, o: &Options, noise_s
     Ok(vec![(la.upscale(s), lb.upscale(s)), (runner.enhance(&la)?, runner.enhance(&lb)?), (ga, gb)])
 }
 
-/// Evaluates registration over `files` (sorted) at scale `s`; `progress` is told after each pair.
-pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, o: &Options, progress: &dyn Fn(usize, usize)) -> Result<Vec<PairResult>> {
+/// What [`evaluate`] measured: the pairs that ran, and those that could not (a file that does not
+/// load, an image too small for its pair, frames of different sizes) with the reason.
+pub struct Evaluation {
+    pub pairs: Vec<PairResult>,
+    pub failed: Vec<(String, Error)>,
+}
+
+/// Evaluates registration over `files` (sorted) at scale `s`, going on past a pair that fails;
+/// `progress` is told after each pair.
+pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, o: &Options, progress: &dyn Fn(usize, usize)) -> Evaluation {
     let load = |f: &PathBuf| imageio::load(f, LoadLimits::default(), Range::Full).map(|fr| fr.luma);
     let name = |f: &PathBuf| f.file_name().unwrap_or_default().to_string_lossy().to_string();
-    let mut out = Vec::new();
     let total = match o.pairs {
         Pairs::Homography => files.len(),
         Pairs::Sequence => files.len().saturating_sub(1),
     };
-    for i in 0..total {
+    let one = |i: usize| -> Result<PairResult> {
         let (label, a, b, truth) = match o.pairs {
             Pairs::Homography => {
                 let g = load(&files[i])?;
@@ -239,10 +246,23 @@ pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, o: &Options, progr
         };
         let views = methods(runner, &a, &b, s, o, o.noise.seed.wrapping_add(i as u64))?;
         let outcomes = METHODS.iter().zip(&views).map(|(&m, (va, vb))| register(va, vb, truth.as_ref(), m, o)).collect();
-        out.push(PairResult { name: label, views, outcomes });
+        Ok(PairResult { name: label, views, outcomes })
+    };
+    let mut ev = Evaluation { pairs: Vec::new(), failed: Vec::new() };
+    for i in 0..total {
+        match one(i) {
+            Ok(r) => ev.pairs.push(r),
+            Err(e) => {
+                let label = match o.pairs {
+                    Pairs::Homography => name(&files[i]),
+                    Pairs::Sequence => format!("{} -> {}", name(&files[i]), name(&files[i + 1])),
+                };
+                ev.failed.push((label, e));
+            }
+        }
         progress(i + 1, total);
     }
-    Ok(out)
+    ev
 }
 
 /// Per-method means over pairs: keypoints per view, matches, inliers, inlier ratio, the median
