@@ -167,7 +167,8 @@ fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane, s: usize) -> Result<
         let side = |suffix: &str| out.with_extension(format!("{suffix}.png"));
         let write = |path: PathBuf, img: image::RgbImage| {
             crate::atomic::write_with(&path, o.overwrite, |w| {
-                imageio::write_png(&image::DynamicImage::ImageRgb8(img), w, o.png).map_err(|e| Error::image(&path, format!("cannot encode: {e}")))
+                imageio::write_png(&image::DynamicImage::ImageRgb8(img), w, o.png)
+                    .map_err(|e| Error::image(&path, format!("cannot encode: {e}")))
             })
         };
         if o.compare {

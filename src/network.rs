@@ -139,7 +139,15 @@ impl Workspace {
 
     /// `forward_region`, or with `convs` false the bicubic kernel alone; lends the output (one
     /// plane, padded [`Layout`]) to `take` while it is mapped.
-    fn run_region<T>(&self, engine: &Engine, net: &GpuNet, lr: &Plane, region: Rect, convs: bool, take: impl FnOnce(&[f32]) -> T) -> Result<T> {
+    fn run_region<T>(
+        &self,
+        engine: &Engine,
+        net: &GpuNet,
+        lr: &Plane,
+        region: Rect,
+        convs: bool,
+        take: impl FnOnce(&[f32]) -> T,
+    ) -> Result<T> {
         let s = net.scale;
         if !self.fits(region.w, region.h) {
             return Err(Error::Shape(format!("tile {region:?} larger than the workspace ({0}x{0})", self.region)));

@@ -44,9 +44,11 @@ fn every_png_level_writes_the_same_pixels_and_best_is_no_larger_than_fast() {
     let d = tempfile::tempdir().unwrap();
     let input = d.path().join("in16.png");
     // A noisy 16-bit ramp: compresses differently at each level, unlike a flat frame.
-    image::ImageBuffer::<image::Luma<u16>, _>::from_fn(40, 30, |x, y| image::Luma([9000 + (x * 37 + y * 11) as u16 + ((x * 7919 + y * 104_729) % 97) as u16]))
-        .save(&input)
-        .unwrap();
+    image::ImageBuffer::<image::Luma<u16>, _>::from_fn(40, 30, |x, y| {
+        image::Luma([9000 + (x * 37 + y * 11) as u16 + ((x * 7919 + y * 104_729) % 97) as u16])
+    })
+    .save(&input)
+    .unwrap();
     let mut outs = Vec::new();
     for level in ["fast", "balanced", "best"] {
         let out = d.path().join(format!("{level}.png"));

@@ -15,7 +15,7 @@ use ten::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_
 use ten::kernels::conv2d_pack::conv2d_pack;
 use ten::kernels::{adam, mse, relu_backward, sgd};
 use ten::model::LayerSlot;
-use ten::op::{LossOp, AdamStep, BicubicShape, Conv2dShape, Filter, SgdStep};
+use ten::op::{AdamStep, BicubicShape, Conv2dShape, Filter, LossOp, SgdStep};
 use ten::tensor::{Layout, Rect};
 
 /// f32 accumulation on the GPU vs f64 on the CPU: rounding grows like sqrt(terms) (values are

@@ -94,7 +94,17 @@ fn random_homography_on_a_textured_image_registers_within_a_pixel() {
     let j = o.json();
     assert!(o.spread > 0.2 && o.spread <= 1.0, "inliers span {} of the view", o.spread);
     assert!(o.residual.is_some_and(|r| r < 3.0), "inlier residual {:?}", o.residual);
-    for k in ["method", "keypoints", "matches", "inliers", "inlier_ratio", "inlier_spread", "inlier_residual_px", "corner_error_px", "registered"] {
+    for k in [
+        "method",
+        "keypoints",
+        "matches",
+        "inliers",
+        "inlier_ratio",
+        "inlier_spread",
+        "inlier_residual_px",
+        "corner_error_px",
+        "registered",
+    ] {
         assert!(j.get(k).is_some(), "JSON field {k} missing: {j}");
     }
 }

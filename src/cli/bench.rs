@@ -337,7 +337,11 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     rep.row("wall (pipelined)", st.wall.as_secs_f64() / k, fl, None);
     let serial = (st.load + st.compute + st.save).as_secs_f64() / k;
     let bytes: u64 = jobs.iter().filter_map(|j| std::fs::metadata(&j.output).ok()).map(|m| m.len()).sum();
-    rep.line(format!("output: {:.0} bytes per frame (--png {:?}; synthetic frames, see docs/performance.md for photos)", bytes as f64 / k, a.png));
+    rep.line(format!(
+        "output: {:.0} bytes per frame (--png {:?}; synthetic frames, see docs/performance.md for photos)",
+        bytes as f64 / k,
+        a.png
+    ));
     rep.line(format!(
         "frames/s: {:.2} pipelined (stages one after another would give {:.2}); GPU queue idle {:.1}% of the run",
         st.frames_per_second(),

@@ -7,7 +7,13 @@ use std::process::ExitCode;
 use ten::register::{self, Method, Options, Pairs};
 use ten::{Error, Result, Runner};
 
-pub fn run(a: &super::eval::Args, runner: &Runner, files: &[PathBuf], noise: ten::eval::Noise, bar: Option<indicatif::ProgressBar>) -> Result<ExitCode> {
+pub fn run(
+    a: &super::eval::Args,
+    runner: &Runner,
+    files: &[PathBuf],
+    noise: ten::eval::Noise,
+    bar: Option<indicatif::ProgressBar>,
+) -> Result<ExitCode> {
     let o = Options { pairs: a.pairs, degrade: a.degrade, noise, seed: a.pair_seed, range: a.pair_range, ..Options::default() };
     if a.pairs == Pairs::Sequence && files.len() < 2 {
         return Err(Error::Usage(format!("{}: sequence pairs need at least 2 images, found {}", a.data.display(), files.len())));
@@ -57,7 +63,10 @@ pub fn run(a: &super::eval::Args, runner: &Runner, files: &[PathBuf], noise: ten
     }
     println!("registration, {title}");
     let err = |e: Option<f64>| e.map_or("-".to_string(), |v| format!("{v:.2}"));
-    println!("{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>7} {:>8} {:>9} {:>5}", "pair", "method", "keypoints", "matches", "inliers", "ratio", "spread", "resid px", "error px", "reg.");
+    println!(
+        "{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>7} {:>8} {:>9} {:>5}",
+        "pair", "method", "keypoints", "matches", "inliers", "ratio", "spread", "resid px", "error px", "reg."
+    );
     for r in results {
         for o in &r.outcomes {
             println!(
@@ -76,7 +85,10 @@ pub fn run(a: &super::eval::Args, runner: &Runner, files: &[PathBuf], noise: ten
             );
         }
     }
-    println!("{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>7} {:>8} {:>9} {:>5}", "mean", "method", "per view", "matches", "inliers", "ratio", "spread", "resid px", "median px", "reg.");
+    println!(
+        "{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>7} {:>8} {:>9} {:>5}",
+        "mean", "method", "per view", "matches", "inliers", "ratio", "spread", "resid px", "median px", "reg."
+    );
     for s in &summary {
         println!(
             "{:<40} {:<13} {:>11.1} {:>8.1} {:>8.1} {:>7.3} {:>7.3} {:>8} {:>9} {:>4.0}%",
@@ -107,4 +119,3 @@ fn finish(ev: &register::Evaluation) -> ExitCode {
         ExitCode::from(1)
     }
 }
-

@@ -50,7 +50,9 @@ pub fn plot_gains(rows: &[ten::eval::Row], title: &str, path: &std::path::Path, 
     // Names without their extension, cut to what fits under a 90-px bar.
     let names: Vec<String> = rows
         .iter()
-        .map(|r| std::path::Path::new(&r.name).file_stem().map_or(r.name.clone(), |s| s.to_string_lossy().into()).chars().take(14).collect())
+        .map(|r| {
+            std::path::Path::new(&r.name).file_stem().map_or(r.name.clone(), |s| s.to_string_lossy().into()).chars().take(14).collect()
+        })
         .collect();
     write_png(path, overwrite, (90 * n as u32 + 160, 480), |root| {
         let mut chart = ChartBuilder::on(&root)
@@ -85,7 +87,14 @@ pub fn plot_gains(rows: &[ten::eval::Row], title: &str, path: &std::path::Path, 
         chart
             .draw_series(gains.iter().enumerate().map(|(i, g)| {
                 let y = if *g >= 0.0 { *g } else { 0.0 };
-                Text::new(format!("{g:+.2}"), (SegmentValue::CenterOf(i as i32), y), TextStyle::from(("sans-serif", 13).into_font()).pos(plotters::style::text_anchor::Pos::new(plotters::style::text_anchor::HPos::Center, plotters::style::text_anchor::VPos::Bottom)))
+                Text::new(
+                    format!("{g:+.2}"),
+                    (SegmentValue::CenterOf(i as i32), y),
+                    TextStyle::from(("sans-serif", 13).into_font()).pos(plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Center,
+                        plotters::style::text_anchor::VPos::Bottom,
+                    )),
+                )
             }))
             .map_err(s)?;
         Ok(())

@@ -21,7 +21,14 @@ pub fn mse(y: &[f32], g: &[f32], op: LossOp) -> (f64, Vec<f32>) {
             if op.l1 {
                 s += (d as f64).abs();
                 // sign(0) = 0, as WGSL's sign().
-                op.grad_scale * if d > 0.0 { 1.0 } else if d < 0.0 { -1.0 } else { 0.0 }
+                op.grad_scale
+                    * if d > 0.0 {
+                        1.0
+                    } else if d < 0.0 {
+                        -1.0
+                    } else {
+                        0.0
+                    }
             } else {
                 s += (d as f64) * (d as f64);
                 op.grad_scale * d

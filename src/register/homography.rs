@@ -65,10 +65,8 @@ pub fn fit_weighted(from: &[DVec2], to: &[DVec2], weights: &[f64]) -> Option<DMa
     let (mut ata, mut atb) = ([[0.0; 8]; 8], [0.0; 8]);
     for ((p, q), &wt) in from.iter().zip(to).zip(weights) {
         let (p, q) = (apply(&tf, *p)?, apply(&tt, *q)?);
-        let rows = [
-            ([p.x, p.y, 1.0, 0.0, 0.0, 0.0, -p.x * q.x, -p.y * q.x], q.x),
-            ([0.0, 0.0, 0.0, p.x, p.y, 1.0, -p.x * q.y, -p.y * q.y], q.y),
-        ];
+        let rows =
+            [([p.x, p.y, 1.0, 0.0, 0.0, 0.0, -p.x * q.x, -p.y * q.x], q.x), ([0.0, 0.0, 0.0, p.x, p.y, 1.0, -p.x * q.y, -p.y * q.y], q.y)];
         for (r, rhs) in rows {
             for i in 0..8 {
                 for j in 0..8 {
@@ -108,9 +106,8 @@ pub fn ransac(from: &[DVec2], to: &[DVec2], weights: &[f64], threshold: f64, ite
         return None;
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let inliers_of = |h: &DMat3| -> Vec<bool> {
-        (0..n).map(|i| apply(h, from[i]).is_some_and(|p| (p - to[i]).length() <= threshold)).collect()
-    };
+    let inliers_of =
+        |h: &DMat3| -> Vec<bool> { (0..n).map(|i| apply(h, from[i]).is_some_and(|p| (p - to[i]).length() <= threshold)).collect() };
     let mut best: Option<(usize, DMat3)> = None;
     for _ in 0..iterations {
         let mut idx = [0usize; 4];

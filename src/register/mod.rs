@@ -157,10 +157,8 @@ pub fn register(a: &Plane, b: &Plane, truth: Option<&DMat3>, method: Method, o: 
         Some(_) => corner_error.is_some_and(|c| c <= REGISTERED_PX),
         None => est.is_some(),
     };
-    let inlier_points: Vec<(DVec2, DVec2)> = est
-        .as_ref()
-        .map(|e| (0..from.len()).filter(|&i| e.inliers[i]).map(|i| (from[i], to[i])).collect())
-        .unwrap_or_default();
+    let inlier_points: Vec<(DVec2, DVec2)> =
+        est.as_ref().map(|e| (0..from.len()).filter(|&i| e.inliers[i]).map(|i| (from[i], to[i])).collect()).unwrap_or_default();
     let hull: Vec<DVec2> = inlier_points.iter().map(|(p, _)| *p).collect();
     let spread = homography::hull_area(&hull) / (a.w.max(1) * a.h.max(1)) as f64;
     let residual = truth.filter(|_| !inlier_points.is_empty()).and_then(|t| {
@@ -233,13 +231,17 @@ pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, o: &Options, progr
         let (label, a, b, truth) = match o.pairs {
             Pairs::Homography => {
                 let g = load(&files[i])?;
-                let (a, b, t) = homography_views(&g, o.range, o.seed.wrapping_add(i as u64)).map_err(|e| Error::image(&files[i], e.to_string()))?;
+                let (a, b, t) =
+                    homography_views(&g, o.range, o.seed.wrapping_add(i as u64)).map_err(|e| Error::image(&files[i], e.to_string()))?;
                 (name(&files[i]), a, b, Some(t))
             }
             Pairs::Sequence => {
                 let (a, b) = (load(&files[i])?, load(&files[i + 1])?);
                 if (a.w, a.h) != (b.w, b.h) {
-                    return Err(Error::image(&files[i + 1], format!("{}x{} after a {}x{} frame: sequence pairs need one size", b.w, b.h, a.w, a.h)));
+                    return Err(Error::image(
+                        &files[i + 1],
+                        format!("{}x{} after a {}x{} frame: sequence pairs need one size", b.w, b.h, a.w, a.h),
+                    ));
                 }
                 (format!("{} -> {}", name(&files[i]), name(&files[i + 1])), a, b, None)
             }

@@ -144,14 +144,20 @@ impl Config {
             return bad("patch", self.patch.to_string(), &format!("{}..=256 (the receptive field)", crate::model::RECEPTIVE_FIELD));
         }
         if 2 * self.loss_margin >= self.patch {
-            return bad("loss-margin", self.loss_margin.to_string(), &format!("0..={} (under half of --patch {})", (self.patch - 1) / 2, self.patch));
+            return bad(
+                "loss-margin",
+                self.loss_margin.to_string(),
+                &format!("0..={} (under half of --patch {})", (self.patch - 1) / 2, self.patch),
+            );
         }
         if self.epochs == 0 {
             return bad("epochs", "0".into(), "1..=100000");
         }
         match self.sampling {
             Sampling::Grid { stride: 0 } => return bad("grid-stride", "0".into(), "1..=4096"),
-            Sampling::Random { per_epoch: 0, .. } | Sampling::Energy { per_epoch: 0, .. } => return bad("patches-per-epoch", "0".into(), "1..=10^8"),
+            Sampling::Random { per_epoch: 0, .. } | Sampling::Energy { per_epoch: 0, .. } => {
+                return bad("patches-per-epoch", "0".into(), "1..=10^8")
+            }
             _ => {}
         }
         if self.val_crop != 0 && self.val_crop < 16 {

@@ -115,7 +115,8 @@ impl Trainer {
 
     /// The loss op of this trainer's output for `loss`.
     fn loss_op(&self, loss: Loss) -> LossOp {
-        let mut op = LossOp { planes: self.batch, h: self.patch, w: self.patch, margin: self.margin, l1: loss == Loss::L1, grad_scale: 0.0 };
+        let mut op =
+            LossOp { planes: self.batch, h: self.patch, w: self.patch, margin: self.margin, l1: loss == Loss::L1, grad_scale: 0.0 };
         let count = op.count().max(1) as f32;
         op.grad_scale = match loss {
             Loss::Mean => 2.0 / count,
