@@ -165,12 +165,8 @@ fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane, s: usize) -> Result<
     let out = &job.output;
     if !job.stdout() {
         let side = |suffix: &str| out.with_extension(format!("{suffix}.png"));
-        let write = |path: PathBuf, img: image::RgbImage| {
-            crate::atomic::write_with(&path, o.overwrite, |w| {
-                imageio::write_png(&image::DynamicImage::ImageRgb8(img), w, o.png)
-                    .map_err(|e| Error::image(&path, format!("cannot encode: {e}")))
-            })
-        };
+        let write =
+            |path: PathBuf, img: image::RgbImage| imageio::save_png(&path, &image::DynamicImage::ImageRgb8(img), o.overwrite, o.png);
         if o.compare {
             let bic = frame.luma.upscale(s);
             write(side("compare"), compare(&[("BICUBIC", &bic), ("TEN", &luma)], o.colormap.unwrap_or(Colormap::Gray)))?;

@@ -276,8 +276,14 @@ pub fn save(path: &Path, f: &Frame, overwrite: bool, png: PngLevel) -> Result<()
     if fmt == ImageFormat::Jpeg {
         img = if f.chroma.is_none() { DynamicImage::ImageLuma8(img.to_luma8()) } else { DynamicImage::ImageRgb8(img.to_rgb8()) };
     }
-    crate::atomic::write_with(path, overwrite, |w| {
-        let r = if fmt == ImageFormat::Png { write_png(&img, w, png) } else { img.write_to(w, fmt) };
-        r.map_err(|e| Error::image(path, format!("cannot encode: {e}")))
-    })
+    if fmt == ImageFormat::Png {
+        return save_png(path, &img, overwrite, png);
+    }
+    crate::atomic::write_with(path, overwrite, |w| img.write_to(w, fmt).map_err(|e| Error::image(path, format!("cannot encode: {e}"))))
+}
+
+/// Writes `img` to `path` as PNG with `level`, atomically (the one PNG file writer: outputs,
+/// side pictures, match pictures and plots).
+pub fn save_png(path: &Path, img: &DynamicImage, overwrite: bool, level: PngLevel) -> Result<()> {
+    crate::atomic::write_with(path, overwrite, |w| write_png(img, w, level).map_err(|e| Error::image(path, format!("cannot encode: {e}"))))
 }

@@ -109,9 +109,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     });
     let noise = ten::eval::Noise { sigma: a.noise, seed: a.noise_seed };
     if a.task == Task::Registration {
-        if let Some(b) = &bar {
-            b.set_length(files.len() as u64);
-        }
+        // The bar was made for one step per image; the task sets its own length (pairs).
         return super::eval_registration::run(&a, &runner, &files, noise, bar);
     }
     let rows = evaluate(&runner, &files, a.scale as usize, a.degrade, noise, &|i| {

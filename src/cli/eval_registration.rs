@@ -40,9 +40,7 @@ pub fn run(
         for (i, r) in results.iter().enumerate() {
             let path = d.join(format!("pair{:03}.png", i + 1));
             let img = register::draw::matches(r, &[Method::Bicubic, Method::Ten]);
-            ten::atomic::write_with(&path, a.overwrite, |w| {
-                img.write_to(w, image::ImageFormat::Png).map_err(|e| Error::image(&path, format!("cannot encode: {e}")))
-            })?;
+            ten::imageio::save_png(&path, &image::DynamicImage::ImageRgb8(img), a.overwrite, Default::default())?;
         }
     }
     if a.json {

@@ -17,7 +17,7 @@ fn font() -> ten::Result<()> {
 }
 
 /// Renders `draw` into a w x h RGB buffer and writes it atomically as PNG.
-fn write_png(
+fn render_png(
     path: &std::path::Path,
     overwrite: bool,
     (w, h): (u32, u32),
@@ -33,7 +33,7 @@ fn write_png(
         root.present().map_err(|e| err(e.to_string()))?;
     }
     let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err("buffer size".into()))?;
-    ten::atomic::write_with(path, overwrite, |wr| img.write_to(wr, image::ImageFormat::Png).map_err(|e| err(e.to_string())))
+    ten::imageio::save_png(path, &image::DynamicImage::ImageRgb8(img), overwrite, Default::default())
 }
 
 fn s<E: std::fmt::Display>(e: E) -> String {
@@ -54,7 +54,7 @@ pub fn plot_gains(rows: &[ten::eval::Row], title: &str, path: &std::path::Path, 
             std::path::Path::new(&r.name).file_stem().map_or(r.name.clone(), |s| s.to_string_lossy().into()).chars().take(14).collect()
         })
         .collect();
-    write_png(path, overwrite, (90 * n as u32 + 160, 480), |root| {
+    render_png(path, overwrite, (90 * n as u32 + 160, 480), |root| {
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 20))
             .margin(12)
@@ -172,7 +172,7 @@ pub fn plot_registration(pairs: &[PairResult], title: &str, path: &std::path::Pa
     let ratio = per(&|o| o.inlier_ratio());
     let kmax = kps.iter().flatten().cloned().fold(10.0, f64::max);
     let kmax = 10f64.powf(kmax.log10().floor()) * (kmax / 10f64.powf(kmax.log10().floor())).ceil();
-    write_png(path, overwrite, (1100, 460), |root| {
+    render_png(path, overwrite, (1100, 460), |root| {
         let root = root.titled(title, ("sans-serif", 20)).map_err(s)?;
         let (l, r) = root.split_horizontally(550);
         histogram(&l, "(c) keypoints per view", "keypoints per view", &kps, (0.0, kmax, 10), SeriesLabelPosition::UpperRight)?;

@@ -4,7 +4,7 @@
 use super::step::{Loss, Opt};
 use crate::cpu;
 use crate::model::{slots, LAYERS};
-use crate::op::{Conv2dShape, LossOp};
+use crate::op::Conv2dShape;
 
 /// A batch of `n` plain 1 x p x p patches and their ground truth; pixels within `margin` of a
 /// patch's edge carry no loss.
@@ -23,13 +23,8 @@ pub fn step(params: &[f32], m: &mut [f32], v: &mut [f32], batch: Batch, loss: Lo
     let Batch { input, gt, n, p, margin } = batch;
     let ss = slots();
     let acts = crate::network::forward_cpu(params, input.to_vec(), n, p, p);
-    let mut op = LossOp { planes: n, h: p, w: p, margin, l1: loss == Loss::L1, grad_scale: 0.0 };
+    let op = loss.op(n, p, p, margin);
     let count = op.count().max(1);
-    op.grad_scale = match loss {
-        Loss::Mean => 2.0 / count as f32,
-        Loss::L1 => 1.0 / count as f32,
-        Loss::Caffe => 1.0 / n as f32,
-    };
     let (sum, mut dy) = cpu::mse(&acts[LAYERS], gt, op);
     let mut grad = vec![0.0f32; params.len()];
     for li in (0..LAYERS).rev() {

@@ -35,6 +35,22 @@ pub enum Loss {
     L1,
 }
 
+impl Loss {
+    /// The loss kernel's op for `planes` h x w outputs with `margin`: absolute error for `L1`,
+    /// and this convention's gradient scale over the counted pixels (the GPU step and its CPU
+    /// reference both take it from here).
+    pub fn op(self, planes: usize, h: usize, w: usize, margin: usize) -> LossOp {
+        let mut op = LossOp { planes, h, w, margin, l1: self == Loss::L1, grad_scale: 0.0 };
+        let count = op.count().max(1) as f32;
+        op.grad_scale = match self {
+            Loss::Mean => 2.0 / count,
+            Loss::L1 => 1.0 / count,
+            Loss::Caffe => 1.0 / planes as f32,
+        };
+        op
+    }
+}
+
 pub struct Trainer {
     pub batch: usize,
     pub patch: usize,
@@ -115,15 +131,7 @@ impl Trainer {
 
     /// The loss op of this trainer's output for `loss`.
     fn loss_op(&self, loss: Loss) -> LossOp {
-        let mut op =
-            LossOp { planes: self.batch, h: self.patch, w: self.patch, margin: self.margin, l1: loss == Loss::L1, grad_scale: 0.0 };
-        let count = op.count().max(1) as f32;
-        op.grad_scale = match loss {
-            Loss::Mean => 2.0 / count,
-            Loss::L1 => 1.0 / count,
-            Loss::Caffe => 1.0 / self.batch as f32,
-        };
-        op
+        loss.op(self.batch, self.patch, self.patch, self.margin)
     }
 
     /// Records stage `i` of the step; returns its name and FLOPs. Stages: 0 pack, then the
