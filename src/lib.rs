@@ -31,6 +31,7 @@ pub mod degrade;
 pub mod engine;
 pub mod error;
 pub mod eval;
+pub mod flat;
 pub mod hash;
 pub mod imageio;
 pub mod kernels;

@@ -4,9 +4,11 @@
 
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
+use crate::flat::FlatTable;
 use crate::kernels::bicubic::{bicubic, source_crop};
 use crate::kernels::conv2d::conv2d;
 use crate::kernels::conv2d_pack::conv2d_pack;
+use crate::kernels::flat_correct::{flat_correct, TableShape};
 use crate::model::{channels, slots, Weights, LAYERS, TEN};
 use crate::op::{BicubicShape, Conv2dShape};
 use crate::plane::Plane;
@@ -60,19 +62,30 @@ pub fn forward_cpu(params: &[f32], input: Vec<f32>, n: usize, h: usize, w: usize
     acts
 }
 
-/// Model weights resident on the device, packed for conv2d.
+/// Model weights resident on the device, packed for conv2d, with the model's flat-input table
+/// (`flat_correct`, see [`crate::flat`]).
 pub struct GpuNet {
     pub scale: usize,
     pub params: wgpu::Buffer,
     pub packed: Vec<wgpu::Buffer>,
+    flat: wgpu::Buffer,
+    flat_shape: TableShape,
 }
 
 impl GpuNet {
+    /// The model with its flat-input correction ([`FlatTable::of`]).
     pub fn new(engine: &Engine, w: &Weights) -> Result<GpuNet> {
+        Self::with_table(engine, w, &FlatTable::of(w))
+    }
+
+    /// The model with `table` as its flat-input correction ([`FlatTable::zero`]: none).
+    pub fn with_table(engine: &Engine, w: &Weights, table: &FlatTable) -> Result<GpuNet> {
         let params = engine.upload("params", &w.params)?;
         let packed = packed_buffers(engine)?;
         engine.run("packing weights", |rec| pack(rec, &params, &packed))?;
-        Ok(GpuNet { scale: w.scale as usize, params, packed })
+        let flat = engine.upload("flat table", &table.values)?;
+        let flat_shape = TableShape { len: table.values.len(), lo: table.lo, step: table.step };
+        Ok(GpuNet { scale: w.scale as usize, params, packed, flat, flat_shape })
     }
 }
 
@@ -178,6 +191,7 @@ impl Workspace {
             bicubic(rec, &self.lr, &shape, &t[0])?;
             if convs {
                 forward(rec, &net.packed, &t)?;
+                flat_correct(rec, &t[0], &net.flat, net.flat_shape, &t[LAYERS])?;
             }
             Ok(())
         })?;
@@ -238,13 +252,20 @@ fn tiled(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, keep: Rect, 
     Ok(out)
 }
 
-/// The same network on the CPU reference (whole image, no tiling, the same [`border`]).
+/// The same network on the CPU reference (whole image, no tiling, the same [`border`], the
+/// same flat-input correction).
 pub fn enhance_cpu(w: &Weights, lr: &Plane) -> Plane {
+    enhance_cpu_with(w, &FlatTable::of(w), lr)
+}
+
+/// [`enhance_cpu`] with `table` as the flat-input correction.
+pub fn enhance_cpu_with(w: &Weights, table: &FlatTable, lr: &Plane) -> Plane {
     let s = w.scale as usize;
     let p = border(s);
     let up = lr.pad_edges(p).upscale(s);
     let (uw, uh) = (up.w, up.h);
-    let out = forward_cpu(&w.params, up.data, 1, uh, uw).pop().unwrap_or_default();
+    let mut out = forward_cpu(&w.params, up.data.clone(), 1, uh, uw).pop().unwrap_or_default();
+    crate::cpu::flat_correct(&up.data, &table.values, table.lo, table.step, &mut out);
     let q = p * s;
     Plane::new(uw, uh, out).crop(q, q, uw - 2 * q, uh - 2 * q)
 }

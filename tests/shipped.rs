@@ -54,9 +54,9 @@ fn shipped_models_beat_bicubic_on_gpu_and_cpu() {
 
 /// A flat frame stays flat up to its border: every output pixel equals the frame's interior
 /// value within 0.05 gray levels (the border no longer sees the convolutions' zero padding), at
-/// every shipped scale, for black, mid-gray and white, on the GPU and the CPU. The interior is
-/// within half a level of mid-gray and white; black comes out at the model's own offset (0.9 to
-/// 2.3 levels today), held here below 2.5 levels until a retrained model removes it.
+/// every shipped scale, for black, mid-gray and white, on the GPU and the CPU, and the interior
+/// within half a level of the input (the flat-input correction, src/flat.rs, removes the
+/// offset of 0.9 to 2.3 levels on black the models have without it).
 #[test]
 fn flat_frames_stay_flat_up_to_the_border() {
     let e = common::engine();
@@ -64,7 +64,7 @@ fn flat_frames_stay_flat_up_to_the_border() {
         let w = Weights::shipped(s).unwrap().unwrap();
         let net = GpuNet::new(e, &w).unwrap();
         let ws = Workspace::new(e, 300, s as usize).unwrap();
-        for (level, max_offset) in [(0u8, 2.5f32), (128, 0.5), (255, 0.5)] {
+        for (level, max_offset) in [(0u8, 0.5f32), (128, 0.5), (255, 0.5)] {
             let v = level as f32 / 255.0;
             let low = ten::Plane::new(23, 17, vec![v; 23 * 17]);
             for (dev, out) in [("GPU", enhance(e, &net, &ws, &low).unwrap()), ("CPU reference", enhance_cpu(&w, &low))] {

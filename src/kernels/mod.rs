@@ -9,6 +9,7 @@ pub mod conv2d;
 pub mod conv2d_backward_input;
 pub mod conv2d_backward_weight;
 pub mod conv2d_pack;
+pub mod flat_correct;
 pub mod fma_peak;
 pub mod mse;
 pub mod relu_backward;
@@ -63,6 +64,7 @@ pub static ALL: &[&KernelSpec] = &[
     &conv2d_backward_weight::SPEC_SG32_K7,
     &conv2d_backward_weight::REDUCE_SPEC,
     &relu_backward::SPEC,
+    &flat_correct::SPEC,
     &mse::SPEC,
     &sgd::SPEC,
     &adam::SPEC,

@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# The paper's domain-selection table (its Table I) at x2, one equal budget of 1,500 steps of 64
+# patches (the `fast` recipe, 15-epoch cosine, seed 1, identity initialisation):
+#   photos    runs/abl-fast          train/ (the ablation baseline: the same command)
+#   thermal   runs/dom-thermal       thermal-train/, selected on thermal-val/
+#   adapted   runs/dom-adapt         the photo run's first 1,000 steps (runs/dom-photos1000),
+#                                    then `--preset adapt` on thermal-train/ (500 steps)
+# then `ten eval` of each best model on thermal/ and test-natural/, bicubic and Gaussian
+# protocols. Resumable: a run whose checkpoint exists is continued, a finished one is skipped.
+#   scripts/domain.sh            train what is missing, then print the table
+#   scripts/domain.sh --table    print the table only (the runs' best.safetensors must exist)
+# DATA (default ../shared/data). The thermal frames are research-use only: nothing trained on
+# them is ever shipped or copied into weights/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+data="${DATA:-../shared/data}"
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
+ten="${TEN:-target/release/ten}"   # TEN: a fixed binary, so that rebuilding does not change a run midway
+
+train() { # out, then the train flags
+  local out=$1
+  shift
+  local resume=()
+  [ -f "$out/last.safetensors" ] && resume=(--resume)
+  "$ten" train --scale 2 --seed 1 --tune off --quiet --out "$out" "$@" "${resume[@]}"
+}
+
+table() {
+  printf '| trained on | steps | thermal, bicubic | thermal, Gaussian | test-natural, bicubic | test-natural, Gaussian |\n|---|---|---|---|---|---|\n'
+  for row in "photos:runs/abl-fast:1500" "thermal:runs/dom-thermal:1500" "photos, then thermal (adapt):runs/dom-adapt:1000 + 500"; do
+    IFS=: read -r name dir steps <<<"$row"
+    [ -f "$dir/best.safetensors" ] || { echo "domain: $dir/best.safetensors missing" >&2; continue; }
+    cells=()
+    for set in thermal test-natural; do
+      for deg in bicubic gaussian; do
+        g=$("$ten" eval --data "$data/$set" --scale 2 --degrade "$deg" --weights "$dir/best.safetensors" --tune off --json 2>/dev/null |
+          awk '/"mean": \{/ { m = 1 } m && /"psnr_gain"/ { gsub(/[^-0-9.e]/, "", $2); print $2; exit }')
+        cells+=("$(printf '%+.2f' "${g:-nan}")")
+      done
+    done
+    printf '| %s | %s | %s |\n' "$name" "$steps" "$(IFS='|'; echo "${cells[*]}" | sed 's/|/ | /g')"
+  done
+}
+
+if [ "${1:-}" = "--table" ]; then
+  table
+  exit 0
+fi
+[ -x "$ten" ] || cargo build --release --quiet
+fast=(--preset fast --epochs 15)
+train runs/dom-thermal "${fast[@]}" --data "$data/thermal-train" --val "$data/thermal-val"
+train runs/abl-fast "${fast[@]}" --data "$data/train" --val "$data/val"
+train runs/dom-photos1000 "${fast[@]}" --data "$data/train" --val "$data/val" --max-steps 1000
+train runs/dom-adapt --preset adapt --data "$data/thermal-train" --val "$data/thermal-val" \
+  --init runs/dom-photos1000/last.safetensors
+table

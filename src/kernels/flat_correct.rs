@@ -1,0 +1,64 @@
+//! flat_correct launcher: `shaders/flat_correct.wgsl`, `y <- y - h(x)` with h the model's
+//! flat-input offset table ([`crate::flat::FlatTable`], uploaded once per model).
+
+use bytemuck::{Pod, Zeroable};
+
+use super::{fold, groups, Binding, KernelSpec};
+use crate::engine::Recorder;
+use crate::error::{Error, Result};
+use crate::tensor::GpuTensor;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct FlatCorrectParams {
+    pub count: u32,
+    pub row: u32,
+    pub len: u32,
+    pub _pad0: u32,
+    pub lo: f32,
+    pub step: f32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+}
+
+pub static SPEC: KernelSpec = KernelSpec {
+    name: "flat_correct",
+    source: include_str!("../../shaders/flat_correct.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<FlatCorrectParams>(),
+    constants: &[],
+    subgroups: false,
+};
+
+/// The table as the kernel reads it: `len` values from `lo` in steps of `step`.
+#[derive(Clone, Copy, Debug)]
+pub struct TableShape {
+    pub len: usize,
+    pub lo: f32,
+    pub step: f32,
+}
+
+/// Records `y <- y - h(x)` over the whole padded buffer of two single-channel tensors of one layout.
+pub fn flat_correct(rec: &mut Recorder, x: &GpuTensor, table: &wgpu::Buffer, shape: TableShape, y: &GpuTensor) -> Result<()> {
+    if x.layout != y.layout
+        || x.layout.c != 1
+        || shape.len < 2
+        || (table.size() as usize) < shape.len * 4
+        || shape.step.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+    {
+        return Err(Error::Shape(format!("flat_correct: x {:?}, y {:?}, table {shape:?} in {} bytes", x.layout, y.layout, table.size())));
+    }
+    let count = x.layout.len();
+    let grid = fold(groups(count, 256));
+    let p = FlatCorrectParams {
+        count: count as u32,
+        row: grid[0] * 256,
+        len: shape.len as u32,
+        _pad0: 0,
+        lo: shape.lo,
+        step: shape.step,
+        _pad1: 0,
+        _pad2: 0,
+    };
+    rec.dispatch(&SPEC, &p, &[&x.buffer, table, &y.buffer], grid)
+}
