@@ -3,8 +3,12 @@
 # patches (the `fast` recipe, 15-epoch cosine, seed 1, identity initialisation):
 #   photos    runs/abl-fast          train/ (the ablation baseline: the same command)
 #   thermal   runs/dom-thermal       thermal-train/, selected on thermal-val/
-#   adapted   runs/dom-adapt         the photo run's first 1,000 steps (runs/dom-photos1000),
-#                                    then `--preset adapt` on thermal-train/ (500 steps)
+#   fine-tuned runs/dom-adapt        the photo run's first 1,000 steps (runs/dom-photos1000),
+#                                    then 500 steps on thermal-train/ (the same recipe at lr 1e-4,
+#                                    a 5-epoch cosine), selected on thermal-val/
+# and, outside the equal budget, the longer photo model (runs/x2-long at step 5,000, the
+# checkpoint of commit 1554448) fine-tuned the same way (runs/dom-adapt-long). The fine-tune
+# keeps the clean bicubic degradation of the other rows, so that only the data differ.
 # then `ten eval` of each best model on thermal/ and test-natural/, bicubic and Gaussian
 # protocols. Resumable: a run whose checkpoint exists is continued, a finished one is skipped.
 #   scripts/domain.sh            train what is missing, then print the table
@@ -27,7 +31,8 @@ train() { # out, then the train flags
 
 table() {
   printf '| trained on | steps | thermal, bicubic | thermal, Gaussian | test-natural, bicubic | test-natural, Gaussian |\n|---|---|---|---|---|---|\n'
-  for row in "photos:runs/abl-fast:1500" "thermal:runs/dom-thermal:1500" "photos, then thermal (adapt):runs/dom-adapt:1000 + 500"; do
+  for row in "photos:runs/abl-fast:1500" "thermal:runs/dom-thermal:1500" "photos, then thermal:runs/dom-adapt:1000 + 500" \
+    "photos, longer:target/x2-long-5000:5000" "photos, longer, then thermal:runs/dom-adapt-long:5000 + 500"; do
     IFS=: read -r name dir steps <<<"$row"
     [ -f "$dir/best.safetensors" ] || { echo "domain: $dir/best.safetensors missing" >&2; continue; }
     cells=()
@@ -51,6 +56,9 @@ fast=(--preset fast --epochs 15)
 train runs/dom-thermal "${fast[@]}" --data "$data/thermal-train" --val "$data/thermal-val"
 train runs/abl-fast "${fast[@]}" --data "$data/train" --val "$data/val"
 train runs/dom-photos1000 "${fast[@]}" --data "$data/train" --val "$data/val" --max-steps 1000
-train runs/dom-adapt --preset adapt --data "$data/thermal-train" --val "$data/thermal-val" \
-  --init runs/dom-photos1000/last.safetensors
+tune=(--preset fast --epochs 5 --lr 1e-4 --data "$data/thermal-train" --val "$data/thermal-val")
+train runs/dom-adapt "${tune[@]}" --init runs/dom-photos1000/last.safetensors
+mkdir -p target/x2-long-5000
+git show 1554448:runs/x2-long/last.safetensors > target/x2-long-5000/best.safetensors
+train runs/dom-adapt-long "${tune[@]}" --init target/x2-long-5000/best.safetensors
 table

@@ -48,8 +48,21 @@ fn flat_correct_refuses_mismatched_layouts_and_short_tables() {
     assert!(e.run("test", |rec| flat_correct(rec, &xt2, &tb, long, &yt2)).is_err(), "a table longer than its buffer");
 }
 
+/// The identity initialisation with 0.01 (2.55 gray levels) added to C4's bias: a model whose
+/// flat response is off by a known amount.
+fn offset_model() -> Weights {
+    let mut w = Weights::identity_init(2, 9);
+    let last = w.params.len() - 1;
+    w.params[last] += 0.01;
+    w
+}
+
 fn models() -> Vec<(String, Weights)> {
-    let mut m = vec![("he seed 3".to_string(), Weights::he_init(2, 3)), ("identity seed 5".to_string(), Weights::identity_init(3, 5))];
+    let mut m = vec![
+        ("he seed 3".to_string(), Weights::he_init(2, 3)),
+        ("identity seed 5".to_string(), Weights::identity_init(3, 5)),
+        ("offset".to_string(), offset_model()),
+    ];
     for s in Weights::shipped_scales() {
         m.push((format!("shipped x{s}"), Weights::shipped(s).unwrap().unwrap()));
     }
@@ -91,8 +104,8 @@ fn flat_table_follows_the_response() {
 }
 
 /// Flat frames come out at their own value, to 0.02 gray levels, at every pixel, for every
-/// model (random ones too), on the GPU and the CPU; without the correction the shipped x2 model
-/// lifts black by more than half a level (what the correction is for).
+/// model (random ones and one with a known offset too), on the GPU and the CPU; without the
+/// correction the offset model lifts black by its 2.55 levels.
 #[test]
 fn flat_frames_come_out_at_their_own_value_for_any_model() {
     let e = engine();
@@ -116,7 +129,7 @@ fn flat_frames_come_out_at_their_own_value_for_any_model() {
             }
         }
     }
-    let w = Weights::shipped(2).unwrap().unwrap();
-    let raw = enhance_cpu_with(&w, &FlatTable::zero(), &Plane::new(19, 11, vec![0.0; 19 * 11]));
-    assert!(raw.data[5 * 38 + 19] * 255.0 > 0.5, "uncorrected shipped x2 on black: {:.3} levels", raw.data[5 * 38 + 19] * 255.0);
+    let raw = enhance_cpu_with(&offset_model(), &FlatTable::zero(), &Plane::new(19, 11, vec![0.0; 19 * 11]));
+    let centre = raw.data[11 * 38 + 19] * 255.0;
+    assert!((centre - 2.55).abs() < 0.05, "uncorrected offset model on black: {centre:.3} levels, not 2.55");
 }
