@@ -23,15 +23,29 @@ pub const TABLE_LEN: usize = 4097;
 
 /// The network's output on a flat image of value `c` (in [0, 1] units), in f64.
 pub fn response(w: &Weights, c: f64) -> f64 {
+    respond(&tap_sums(w), w, c)
+}
+
+/// Each layer's filters summed over their taps, `[layer][o * cin + ci]`: what a k x k filter
+/// does to a flat input. Computed once per table, not once per input value.
+fn tap_sums(w: &Weights) -> Vec<Vec<f64>> {
+    TEN.iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let kk = l.f.k * l.f.k;
+            w.layer(i).0.chunks(kk).map(|taps| taps.iter().map(|&v| v as f64).sum()).collect()
+        })
+        .collect()
+}
+
+fn respond(sums: &[Vec<f64>], w: &Weights, c: f64) -> f64 {
     let mut a = vec![c];
     for (i, l) in TEN.iter().enumerate() {
-        let (wt, b) = w.layer(i);
-        let f = l.f;
-        let kk = f.k * f.k;
-        a = (0..f.cout)
+        let (s, b) = (&sums[i], w.layer(i).1);
+        let cin = l.f.cin;
+        a = (0..l.f.cout)
             .map(|o| {
-                let s: f64 = (0..f.cin).map(|ci| a[ci] * wt[(o * f.cin + ci) * kk..][..kk].iter().map(|&v| v as f64).sum::<f64>()).sum();
-                let v = s + b[o] as f64;
+                let v = (0..cin).map(|ci| a[ci] * s[o * cin + ci]).sum::<f64>() + b[o] as f64;
                 if l.relu {
                     v.max(0.0)
                 } else {
@@ -55,17 +69,17 @@ pub struct FlatTable {
 impl FlatTable {
     /// The table of model `w`.
     pub fn of(w: &Weights) -> FlatTable {
-        let step = (TABLE_HI - TABLE_LO) / (TABLE_LEN - 1) as f32;
-        let values = (0..TABLE_LEN)
-            .map(|i| {
-                let c = TABLE_LO as f64 + i as f64 * step as f64;
-                (response(w, c) - c) as f32
-            })
-            .collect();
-        FlatTable { lo: TABLE_LO, step, values }
+        let sums = tap_sums(w);
+        let mut t = Self::zero();
+        for (i, v) in t.values.iter_mut().enumerate() {
+            let c = t.lo as f64 + i as f64 * t.step as f64;
+            *v = (respond(&sums, w, c) - c) as f32;
+        }
+        t
     }
 
-    /// A table of zeros: no correction (`--flat-correction off`).
+    /// A table of zeros: no correction (the raw network, for `GpuNet::with_table` and
+    /// `enhance_cpu_with`).
     pub fn zero() -> FlatTable {
         let step = (TABLE_HI - TABLE_LO) / (TABLE_LEN - 1) as f32;
         FlatTable { lo: TABLE_LO, step, values: vec![0.0; TABLE_LEN] }
