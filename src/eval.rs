@@ -8,7 +8,7 @@ use crate::degrade::{add_noise, degrade, Degrade};
 use crate::error::Result;
 use crate::imageio::{self, LoadLimits, Range};
 use crate::metrics::{psnr, ssim};
-use crate::runner::Runner;
+use crate::runner::{Method, Runner};
 
 #[derive(Clone, Debug)]
 pub struct Row {
@@ -36,16 +36,25 @@ pub struct Noise {
     pub seed: u64,
 }
 
-/// Evaluates every file; the runner's model decides the scale.
+/// Evaluates every file; the runner's model decides the scale, `method` how TEN runs (the
+/// network, or its self-ensemble; `Method::Bicubic` scores bicubic against itself).
 /// `progress` is told after each image.
-pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, how: Degrade, noise: Noise, progress: &dyn Fn(usize)) -> Result<Vec<Row>> {
+pub fn evaluate(
+    runner: &Runner,
+    files: &[PathBuf],
+    s: usize,
+    how: Degrade,
+    noise: Noise,
+    method: Method,
+    progress: &dyn Fn(usize),
+) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
     for (i, f) in files.iter().enumerate() {
         let frame = imageio::load(f, LoadLimits::default(), Range::Full)?;
         let (gt, low) = degrade(&frame.luma, s, how);
         let low = add_noise(&low, noise.sigma, noise.seed.wrapping_add(i as u64));
         let bic = low.upscale(s);
-        let ten = runner.enhance(&low)?;
+        let ten = runner.upscale(&low, method)?;
         rows.push(Row {
             name: f.file_name().unwrap_or_default().to_string_lossy().into(),
             psnr_bicubic: psnr(&bic, &gt, s),

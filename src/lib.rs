@@ -28,6 +28,7 @@ pub mod atomic;
 pub mod batch;
 pub mod cpu;
 pub mod degrade;
+pub mod dihedral;
 pub mod engine;
 pub mod error;
 pub mod eval;

@@ -25,7 +25,27 @@ pub enum Device {
 pub enum Method {
     #[default]
     Ten,
+    /// The network's geometric self-ensemble: the frame's eight flips and transposes, each
+    /// through bicubic and the network, mapped back and averaged (`crate::dihedral`); eight
+    /// times the work of `ten`.
+    TenX8,
     Bicubic,
+}
+
+impl Method {
+    /// Whether the network runs (so its kernels are worth tuning).
+    pub fn uses_network(self) -> bool {
+        self != Method::Bicubic
+    }
+
+    /// The name the command line uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Ten => "ten",
+            Method::TenX8 => "ten-x8",
+            Method::Bicubic => "bicubic",
+        }
+    }
 }
 
 pub enum Runner {
@@ -115,6 +135,7 @@ impl Runner {
     pub fn upscale(&self, lr: &Plane, method: Method) -> Result<Plane> {
         match (method, self) {
             (Method::Ten, _) => self.enhance(lr),
+            (Method::TenX8, _) => crate::dihedral::ensemble(lr, |v| self.enhance(v)),
             (Method::Bicubic, Runner::Gpu { engine, net, ws }) => upscale_bicubic(engine, net, ws, lr),
             (Method::Bicubic, Runner::Cpu { weights, .. }) => Ok(lr.upscale(weights.scale as usize)),
         }

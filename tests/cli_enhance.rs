@@ -455,3 +455,29 @@ fn two_devices_on_one_adapter_give_the_bytes_of_one() {
         assert_eq!(std::fs::read(&f).unwrap(), std::fs::read(&other).unwrap(), "{}", other.display());
     }
 }
+
+/// `--method ten-x8` through the command line: the image of the library's self-ensemble
+/// (`ten::dihedral::ensemble` of the CPU reference), not the single pass.
+#[test]
+fn method_ten_x8_writes_the_self_ensemble() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let input = d.path().join("in.png");
+    gray_png(&input, 15, 10);
+    let (x8, one) = (d.path().join("x8.png"), d.path().join("one.png"));
+    for (out, m) in [(&x8, "ten-x8"), (&one, "ten")] {
+        let o = ten(&["enhance", s(&input), "-o", s(out), "--weights", s(&w), "--method", m]);
+        assert!(o.status.success(), "--method {m}: {}", stderr(&o));
+    }
+    let weights = ten::Weights::load(&w).unwrap();
+    let lr = ten::imageio::load(&input, Default::default(), ten::imageio::Range::Full).unwrap().luma;
+    let expected = ten::dihedral::ensemble::<()>(&lr, |v| Ok(ten::network::enhance_cpu(&weights, v))).unwrap();
+    let got = image::open(&x8).unwrap().into_luma8();
+    assert_eq!((got.width(), got.height()), (30, 20));
+    for (i, (e, g)) in expected.data.iter().zip(got.as_raw()).enumerate() {
+        let e = (e.clamp(0.0, 1.0) * 255.0).round();
+        assert!((e - f32::from(*g)).abs() <= 1.0, "pixel {i}: expected {e}, wrote {g}");
+    }
+    let single = image::open(&one).unwrap().into_luma8();
+    assert_ne!(got.as_raw(), single.as_raw(), "ten-x8 wrote the single pass's image");
+}

@@ -141,3 +141,23 @@ fn registration_goes_on_past_a_pair_that_fails_and_reports_it() {
     assert!(err.contains("b_tiny.png") && err.contains("too small") && err.contains("c_broken.png"), "{err}");
     assert!(err.contains("2 of 3 pairs failed"), "{err}");
 }
+
+#[test]
+fn eval_method_ten_x8_is_reported_and_bicubic_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let gt = d.path().join("gt");
+    std::fs::create_dir(&gt).unwrap();
+    gray_png(&gt.join("a.png"), 40, 30);
+    let run = |m: &str| ten(&["eval", "--data", s(&gt), "--weights", s(&w), "--json", "--method", m]);
+    let (x8, one) = (run("ten-x8"), run("ten"));
+    assert!(x8.status.success() && one.status.success(), "{} {}", stderr(&x8), stderr(&one));
+    let (a, b): (serde_json::Value, serde_json::Value) =
+        (serde_json::from_slice(&x8.stdout).unwrap(), serde_json::from_slice(&one.stdout).unwrap());
+    assert_eq!((a["method"].as_str(), b["method"].as_str()), (Some("ten-x8"), Some("ten")));
+    assert_eq!(a["mean"]["psnr_bicubic"], b["mean"]["psnr_bicubic"], "bicubic must not depend on --method");
+    assert_ne!(a["mean"]["psnr_ten"], b["mean"]["psnr_ten"], "ten-x8 scored the single pass");
+    let o = run("bicubic");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--method bicubic"), "{}", stderr(&o));
+}

@@ -55,7 +55,8 @@ pub struct Args {
     /// With --frames (PNG files): the PNG encoder effort of the outputs.
     #[arg(long, value_enum, default_value_t = ten::imageio::PngLevel::Fast, requires = "frames")]
     png: ten::imageio::PngLevel,
-    /// With --frames: what upscales (bicubic: the host pipeline's ceiling, negligible compute).
+    /// With --frames: what upscales (ten-x8: the self-ensemble, eight network passes a frame;
+    /// bicubic: the host pipeline's ceiling, negligible compute).
     #[arg(long, value_enum, default_value_t = ten::runner::Method::Ten, requires = "frames")]
     method: ten::runner::Method,
     /// Time only these layers' kernels (c1, c2, c3, c4; repeat or comma-separate); the ceiling,
@@ -255,7 +256,7 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     };
     // One runner per adapter of --adapter (`0,1`, `all`; the raw stream uses the first).
     let runners = super::runners(Device::Gpu, &a.adapter, &weights, 512 << 20)?;
-    if a.method == ten::runner::Method::Ten {
+    if a.method.uses_network() {
         for r in &runners {
             super::report_tune(r.tune(a.tune, lw * a.scale as usize, lh * a.scale as usize)?, a.json);
         }
@@ -317,8 +318,12 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     let mut rep = Report { json: a.json, rows: Vec::new() };
     let k = jobs.len() as f64;
     let fl = TEN.iter().map(|l| Conv2dShape::new(1, lh * runner.scale(), lw * runner.scale(), l.f).flops()).sum::<f64>();
-    // Bicubic alone: no network FLOPs to rate.
-    let fl = (a.method == ten::runner::Method::Ten).then_some(fl);
+    // Bicubic alone: no network FLOPs to rate; the self-ensemble runs the network eight times.
+    let fl = match a.method {
+        ten::runner::Method::Ten => Some(fl),
+        ten::runner::Method::TenX8 => Some(fl * f64::from(ten::dihedral::COUNT)),
+        ten::runner::Method::Bicubic => None,
+    };
     rep.line(format!(
         "batch of {} {}-bit PNG frames {lw}x{lh} -> x{}, {:?} (loaders:savers {}:{}, {} compute thread{})",
         jobs.len(),

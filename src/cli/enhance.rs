@@ -26,8 +26,9 @@ pub struct Args {
     /// shipped for --scale, built into the binary).
     #[arg(short, long)]
     weights: Option<PathBuf>,
-    /// What upscales: ten (bicubic, then the network) or bicubic alone (the baseline, through
-    /// the same pipeline and writers).
+    /// What upscales: ten (bicubic, then the network), ten-x8 (the network's self-ensemble over
+    /// the eight flips and transposes of each frame, averaged: +0.05 to +0.09 dB on the validation
+    /// photos for eight times the work) or bicubic alone (the baseline, through the same pipeline and writers).
     #[arg(long, value_enum, default_value_t = Method::Ten)]
     method: Method,
     /// Where to run: auto (GPU if found, else CPU), gpu, cpu (the reference loops).
@@ -176,7 +177,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     // One runner per adapter of --adapter (`0,1`, `all`): frames go to whichever is free.
     let runners = super::runners(a.device, &a.adapter, &weights, a.memory_budget << 20)?;
     let scale = runners.first().map_or(a.scale as usize, |r| r.scale());
-    if a.method == Method::Ten {
+    if a.method.uses_network() {
         // Tuned for the first input's size (the nearest tuned size serves the others).
         let (w, h) = files
             .iter()
@@ -321,7 +322,7 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Weights) -> Result<ExitCode> {
         eprintln!("ten: {}", runner.describe());
     }
     let s = runner.scale();
-    if a.method == Method::Ten {
+    if a.method.uses_network() {
         super::report_tune(runner.tune(a.tune, spec.w * s, spec.h * s)?, a.quiet);
     }
     let method = a.method;

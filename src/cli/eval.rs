@@ -59,6 +59,11 @@ pub struct Args {
     /// Seed of the --noise stream (image i uses seed + i), any u64.
     #[arg(long, default_value_t = 1)]
     pub(super) noise_seed: u64,
+    /// How TEN runs: ten (bicubic, then the network) or ten-x8 (its self-ensemble over the
+    /// eight flips and transposes of each input; eight times the work). bicubic is refused:
+    /// every row already has it.
+    #[arg(long, value_enum, default_value_t = ten::runner::Method::Ten)]
+    pub(super) method: ten::runner::Method,
     /// One JSON document instead of the table.
     #[arg(long)]
     pub(super) json: bool,
@@ -90,6 +95,9 @@ pub enum Task {
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
+    if a.method == ten::runner::Method::Bicubic {
+        return Err(ten::Error::Usage("--method bicubic: eval already scores bicubic beside TEN; choose ten or ten-x8".into()));
+    }
     if a.task == Task::Psnr && a.draw.is_some() {
         return Err(ten::Error::Usage("--draw needs --task registration".into()));
     }
@@ -112,7 +120,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         // The bar was made for one step per image; the task sets its own length (pairs).
         return super::eval_registration::run(&a, &runner, &files, noise, bar);
     }
-    let rows = evaluate(&runner, &files, a.scale as usize, a.degrade, noise, &|i| {
+    let rows = evaluate(&runner, &files, a.scale as usize, a.degrade, noise, a.method, &|i| {
         if let Some(b) = &bar {
             b.set_position(i as u64);
         }
@@ -128,13 +136,14 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if a.json {
         let doc = serde_json::json!({
             "data": a.data.display().to_string(), "scale": a.scale, "degrade": format!("{:?}", a.degrade).to_lowercase(),
-            "noise_sigma_levels": a.noise, "noise_seed": a.noise_seed,
+            "noise_sigma_levels": a.noise, "noise_seed": a.noise_seed, "method": a.method.name(),
             "images": rows.iter().map(|r| r.json()).collect::<Vec<_>>(), "mean": m.json(),
         });
         println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
     } else {
         let noise = if a.noise > 0.0 { format!(", noise sigma {} levels, seed {}", a.noise, a.noise_seed) } else { String::new() };
-        println!("x{} on {} ({:?} degradation{noise})", a.scale, a.data.display(), a.degrade);
+        let x8 = if a.method == ten::runner::Method::TenX8 { ", TEN self-ensemble x8" } else { "" };
+        println!("x{} on {} ({:?} degradation{noise}{x8})", a.scale, a.data.display(), a.degrade);
         println!("{:<44} {:>9} {:>9} {:>7} {:>8} {:>8}", "image", "PSNR bic", "PSNR TEN", "gain", "SSIM bic", "SSIM TEN");
         for r in rows.iter().chain(std::iter::once(&m)) {
             println!(

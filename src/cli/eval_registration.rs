@@ -14,7 +14,8 @@ pub fn run(
     noise: ten::eval::Noise,
     bar: Option<indicatif::ProgressBar>,
 ) -> Result<ExitCode> {
-    let o = Options { pairs: a.pairs, degrade: a.degrade, noise, seed: a.pair_seed, range: a.pair_range, ..Options::default() };
+    let o =
+        Options { pairs: a.pairs, degrade: a.degrade, noise, seed: a.pair_seed, range: a.pair_range, ten: a.method, ..Options::default() };
     if a.pairs == Pairs::Sequence && files.len() < 2 {
         return Err(Error::Usage(format!("{}: sequence pairs need at least 2 images, found {}", a.data.display(), files.len())));
     }

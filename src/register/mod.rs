@@ -72,6 +72,8 @@ pub struct Options {
     /// RANSAC inlier threshold, px at full resolution.
     pub threshold: f64,
     pub iterations: usize,
+    /// How the TEN views are made: `Method::Ten` or its self-ensemble `Method::TenX8`.
+    pub ten: crate::runner::Method,
 }
 
 impl Default for Options {
@@ -85,6 +87,7 @@ impl Default for Options {
             detector: Detector::default(),
             threshold: 3.0,
             iterations: 2000,
+            ten: crate::runner::Method::Ten,
         }
     }
 }
@@ -208,7 +211,7 @@ fn methods(runner: &Runner, a: &Plane, b: &Plane, s: usize, o: &Options, noise_s
     let (gb, lb) = degrade(b, s, o.degrade);
     let la = add_noise(&la, o.noise.sigma, noise_seed);
     let lb = add_noise(&lb, o.noise.sigma, noise_seed.wrapping_add(1 << 32));
-    Ok(vec![(la.upscale(s), lb.upscale(s)), (runner.enhance(&la)?, runner.enhance(&lb)?), (ga, gb)])
+    Ok(vec![(la.upscale(s), lb.upscale(s)), (runner.upscale(&la, o.ten)?, runner.upscale(&lb, o.ten)?), (ga, gb)])
 }
 
 /// What [`evaluate`] measured: the pairs that ran, and those that could not (a file that does not
