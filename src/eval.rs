@@ -50,7 +50,9 @@ pub fn evaluate(
 ) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
     for (i, f) in files.iter().enumerate() {
-        let frame = imageio::load(f, LoadLimits::default(), Range::Full)?;
+        // 16-bit frames stretched min..max, as `enhance` (--range auto) feeds them to the network:
+        // raw counts of a low-contrast scene span a few hundredths of v/65535.
+        let frame = imageio::load(f, LoadLimits::default(), Range::Auto)?;
         let (gt, low) = degrade(&frame.luma, s, how);
         let low = add_noise(&low, noise.sigma, noise.seed.wrapping_add(i as u64));
         let bic = low.upscale(s);

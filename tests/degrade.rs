@@ -70,3 +70,39 @@ fn eval_noise_lowers_bicubic_psnr_and_is_reported() {
     let (clean, noisy) = (run("0"), run("4"));
     assert!(noisy < clean - 0.5, "noise 4 levels: bicubic {noisy:.2} dB vs clean {clean:.2} dB");
 }
+
+/// A 16-bit frame whose scene spans 255 counts (a raw LWIR frame spans about 120): training and
+/// `ten eval` see it stretched min..max, as `enhance` does, so it trains and scores exactly like
+/// the 8-bit frame of the same levels instead of as a near-black one.
+#[test]
+fn sixteen_bit_frames_train_and_evaluate_stretched_like_enhance() {
+    let (d8, d16) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let level = |x: u32, y: u32| {
+        if x == 0 && y == 0 {
+            0
+        } else if x == 1 && y == 0 {
+            255
+        } else {
+            (x * 7 + y * 13 + (x * y) % 11) % 256
+        }
+    };
+    image::GrayImage::from_fn(48, 40, |x, y| image::Luma([level(x, y) as u8])).save(d8.path().join("a.png")).unwrap();
+    image::ImageBuffer::<image::Luma<u16>, _>::from_fn(48, 40, |x, y| image::Luma([(30_000 + level(x, y)) as u16]))
+        .save(d16.path().join("a.png"))
+        .unwrap();
+    let (p8, p16) = (
+        load_pairs(d8.path(), 2, Degrade::Bicubic, 0, 15, None).unwrap(),
+        load_pairs(d16.path(), 2, Degrade::Bicubic, 0, 15, None).unwrap(),
+    );
+    let (g8, g16) = (&p8.pairs[0].gt, &p16.pairs[0].gt);
+    let worst = g8.data.iter().zip(&g16.data).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    assert!(worst < 1e-4, "16-bit ground truth differs from the 8-bit one by {worst} (of 1)");
+    let run = |d: &Path| {
+        let o = common::cli::ten(&["eval", "--data", common::cli::s(d), "--json", "--device", "cpu"]);
+        assert!(o.status.success(), "{}", common::cli::stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (v["mean"]["psnr_bicubic"].as_f64().unwrap(), v["mean"]["psnr_ten"].as_f64().unwrap())
+    };
+    let ((b8, t8), (b16, t16)) = (run(d8.path()), run(d16.path()));
+    assert!((b8 - b16).abs() < 0.01 && (t8 - t16).abs() < 0.01, "8-bit {b8:.3}/{t8:.3} dB, 16-bit {b16:.3}/{t16:.3} dB");
+}

@@ -8,8 +8,8 @@ use ten::degrade::Degrade;
 use ten::eval::{evaluate, mean};
 use ten::{Device, Result};
 
-/// Metrics: gray (BT.601 luma of colour images), values rounded to 8 bits, an s-pixel border
-/// excluded. PSNR with peak 255. SSIM of Wang et al. with an 11x11 Gaussian window (sigma 1.5),
+/// Metrics: gray (BT.601 luma of colour images; 16-bit frames stretched from their min..max, as
+/// enhance's --range auto does), values rounded to 8 bits, an s-pixel border excluded. PSNR with peak 255. SSIM of Wang et al. with an 11x11 Gaussian window (sigma 1.5),
 /// K1 0.01, K2 0.03, averaged where the window fits (scikit-image's gaussian_weights=True,
 /// use_sample_covariance=False). The ground truth is cropped to a multiple of s, degraded by
 /// --degrade to the low-resolution input, then upscaled by bicubic and by TEN.

@@ -224,7 +224,9 @@ pub struct Evaluation {
 /// Evaluates registration over `files` (sorted) at scale `s`, going on past a pair that fails;
 /// `progress` is told after each pair.
 pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, o: &Options, progress: &dyn Fn(usize, usize)) -> Evaluation {
-    let load = |f: &PathBuf| imageio::load(f, LoadLimits::default(), Range::Full).map(|fr| fr.luma);
+    // 16-bit frames stretched min..max, as `enhance` (--range auto) feeds them to the network:
+    // raw counts of a low-contrast scene span a few hundredths of v/65535.
+    let load = |f: &PathBuf| imageio::load(f, LoadLimits::default(), Range::Auto).map(|fr| fr.luma);
     let name = |f: &PathBuf| f.file_name().unwrap_or_default().to_string_lossy().to_string();
     let total = match o.pairs {
         Pairs::Homography => files.len(),

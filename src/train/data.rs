@@ -74,7 +74,9 @@ impl Mix {
 pub fn load_pairs(dir: &Path, s: usize, how: Degrade, crop: usize, min_side: usize, mix: Option<(Mix, u64)>) -> Result<Loaded> {
     let mut out = Loaded { pairs: Vec::new(), skipped: Vec::new() };
     for (img, p) in imageio::image_files(dir)?.into_iter().enumerate() {
-        let f = imageio::load(&p, LoadLimits::default(), Range::Full)?;
+        // 16-bit frames stretched min..max, as `enhance` (--range auto) feeds them to the network:
+        // raw counts of a low-contrast scene span a few hundredths of v/65535.
+        let f = imageio::load(&p, LoadLimits::default(), Range::Auto)?;
         let mut hr = f.luma;
         if crop > 0 && (hr.w > crop || hr.h > crop) {
             let (cw, ch) = (hr.w.min(crop), hr.h.min(crop));
