@@ -145,3 +145,27 @@ pub fn add_noise(p: &Plane, sigma_levels: f64, seed: u64) -> Plane {
         .collect();
     Plane::new(p.w, p.h, data)
 }
+
+/// The sigma of white noise in `p`, 8-bit gray levels, by Immerkaer's estimator ("Fast noise
+/// variance estimation", CVIU 1996) made robust with a median: the 3x3 mask
+/// [1 -2 1; -2 4 -2; 1 -2 1] cancels planes and ramps and turns noise of sigma s into a response
+/// of sigma 6 s, so s = median |response| / (0.6745 * 6). Edges and texture are a minority of
+/// pixels in a thermal frame, so the median stays on the noise; busy photos read high. Needs at
+/// least 3x3 pixels (0 otherwise).
+pub fn noise_sigma(p: &Plane) -> f64 {
+    if p.w < 3 || p.h < 3 {
+        return 0.0;
+    }
+    let mut r = Vec::with_capacity((p.w - 2) * (p.h - 2));
+    for y in 1..p.h - 1 {
+        for x in 1..p.w - 1 {
+            let at = |dx: usize, dy: usize| f64::from(p.data[(y + dy - 1) * p.w + x + dx - 1]);
+            let edges = at(1, 0) + at(0, 1) + at(2, 1) + at(1, 2);
+            let corners = at(0, 0) + at(2, 0) + at(0, 2) + at(2, 2);
+            r.push((4.0 * at(1, 1) - 2.0 * edges + corners).abs());
+        }
+    }
+    let mid = r.len() / 2;
+    let (_, m, _) = r.select_nth_unstable_by(mid, f64::total_cmp);
+    *m / (0.6745 * 6.0) * 255.0
+}

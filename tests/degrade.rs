@@ -106,3 +106,48 @@ fn sixteen_bit_frames_train_and_evaluate_stretched_like_enhance() {
     let ((b8, t8), (b16, t16)) = (run(d8.path()), run(d16.path()));
     assert!((b8 - b16).abs() < 0.01 && (t8 - t16).abs() < 0.01, "8-bit {b8:.3}/{t8:.3} dB, 16-bit {b16:.3}/{t16:.3} dB");
 }
+
+/// A smooth frame (a ramp and a slow wave) with seeded noise of known sigma, in [0, 1].
+fn noisy_frame(w: usize, h: usize, sigma: f64, seed: u64) -> Plane {
+    let clean =
+        Plane::new(w, h, (0..w * h).map(|i| 0.3 + 0.4 * (i % w) as f32 / w as f32 + 0.05 * ((i / w) as f32 * 0.05).sin()).collect());
+    add_noise(&clean, sigma, seed)
+}
+
+#[test]
+fn noise_sigma_reads_the_noise_of_smooth_frames() {
+    use ten::degrade::noise_sigma;
+    for sigma in [1.0, 2.0, 5.0] {
+        let got = noise_sigma(&noisy_frame(160, 120, sigma, 3));
+        assert!((got - sigma).abs() < 0.1 * sigma, "sigma {sigma} levels read as {got}");
+    }
+    assert!(noise_sigma(&noisy_frame(160, 120, 0.0, 3)) < 0.05, "a clean smooth frame reads as noisy");
+    assert_eq!(noise_sigma(&Plane::new(2, 9, vec![0.5; 18])), 0.0, "too small to measure");
+}
+
+/// `--mix-noise auto` (the adapt preset): twice the median frame's noise, rounded to 0.1, and 0
+/// for clean frames (flat, a ramp, a smooth wave rounded to 8 bits).
+#[test]
+fn mix_noise_auto_is_twice_the_median_noise_of_the_frames() {
+    use ten::train::data::estimate_mix_noise;
+    let d = tempfile::tempdir().unwrap();
+    for (i, sigma) in [1.0, 1.5, 4.0].iter().enumerate() {
+        let p = noisy_frame(96, 80, *sigma, 10 + i as u64);
+        image::GrayImage::from_fn(96, 80, |x, y| image::Luma([(p.at(x as usize, y as usize) * 255.0).round() as u8]))
+            .save(d.path().join(format!("f{i}.png")))
+            .unwrap();
+    }
+    let est = estimate_mix_noise(d.path()).unwrap();
+    assert_eq!(est.frames, 3);
+    assert!((est.median_sigma - 1.5).abs() < 0.2, "median sigma {} (frames of 1, 1.5, 4 levels)", est.median_sigma);
+    assert!((est.level - 2.0 * est.median_sigma).abs() <= 0.05 + 1e-9, "level {} for median {}", est.level, est.median_sigma);
+    let clean = tempfile::tempdir().unwrap();
+    image::GrayImage::from_pixel(64, 48, image::Luma([90])).save(clean.path().join("a.png")).unwrap();
+    let p = noisy_frame(64, 48, 0.0, 0);
+    image::GrayImage::from_fn(64, 48, |x, y| image::Luma([(p.at(x as usize, y as usize) * 255.0).round() as u8]))
+        .save(clean.path().join("b.png"))
+        .unwrap();
+    image::GrayImage::from_fn(64, 48, |x, _| image::Luma([(x * 2) as u8])).save(clean.path().join("c.png")).unwrap();
+    assert_eq!(estimate_mix_noise(clean.path()).unwrap().level, 0.0, "clean frames get a noiseless mixture");
+    assert!(estimate_mix_noise(&d.path().join("missing")).is_err());
+}

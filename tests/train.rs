@@ -100,6 +100,7 @@ fn config(root: &Path, out: &str, epochs: u64, max_steps: Option<u64>, resume: b
         sampling: Sampling::Random { per_epoch: 16 * 25, augment: true },
         degrade: Degrade::Bicubic,
         mix: None,
+        mix_noise_auto: false,
         init_shipped: false,
         validate_first: false,
         loss: Loss::Mean,
@@ -185,7 +186,7 @@ fn adapt_starts_from_the_shipped_model_and_never_ends_below_it() {
     c.epochs = 2;
     c.sampling = Sampling::Random { per_epoch: 64, augment: true };
     c.batch = 16;
-    assert!(c.mix.is_some() && c.init_shipped && c.validate_first);
+    assert!(c.mix.is_some() && c.mix_noise_auto && c.init_shipped && c.validate_first);
     train::run(e, &c).unwrap();
     let log = std::fs::read_to_string(d.path().join("run").join("log.jsonl")).unwrap();
     let lines: Vec<serde_json::Value> = log.lines().map(|l| serde_json::from_str(l).unwrap()).collect();

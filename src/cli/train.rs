@@ -76,9 +76,11 @@ pub struct Args {
     #[arg(long)]
     mix: bool,
     /// Largest noise sigma of the degradation mixture (--mix, and the adapt preset), 8-bit gray
-    /// levels, 0..=64.
-    #[arg(long, default_value_t = 3.0, value_parser = super::values::levels)]
-    mix_noise: f64,
+    /// levels, 0..=64, or auto: twice the median noise sigma measured in the training frames
+    /// themselves (0 for clean or compressed frames). Default: auto with --preset adapt (the
+    /// frames are the camera's), else 3 (a raw uncooled sensor's 1-3 levels).
+    #[arg(long, value_parser = super::values::mix_noise)]
+    mix_noise: Option<super::values::MixNoise>,
     /// Loss convention: mean (mean squared error over pixels; the default), caffe (Caffe's
     /// EuclideanLoss 1/(2N) sum, the paper's eq. 4; diverges at the paper's lr 1e-3) or l1 (mean
     /// absolute error).
@@ -145,7 +147,15 @@ pub fn config(a: &Args) -> Config {
     c.loss = a.loss.unwrap_or(c.loss);
     c.loss_margin = a.loss_margin;
     if a.mix || c.mix.is_some() {
-        c.mix = Some(ten::train::data::Mix { noise: a.mix_noise, ..Default::default() });
+        c.mix = Some(c.mix.unwrap_or_default());
+        match a.mix_noise {
+            Some(super::values::MixNoise::Levels(noise)) => {
+                c.mix = c.mix.map(|m| ten::train::data::Mix { noise, ..m });
+                c.mix_noise_auto = false;
+            }
+            Some(super::values::MixNoise::Auto) => c.mix_noise_auto = true,
+            None => {}
+        }
     }
     if let Some(m) = a.init_mode {
         c.identity_init = m == InitMode::Identity;
@@ -195,6 +205,10 @@ impl Reporter {
     fn event(&mut self, e: Event) {
         match e {
             Event::Skipped(what) => eprintln!("warning: skipped {what}"),
+            Event::MixNoise(e) => eprintln!(
+                "train: mix noise auto: median noise sigma {:.2} levels over {} training frames -> noise up to {} levels",
+                e.median_sigma, e.frames, e.level
+            ),
             Event::Loaded { images, copies, manifest, val_pairs, patches_per_epoch, steps_per_epoch, epochs, seconds } => eprintln!(
                 "train: {images} images{} ({manifest}), {val_pairs} validation pairs, {patches_per_epoch} patches/epoch = {steps_per_epoch} steps, {epochs} epochs; loaded in {seconds:.1}s",
                 copies.map_or(String::new(), |c| format!(" x {c} degraded copies")),

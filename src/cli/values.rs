@@ -74,6 +74,20 @@ pub fn levels(s: &str) -> Result<f64, String> {
     finite_in(s, 0.0, 64.0, "gray levels")
 }
 
+/// `--mix-noise`: `auto` (estimated from the training frames) or gray levels, 0..=64.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MixNoise {
+    Auto,
+    Levels(f64),
+}
+
+pub fn mix_noise(s: &str) -> Result<MixNoise, String> {
+    if s == "auto" {
+        return Ok(MixNoise::Auto);
+    }
+    levels(s).map(MixNoise::Levels).map_err(|e| format!("{e}, or auto"))
+}
+
 /// A homography's largest corner move as a share of the side, finite, 0..=0.25.
 pub fn share(s: &str) -> Result<f64, String> {
     finite_in(s, 0.0, 0.25, "of the side")

@@ -45,6 +45,36 @@ impl Default for Mix {
     }
 }
 
+/// What [`estimate_mix_noise`] measured: the median over the frames of each frame's noise sigma
+/// (8-bit levels, `degrade::noise_sigma`), how many frames, and the mixture's noise level drawn
+/// from it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NoiseEstimate {
+    pub median_sigma: f64,
+    pub frames: usize,
+    pub level: f64,
+}
+
+/// The mixture's largest noise sigma for training frames of one camera (`--mix-noise auto`): twice
+/// the median of their measured noise sigmas, rounded to 0.1 and at most 64, so that the uniform
+/// draw 0..level centres on the camera's own noise. Compressed or clean frames measure about 0
+/// (8-bit quantisation and codecs leave flat areas exactly flat) and get no noise; raw uncooled
+/// frames stretched to 8 bits measure several levels. Frames load as training loads them.
+pub fn estimate_mix_noise(dir: &Path) -> Result<NoiseEstimate> {
+    let mut sigmas = Vec::new();
+    for p in imageio::image_files(dir)? {
+        let f = imageio::load(&p, LoadLimits::default(), Range::Auto)?;
+        sigmas.push(crate::degrade::noise_sigma(&f.luma));
+    }
+    if sigmas.is_empty() {
+        return Err(Error::Usage(format!("{}: no images to measure the noise of", dir.display())));
+    }
+    sigmas.sort_by(f64::total_cmp);
+    let median_sigma = sigmas[sigmas.len() / 2];
+    let level = ((2.0 * median_sigma * 10.0).round() / 10.0).min(64.0);
+    Ok(NoiseEstimate { median_sigma, frames: sigmas.len(), level })
+}
+
 impl Mix {
     /// The low-resolution copy `j` of ground truth `gt` (already a multiple of s).
     fn degrade(&self, gt: &Plane, s: usize, seed: u64, img: usize, j: usize) -> Plane {

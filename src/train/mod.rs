@@ -62,6 +62,10 @@ pub struct Config {
     /// Train on a mixture of degradations instead of `degrade` alone; validation then averages
     /// the clean bicubic and Gaussian protocols (the mixture's first two copies).
     pub mix: Option<Mix>,
+    /// With `mix`: replace its noise level by one measured on the training frames
+    /// ([`data::estimate_mix_noise`]) when the run starts (the adapt preset: the frames are the
+    /// camera's own).
+    pub mix_noise_auto: bool,
     pub loss: Loss,
     /// Pixels within this many of a patch's edge carry no loss (0: all; 7, the network's
     /// radius: only pixels whose receptive field lies inside the patch).
@@ -115,7 +119,8 @@ impl Config {
         format!(
             "preset {} init {} opt {:?} lr {} schedule {:?} momentum {} wd {} epochs {} batch {} patch {} sampling {:?} degrade {} loss {:?}{} seed {}",
             self.preset, self.init_name(), self.opt, self.lr, self.schedule, self.momentum, self.wd, self.epochs, self.batch, self.patch, self.sampling,
-            self.mix.map_or(format!("{:?}", self.degrade), |m| format!("{m:?}")), self.loss,
+            self.mix.map_or(format!("{:?}", self.degrade), |m| format!("{m:?}{}", if self.mix_noise_auto { " (noise auto)" } else { "" })),
+            self.loss,
             // Only when set, so that the recipe lines of runs without it read as before.
             if self.loss_margin > 0 { format!(" margin {}", self.loss_margin) } else { String::new() },
             self.seed
@@ -188,6 +193,9 @@ pub fn validate(engine: &Engine, w: &Weights, val: &[Pair], ws: &Workspace) -> R
 pub enum Event {
     /// An image left out of the training or validation set, and why.
     Skipped(String),
+    /// `mix_noise_auto`: the noise measured in the training frames, and the level the mixture
+    /// uses.
+    MixNoise(data::NoiseEstimate),
     /// The data is loaded: images (before degraded copies), copies each (with a mixture), the
     /// manifest hash, validation pairs, patches and steps per epoch, epochs, seconds taken.
     Loaded {
@@ -307,6 +315,16 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
     cfg.validate()?;
     let s = cfg.scale as usize;
     let t_load = Instant::now();
+    let resolved;
+    let cfg = match cfg.mix {
+        Some(m) if cfg.mix_noise_auto => {
+            let est = data::estimate_mix_noise(&cfg.data)?;
+            on(Event::MixNoise(est));
+            resolved = Config { mix: Some(Mix { noise: est.level, ..m }), ..cfg.clone() };
+            &resolved
+        }
+        _ => cfg,
+    };
     let train = load_pairs(&cfg.data, s, cfg.degrade, 0, cfg.patch, cfg.mix.map(|m| (m, cfg.seed)))?;
     let val_mix = cfg.mix.map(|m| (Mix { variants: 2, ..m }, cfg.seed));
     let val = load_pairs(&cfg.val, s, cfg.degrade, cfg.val_crop, 0, val_mix)?;

@@ -70,6 +70,7 @@ impl Config {
             },
             degrade: if paper { Degrade::Gaussian } else { Degrade::Bicubic },
             mix: adapt.then(Mix::default),
+            mix_noise_auto: adapt,
             // The mission's "MSE": the mean over pixels. Caffe's 1/(2N) sum convention (the paper's
             // eq. 4) is `--loss caffe`; at lr 1e-3 it diverged within 3 steps here.
             loss: Loss::Mean,
