@@ -202,6 +202,9 @@ fn adapt_starts_from_the_shipped_model_and_never_ends_below_it() {
     assert!((got.0 - pb).abs() < 1e-9 && (got.1 - pm).abs() < 1e-9, "epoch 0 {got:?} vs the shipped model {:?}", (pb, pm));
 
     let best = Weights::load(&d.path().join("run").join("best.safetensors")).unwrap();
+    let recipe = &best.meta["recipe"];
+    assert!(recipe.contains("noise: ") && !recipe.contains("auto"), "the checkpoint's recipe names the measured noise level: {recipe}");
+    assert!(c.recipe().contains("noise: auto"), "before the run: {}", c.recipe());
     let best_gain: f64 = best.meta["best_val_gain_db"].parse().unwrap();
     let max_gain = lines.iter().map(|l| l["val_gain_db"].as_f64().unwrap()).fold(f64::NEG_INFINITY, f64::max);
     assert!(best_gain >= pm - pb - 1e-4, "best {best_gain} below the starting model's {}", pm - pb);

@@ -119,7 +119,13 @@ impl Config {
         format!(
             "preset {} init {} opt {:?} lr {} schedule {:?} momentum {} wd {} epochs {} batch {} patch {} sampling {:?} degrade {} loss {:?}{} seed {}",
             self.preset, self.init_name(), self.opt, self.lr, self.schedule, self.momentum, self.wd, self.epochs, self.batch, self.patch, self.sampling,
-            self.mix.map_or(format!("{:?}", self.degrade), |m| format!("{m:?}{}", if self.mix_noise_auto { " (noise auto)" } else { "" })),
+            // `noise: auto` until `run_with` has measured the frames; the checkpoints then hold
+            // the level used.
+            self.mix.map_or(format!("{:?}", self.degrade), |m| if self.mix_noise_auto {
+                format!("Mix {{ variants: {}, blur: {:?}, noise: auto }}", m.variants, m.blur)
+            } else {
+                format!("{m:?}")
+            }),
             self.loss,
             // Only when set, so that the recipe lines of runs without it read as before.
             if self.loss_margin > 0 { format!(" margin {}", self.loss_margin) } else { String::new() },
@@ -320,7 +326,7 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
         Some(m) if cfg.mix_noise_auto => {
             let est = data::estimate_mix_noise(&cfg.data)?;
             on(Event::MixNoise(est));
-            resolved = Config { mix: Some(Mix { noise: est.level, ..m }), ..cfg.clone() };
+            resolved = Config { mix: Some(Mix { noise: est.level, ..m }), mix_noise_auto: false, ..cfg.clone() };
             &resolved
         }
         _ => cfg,
