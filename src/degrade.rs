@@ -110,14 +110,21 @@ pub fn gaussian_blur(p: &Plane, sigma: f64) -> Plane {
     Plane::new(p.w, p.h, o.into_iter().map(|v| v as f32).collect())
 }
 
-/// Keeps pixel (s*x + s/2, s*y + s/2): the centre sample of each s x s block, so the
-/// low-resolution grid lines up with bicubic's half-pixel centres.
+/// The centre of each s x s block: pixel (s*x + s/2, s*y + s/2) for odd s; for even s the centre
+/// lies between the middle two rows and columns, so it is their mean (2x2 pixels). Either way the
+/// low-resolution grid lines up with bicubic's half-pixel centres and the decimation commutes
+/// with flips and transposes, as the dihedral training augmentation and `--method ten-x8` assume.
+/// (Keeping pixel s/2 for even s shifted the image by half a pixel, in a direction each flip
+/// reverses.)
 pub fn decimate(p: &Plane, s: usize) -> Plane {
     let (ow, oh) = (p.w / s, p.h / s);
+    let taps: &[usize] = if s % 2 == 1 { &[s / 2] } else { &[s / 2 - 1, s / 2] };
+    let n = (taps.len() * taps.len()) as f32;
     let mut d = Vec::with_capacity(ow * oh);
     for y in 0..oh {
         for x in 0..ow {
-            d.push(p.at(x * s + s / 2, y * s + s / 2));
+            let sum: f32 = taps.iter().flat_map(|&dy| taps.iter().map(move |&dx| p.at(x * s + dx, y * s + dy))).sum();
+            d.push(sum / n);
         }
     }
     Plane::new(ow, oh, d)

@@ -151,3 +151,23 @@ fn mix_noise_auto_is_twice_the_median_noise_of_the_frames() {
     assert_eq!(estimate_mix_noise(clean.path()).unwrap().level, 0.0, "clean frames get a noiseless mixture");
     assert!(estimate_mix_noise(&d.path().join("missing")).is_err());
 }
+
+/// Both protocols commute with the eight flips and transposes for every scale (the training
+/// augmentation and `--method ten-x8` rely on it): degrading a flipped image gives the flipped
+/// degraded image. Decimation that kept pixel s/2 of each block broke this at even s.
+#[test]
+fn degradations_commute_with_flips_and_transposes() {
+    use ten::dihedral::{apply, COUNT};
+    let gt = Plane::new(48, 36, common::rand_vec(3, 48 * 36, 0.0, 1.0));
+    for s in [2, 3, 4] {
+        for how in [Degrade::Bicubic, Degrade::Gaussian] {
+            let (_, low) = degrade(&gt, s, how);
+            for k in 0..COUNT {
+                let (_, low_k) = degrade(&apply(&gt, k), s, how);
+                let want = apply(&low, k);
+                let worst = want.data.iter().zip(&low_k.data).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+                assert!(worst < 1e-5, "x{s} {how:?}, view {k}: degrading the view differs from the degraded view's view by {worst}");
+            }
+        }
+    }
+}
