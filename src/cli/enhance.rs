@@ -27,7 +27,7 @@ pub struct Args {
     #[arg(short, long)]
     weights: Option<PathBuf>,
     /// What upscales: ten (bicubic, then the network), ten-x8 (the network's self-ensemble over
-    /// the eight flips and transposes of each frame, averaged: +0.05 to +0.09 dB on the validation
+    /// the eight flips and transposes of each frame, averaged: +0.06 to +0.10 dB on the validation
     /// photos for eight times the work) or bicubic alone (the baseline, through the same pipeline and writers).
     #[arg(long, value_enum, default_value_t = Method::Ten)]
     method: Method,
