@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use crate::degrade::{add_noise, degrade, Degrade};
 use crate::error::Result;
-use crate::imageio::{self, LoadLimits, Range};
+use crate::imageio;
 use crate::metrics::{psnr, ssim};
 use crate::runner::{Method, Runner};
 
@@ -50,10 +50,7 @@ pub fn evaluate(
 ) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
     for (i, f) in files.iter().enumerate() {
-        // 16-bit frames stretched min..max, as `enhance` (--range auto) feeds them to the network:
-        // raw counts of a low-contrast scene span a few hundredths of v/65535.
-        let frame = imageio::load(f, LoadLimits::default(), Range::Auto)?;
-        let (gt, low) = degrade(&frame.luma, s, how);
+        let (gt, low) = degrade(&imageio::load_luma(f)?, s, how);
         let low = add_noise(&low, noise.sigma, noise.seed.wrapping_add(i as u64));
         let bic = low.upscale(s);
         let ten = runner.upscale(&low, method)?;

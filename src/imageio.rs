@@ -85,6 +85,13 @@ impl Default for LoadLimits {
     }
 }
 
+/// The luma of `path` as ground truth for training, validation and evaluation: default limits,
+/// and 16-bit frames stretched min..max (`Range::Auto`), as `enhance` feeds them to the network;
+/// raw counts of a low-contrast scene span a few hundredths of v/65535.
+pub fn load_luma(path: &Path) -> Result<Plane> {
+    load(path, LoadLimits::default(), Range::Auto).map(|f| f.luma)
+}
+
 pub fn load(path: &Path, limits: LoadLimits, range: Range) -> Result<Frame> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     load_bytes(&bytes, path, limits, range)

@@ -23,7 +23,7 @@ use imageproc::geometric_transformations::{warp, Border, Interpolation, Projecti
 use crate::degrade::{add_noise, degrade, Degrade};
 use crate::error::{Error, Result};
 use crate::eval::Noise;
-use crate::imageio::{self, LoadLimits, Range};
+use crate::imageio;
 use crate::plane::Plane;
 use crate::runner::Runner;
 use features::{detect, match_features, Detector, Feature};
@@ -224,9 +224,7 @@ pub struct Evaluation {
 /// Evaluates registration over `files` (sorted) at scale `s`, going on past a pair that fails;
 /// `progress` is told after each pair.
 pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, o: &Options, progress: &dyn Fn(usize, usize)) -> Evaluation {
-    // 16-bit frames stretched min..max, as `enhance` (--range auto) feeds them to the network:
-    // raw counts of a low-contrast scene span a few hundredths of v/65535.
-    let load = |f: &PathBuf| imageio::load(f, LoadLimits::default(), Range::Auto).map(|fr| fr.luma);
+    let load = |f: &PathBuf| imageio::load_luma(f);
     let name = |f: &PathBuf| f.file_name().unwrap_or_default().to_string_lossy().to_string();
     let total = match o.pairs {
         Pairs::Homography => files.len(),

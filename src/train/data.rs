@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::degrade::{degrade, Degrade};
 use crate::error::{Error, Result};
-use crate::imageio::{self, LoadLimits, Range};
+use crate::imageio;
 use crate::plane::Plane;
 
 /// One image: ground truth, its degraded low-resolution copy, and that copy's bicubic upscale
@@ -63,8 +63,7 @@ pub struct NoiseEstimate {
 pub fn estimate_mix_noise(dir: &Path) -> Result<NoiseEstimate> {
     let mut sigmas = Vec::new();
     for p in imageio::image_files(dir)? {
-        let f = imageio::load(&p, LoadLimits::default(), Range::Auto)?;
-        sigmas.push(crate::degrade::noise_sigma(&f.luma));
+        sigmas.push(crate::degrade::noise_sigma(&imageio::load_luma(&p)?));
     }
     if sigmas.is_empty() {
         return Err(Error::Usage(format!("{}: no images to measure the noise of", dir.display())));
@@ -104,10 +103,7 @@ impl Mix {
 pub fn load_pairs(dir: &Path, s: usize, how: Degrade, crop: usize, min_side: usize, mix: Option<(Mix, u64)>) -> Result<Loaded> {
     let mut out = Loaded { pairs: Vec::new(), skipped: Vec::new() };
     for (img, p) in imageio::image_files(dir)?.into_iter().enumerate() {
-        // 16-bit frames stretched min..max, as `enhance` (--range auto) feeds them to the network:
-        // raw counts of a low-contrast scene span a few hundredths of v/65535.
-        let f = imageio::load(&p, LoadLimits::default(), Range::Auto)?;
-        let mut hr = f.luma;
+        let mut hr = imageio::load_luma(&p)?;
         if crop > 0 && (hr.w > crop || hr.h > crop) {
             let (cw, ch) = (hr.w.min(crop), hr.h.min(crop));
             hr = hr.crop((hr.w - cw) / 2, (hr.h - ch) / 2, cw, ch);
