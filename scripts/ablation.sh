@@ -5,8 +5,9 @@
 # where it stopped); then the table of best validation gain and training seconds is printed.
 #   scripts/ablation.sh [NAME ...]     run these variants (default: all), then print the table
 #   scripts/ablation.sh --table        print the table only
-# DATA (default ../shared/data) holds train/ and val/. Commit runs/abl-*/last.safetensors and
-# log.jsonl before a machine goes away.
+# DATA (default ../shared/data) holds train/ and val/; TEN (default target/release/ten) is the
+# binary, so that a rebuild does not change it under a running ablation. Commit
+# runs/abl-*/last.safetensors and log.jsonl before a machine goes away.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data="${DATA:-../shared/data}"
@@ -40,7 +41,8 @@ if [ "${1:-}" = "--table" ]; then
   table
   exit 0
 fi
-[ -x target/release/ten ] || cargo build --release --quiet
+ten="${TEN:-target/release/ten}"
+[ -x "$ten" ] || cargo build --release --quiet
 names=("$@")
 [ "${#names[@]}" -gt 0 ] || names=("${order[@]}")
 for n in "${names[@]}"; do
@@ -49,7 +51,7 @@ for n in "${names[@]}"; do
   resume=()
   [ -f "$out/last.safetensors" ] && resume=(--resume)
   # shellcheck disable=SC2086 # the flags are words
-  target/release/ten train --data "$data/train" --val "$data/val" --scale 2 --preset fast --epochs 15 \
+  "$ten" train --data "$data/train" --val "$data/val" --scale 2 --preset fast --epochs 15 \
     --seed 1 --tune off --quiet --out "$out" ${flags[$n]} "${resume[@]}"
 done
 table

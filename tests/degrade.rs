@@ -36,6 +36,7 @@ fn mix_gives_clean_protocols_first_then_seeded_noisy_copies() {
     gray_png(&d.path().join("a.png"), 61, 47);
     gray_png(&d.path().join("b.png"), 40, 52);
     let m = Mix::default();
+    assert_eq!(m.noise_min, 0.0);
     let got = load_pairs(d.path(), 3, Degrade::Bicubic, 0, 15, Some((m, 5))).unwrap();
     assert_eq!(got.pairs.len(), 2 * m.variants);
     let hr = ten::imageio::load(&d.path().join("a.png"), Default::default(), ten::imageio::Range::Full).unwrap().luma;
@@ -50,6 +51,35 @@ fn mix_gives_clean_protocols_first_then_seeded_noisy_copies() {
     }
     let again = load_pairs(d.path(), 3, Degrade::Bicubic, 0, 15, Some((m, 5))).unwrap();
     assert!(again.pairs.iter().zip(&got.pairs).all(|(a, b)| a.low == b.low), "seeded");
+}
+
+/// With a noise floor (`--mix-noise LO..HI`, LO > 0: a model for noisy frames) no copy is clean:
+/// copies 0 and 1 are drawn like the others, and every copy's noise, measured against the clean
+/// degradation it was drawn from, lies in LO..HI.
+#[test]
+fn mix_with_a_noise_floor_has_no_clean_copy() {
+    let d = tempfile::tempdir().unwrap();
+    gray_png(&d.path().join("a.png"), 240, 180);
+    // A fixed blur, so the clean degradation behind each copy is one of two known planes.
+    let m = Mix { variants: 4, blur: (0.5, 0.5), noise: 3.0, noise_min: 1.5 };
+    let got = load_pairs(d.path(), 2, Degrade::Bicubic, 0, 15, Some((m, 5))).unwrap();
+    let hr = ten::imageio::load(&d.path().join("a.png"), Default::default(), ten::imageio::Range::Full).unwrap().luma;
+    let clean = [degrade(&hr, 2, Degrade::Bicubic).1, degrade(&hr, 2, Degrade::Gaussian).1];
+    for (j, pair) in got.pairs.iter().enumerate() {
+        // The noise sigma against the nearer clean plane (levels); clamping at 0 and 1 only
+        // shrinks it, and this image keeps away from both ends in few pixels.
+        let sigma = clean
+            .iter()
+            .map(|c| {
+                let n = c.data.len() as f64;
+                (pair.low.data.iter().zip(&c.data).map(|(&a, &b)| ((a - b) as f64).powi(2)).sum::<f64>() / n).sqrt() * 255.0
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!((1.3..=3.1).contains(&sigma), "copy {j}: noise sigma {sigma:.2} levels, expected 1.5..3");
+    }
+    let floorless = Mix { noise_min: 0.0, ..m };
+    let got = load_pairs(d.path(), 2, Degrade::Bicubic, 0, 15, Some((floorless, 5))).unwrap();
+    assert_eq!(got.pairs[0].low, clean[0], "without a floor copy 0 is the clean bicubic protocol");
 }
 
 #[test]

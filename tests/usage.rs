@@ -71,6 +71,8 @@ fn zero_batch_stride_runs_and_nan_lr_are_usage_errors_naming_the_flag() {
         (&["train", "--data", "d", "--val", "d", "-o", "r", "--lr", "nan"][..], "--lr"),
         (&["train", "--data", "d", "--val", "d", "-o", "r", "--patch", "14"][..], "--patch"),
         (&["train", "--data", "d", "--val", "d", "-o", "r", "--scale", "1"][..], "--scale"),
+        (&["train", "--data", "d", "--val", "d", "-o", "r", "--mix-noise", "4..1"][..], "--mix-noise"),
+        (&["train", "--data", "d", "--val", "d", "-o", "r", "--mix-noise", "1..x"][..], "--mix-noise"),
         (&["bench", "--runs", "0"][..], "--runs"),
         (&["bench", "--train", "--batch", "0"][..], "--batch"),
     ] {

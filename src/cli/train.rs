@@ -76,9 +76,11 @@ pub struct Args {
     #[arg(long)]
     mix: bool,
     /// Largest noise sigma of the degradation mixture (--mix, and the adapt preset), 8-bit gray
-    /// levels, 0..=64, or auto: twice the median noise sigma measured in the training frames
-    /// themselves (0 for clean or compressed frames). Default: auto with --preset adapt (the
-    /// frames are the camera's), else 3 (a raw uncooled sensor's 1-3 levels).
+    /// levels, 0..=64; or a range LO..HI: with LO > 0 every copy is noisy (no clean protocol
+    /// copies; a model for noisy frames, validated on noisy copies); or auto: twice the median
+    /// noise sigma measured in the training frames themselves (0 for clean or compressed
+    /// frames). Default: auto with --preset adapt (the frames are the camera's), else 3 (a raw
+    /// uncooled sensor's 1-3 levels).
     #[arg(long, value_parser = super::values::mix_noise)]
     mix_noise: Option<super::values::MixNoise>,
     /// Loss convention: mean (mean squared error over pixels; the default), caffe (Caffe's
@@ -149,8 +151,8 @@ pub fn config(a: &Args) -> Config {
     if a.mix || c.mix.is_some() {
         c.mix = Some(c.mix.unwrap_or_default());
         match a.mix_noise {
-            Some(super::values::MixNoise::Levels(noise)) => {
-                c.mix = c.mix.map(|m| ten::train::data::Mix { noise, ..m });
+            Some(super::values::MixNoise::Levels { min, max }) => {
+                c.mix = c.mix.map(|m| ten::train::data::Mix { noise: max, noise_min: min, ..m });
                 c.mix_noise_auto = false;
             }
             Some(super::values::MixNoise::Auto) => c.mix_noise_auto = true,

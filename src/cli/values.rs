@@ -74,18 +74,29 @@ pub fn levels(s: &str) -> Result<f64, String> {
     finite_in(s, 0.0, 64.0, "gray levels")
 }
 
-/// `--mix-noise`: `auto` (estimated from the training frames) or gray levels, 0..=64.
+/// `--mix-noise`: `auto` (estimated from the training frames), gray levels 0..=64 (the largest
+/// sigma; the smallest is 0), or a range `LO..HI` of them with LO <= HI.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum MixNoise {
     Auto,
-    Levels(f64),
+    Levels { min: f64, max: f64 },
 }
 
 pub fn mix_noise(s: &str) -> Result<MixNoise, String> {
     if s == "auto" {
         return Ok(MixNoise::Auto);
     }
-    levels(s).map(MixNoise::Levels).map_err(|e| format!("{e}, or auto"))
+    let hint = |e: String| format!("{e}, a range LO..HI of them, or auto");
+    match s.split_once("..") {
+        None => levels(s).map(|max| MixNoise::Levels { min: 0.0, max }).map_err(hint),
+        Some((lo, hi)) => {
+            let (min, max) = (levels(lo).map_err(hint)?, levels(hi).map_err(hint)?);
+            if min > max {
+                return Err(format!("{s}: the range's low end is above its high end"));
+            }
+            Ok(MixNoise::Levels { min, max })
+        }
+    }
 }
 
 /// A homography's largest corner move as a share of the side, finite, 0..=0.25.

@@ -28,20 +28,23 @@ pub struct Pair {
 /// more or less than an antialiased bicubic downscale, and raw uncooled-LWIR frames are noisy.
 /// Each image gets `variants` degraded copies: copy 0 is the clean bicubic protocol, copy 1 the
 /// clean Gaussian protocol (sigma 0.5 s); every further copy draws bicubic or Gaussian (sigma
-/// uniform in `blur` x s) with even odds, then noise of sigma uniform in 0..`noise` 8-bit levels
-/// on the low-resolution image. The draws come from (seed, image, copy).
+/// uniform in `blur` x s) with even odds, then noise of sigma uniform in `noise_min`..`noise`
+/// 8-bit levels on the low-resolution image. With `noise_min` > 0 (a model for noisy frames)
+/// copies 0 and 1 are drawn that way too, so no copy is clean. The draws come from (seed,
+/// image, copy).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mix {
     pub variants: usize,
     pub blur: (f64, f64),
     pub noise: f64,
+    pub noise_min: f64,
 }
 
 impl Default for Mix {
     /// 4 copies, blur 0.35..0.65 s around the paper's 0.5 s, noise up to 3 levels (an uncooled
     /// sensor's temporal noise on a frame stretched to 8 bits is 1-3 levels).
     fn default() -> Mix {
-        Mix { variants: 4, blur: (0.35, 0.65), noise: 3.0 }
+        Mix { variants: 4, blur: (0.35, 0.65), noise: 3.0, noise_min: 0.0 }
     }
 }
 
@@ -80,8 +83,8 @@ impl Mix {
         use crate::degrade::{add_noise, decimate, downscale_aa, gaussian_blur, sigma};
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((img as u64) << 20) ^ (j as u64).wrapping_mul(0x2545_F491_4F6C_DD1D));
         match j {
-            0 => downscale_aa(gt, s),
-            1 => decimate(&gaussian_blur(gt, sigma(s)), s),
+            0 if self.noise_min <= 0.0 => downscale_aa(gt, s),
+            1 if self.noise_min <= 0.0 => decimate(&gaussian_blur(gt, sigma(s)), s),
             _ => {
                 let low = if rng.random_bool(0.5) {
                     downscale_aa(gt, s)
@@ -89,7 +92,8 @@ impl Mix {
                     let sg = rng.random_range(self.blur.0..=self.blur.1) * s as f64;
                     decimate(&gaussian_blur(gt, sg), s)
                 };
-                let n = rng.random_range(0.0..=self.noise.max(0.0));
+                let lo = self.noise_min.max(0.0);
+                let n = rng.random_range(lo..=self.noise.max(lo));
                 add_noise(&low, n, rng.random())
             }
         }

@@ -121,10 +121,13 @@ impl Config {
             self.preset, self.init_name(), self.opt, self.lr, self.schedule, self.momentum, self.wd, self.epochs, self.batch, self.patch, self.sampling,
             // `noise: auto` until `run_with` has measured the frames; the checkpoints then hold
             // the level used.
-            self.mix.map_or(format!("{:?}", self.degrade), |m| if self.mix_noise_auto {
-                format!("Mix {{ variants: {}, blur: {:?}, noise: auto }}", m.variants, m.blur)
-            } else {
-                format!("{m:?}")
+            self.mix.map_or(format!("{:?}", self.degrade), |m| {
+                let noise = match (self.mix_noise_auto, m.noise_min > 0.0) {
+                    (true, _) => "auto".to_string(),
+                    (false, false) => format!("{:?}", m.noise),
+                    (false, true) => format!("{:?}..{:?}", m.noise_min, m.noise),
+                };
+                format!("Mix {{ variants: {}, blur: {:?}, noise: {noise} }}", m.variants, m.blur)
             }),
             self.loss,
             // Only when set, so that the recipe lines of runs without it read as before.
