@@ -1,5 +1,6 @@
-//! Build script: embeds every shipped model `weights/ten_x<s>.safetensors` into the binary, so
-//! `ten enhance --scale s` works with no `--weights`, from any directory.
+//! Build script: embeds every shipped model `weights/ten_x<s>.safetensors` (and the models for
+//! noisy frames, `weights/ten_x<s>_noisy.safetensors`) into the binary, so `ten enhance --scale
+//! s` works with no `--weights`, from any directory.
 
 use std::fmt::Write;
 use std::path::PathBuf;
@@ -20,12 +21,15 @@ fn main() {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
     let dir = root.join("weights");
     println!("cargo:rerun-if-changed={}", dir.display());
-    let mut code = String::from("/// (scale, safetensors bytes) of the shipped models.\npub static EMBEDDED: &[(u32, &[u8])] = &[\n");
+    let mut code =
+        String::from("/// (scale, noisy, safetensors bytes) of the shipped models.\npub static EMBEDDED: &[(u32, bool, &[u8])] = &[\n");
     for s in 2..=8u32 {
-        let f = dir.join(format!("ten_x{s}.safetensors"));
-        println!("cargo:rerun-if-changed={}", f.display());
-        if f.is_file() {
-            writeln!(code, "    ({s}, include_bytes!({:?})),", f.display().to_string()).unwrap();
+        for (noisy, suffix) in [(false, ""), (true, "_noisy")] {
+            let f = dir.join(format!("ten_x{s}{suffix}.safetensors"));
+            println!("cargo:rerun-if-changed={}", f.display());
+            if f.is_file() {
+                writeln!(code, "    ({s}, {noisy}, include_bytes!({:?})),", f.display().to_string()).unwrap();
+            }
         }
     }
     code.push_str("];\n");

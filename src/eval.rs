@@ -17,6 +17,11 @@ pub struct Row {
     pub psnr_ten: f64,
     pub ssim_bicubic: f64,
     pub ssim_ten: f64,
+    /// The noise sigma measured in the low-resolution input (`degrade::noise_sigma`, 8-bit
+    /// levels): what `--model auto` decides by.
+    pub input_noise: f64,
+    /// Whether the runner's model for noisy frames took this image.
+    pub noisy_model: bool,
 }
 
 impl Row {
@@ -24,6 +29,7 @@ impl Row {
         serde_json::json!({
             "image": self.name, "psnr_bicubic": self.psnr_bicubic, "psnr_ten": self.psnr_ten,
             "psnr_gain": self.psnr_ten - self.psnr_bicubic, "ssim_bicubic": self.ssim_bicubic, "ssim_ten": self.ssim_ten,
+            "input_noise_levels": self.input_noise, "noisy_model": self.noisy_model,
         })
     }
 }
@@ -60,6 +66,8 @@ pub fn evaluate(
             psnr_ten: psnr(&ten, &gt, s),
             ssim_bicubic: ssim(&bic, &gt, s),
             ssim_ten: ssim(&ten, &gt, s),
+            input_noise: crate::degrade::noise_sigma(&low),
+            noisy_model: runner.picks_noisy(&low),
         });
         progress(i + 1);
     }
@@ -76,5 +84,7 @@ pub fn mean(rows: &[Row]) -> Row {
         psnr_ten: m(|r| r.psnr_ten),
         ssim_bicubic: m(|r| r.ssim_bicubic),
         ssim_ten: m(|r| r.ssim_ten),
+        input_noise: m(|r| r.input_noise),
+        noisy_model: rows.iter().any(|r| r.noisy_model),
     }
 }

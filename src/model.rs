@@ -263,15 +263,31 @@ mod embedded {
 impl Weights {
     /// The shipped model for scale `s`, compiled into the binary, if there is one.
     pub fn shipped(s: u32) -> Option<Result<Weights>> {
+        Self::embedded(s, false)
+    }
+
+    /// The shipped model for noisy frames of scale `s` (trained with sensor noise on its
+    /// low-resolution input; see weights/README.md), if there is one.
+    pub fn shipped_noisy(s: u32) -> Option<Result<Weights>> {
+        Self::embedded(s, true)
+    }
+
+    fn embedded(s: u32, noisy: bool) -> Option<Result<Weights>> {
+        let name = format!("<shipped ten_x{s}{}>", if noisy { "_noisy" } else { "" });
         embedded::EMBEDDED
             .iter()
-            .find(|(k, _)| *k == s)
-            .map(|(_, bytes)| Weights::from_bytes(bytes, Path::new(&format!("<shipped ten_x{s}>"))).map(|(w, _)| w))
+            .find(|(k, n, _)| *k == s && *n == noisy)
+            .map(|(_, _, bytes)| Weights::from_bytes(bytes, Path::new(&name)).map(|(w, _)| w))
     }
 
     /// Scales with a shipped model.
     pub fn shipped_scales() -> Vec<u32> {
-        embedded::EMBEDDED.iter().map(|(k, _)| *k).collect()
+        embedded::EMBEDDED.iter().filter(|(_, n, _)| !n).map(|(k, _, _)| *k).collect()
+    }
+
+    /// Scales with a shipped model for noisy frames.
+    pub fn shipped_noisy_scales() -> Vec<u32> {
+        embedded::EMBEDDED.iter().filter(|(_, n, _)| *n).map(|(k, _, _)| *k).collect()
     }
 }
 

@@ -1,5 +1,6 @@
 //! `Runner`: enhances planes with one model on the GPU (tiled, workspace reused across frames)
-//! or on the CPU reference, chosen by `--device`.
+//! or on the CPU reference, chosen by `--device`; optionally with a second model that takes the
+//! frames measured noisy (`--model auto`).
 
 use crate::engine::{AdapterChoice, Engine};
 use crate::error::Result;
@@ -48,28 +49,34 @@ impl Method {
     }
 }
 
+/// Frames whose measured noise sigma (`degrade::noise_sigma` of the low-resolution input, 8-bit
+/// levels) is at least this go to the model for noisy frames when a runner has one
+/// ([`Runner::with_noisy`], `--model auto`). Chosen on `val/` and `thermal-val/` (see
+/// docs/training.md): clean photos and thermal frames measure below it, frames with sensor
+/// noise of sigma 1 and more above.
+pub const NOISY_FROM: f64 = 1.0;
+
 pub enum Runner {
     Gpu {
         engine: Box<Engine>,
         net: GpuNet,
         ws: Workspace,
+        /// The model for noisy frames and the noise sigma from which it takes a frame.
+        noisy: Option<(GpuNet, f64)>,
     },
     /// The CPU reference; `fallback` says why, when `Device::Auto` found no usable GPU.
-    Cpu {
-        weights: Weights,
-        fallback: Option<String>,
-    },
+    Cpu { weights: Weights, fallback: Option<String>, noisy: Option<(Weights, f64)> },
 }
 
 impl Runner {
     /// `budget`: device memory for one tile's activations, bytes.
     pub fn new(device: Device, choice: &AdapterChoice, weights: Weights, budget: u64) -> Result<Runner> {
         if device == Device::Cpu {
-            return Ok(Runner::Cpu { weights, fallback: None });
+            return Ok(Runner::Cpu { weights, fallback: None, noisy: None });
         }
         match Engine::new(choice, crate::kernels::ALL) {
             Ok(engine) => Self::on(Box::new(engine), weights, budget),
-            Err(e) if device == Device::Auto => Ok(Runner::Cpu { weights, fallback: Some(e.to_string()) }),
+            Err(e) if device == Device::Auto => Ok(Runner::Cpu { weights, fallback: Some(e.to_string()), noisy: None }),
             Err(e) => Err(e),
         }
     }
@@ -77,7 +84,36 @@ impl Runner {
     pub fn on(engine: Box<Engine>, weights: Weights, budget: u64) -> Result<Runner> {
         let net = GpuNet::new(&engine, &weights)?;
         let ws = Workspace::for_budget(&engine, budget, net.scale)?;
-        Ok(Runner::Gpu { engine, net, ws })
+        Ok(Runner::Gpu { engine, net, ws, noisy: None })
+    }
+
+    /// Adds a second model, for noisy frames: [`Runner::enhance`] then measures each frame's
+    /// noise sigma and gives the frames at or above `from` levels to it. Both models must have
+    /// the same scale.
+    pub fn with_noisy(self, weights: Weights, from: f64) -> Result<Runner> {
+        if weights.scale as usize != self.scale() {
+            return Err(crate::error::Error::Usage(format!(
+                "the model for noisy frames is for x{}, the runner's for x{}",
+                weights.scale,
+                self.scale()
+            )));
+        }
+        Ok(match self {
+            Runner::Gpu { engine, net, ws, .. } => {
+                let n = GpuNet::new(&engine, &weights)?;
+                Runner::Gpu { engine, net, ws, noisy: Some((n, from)) }
+            }
+            Runner::Cpu { weights: w, fallback, .. } => Runner::Cpu { weights: w, fallback, noisy: Some((weights, from)) },
+        })
+    }
+
+    /// Whether [`Runner::enhance`] gives `lr` to the model for noisy frames.
+    pub fn picks_noisy(&self, lr: &Plane) -> bool {
+        let from = match self {
+            Runner::Gpu { noisy, .. } => noisy.as_ref().map(|n| n.1),
+            Runner::Cpu { noisy, .. } => noisy.as_ref().map(|n| n.1),
+        };
+        from.is_some_and(|f| crate::degrade::noise_sigma(lr) >= f)
     }
 
     /// The engine of a GPU runner.
@@ -135,16 +171,28 @@ impl Runner {
     pub fn upscale(&self, lr: &Plane, method: Method) -> Result<Plane> {
         match (method, self) {
             (Method::Ten, _) => self.enhance(lr),
-            (Method::TenX8, _) => crate::dihedral::ensemble(lr, |v| self.enhance(v)),
-            (Method::Bicubic, Runner::Gpu { engine, net, ws }) => upscale_bicubic(engine, net, ws, lr),
+            // One choice of model for the frame, so that all eight views go to the same one.
+            (Method::TenX8, _) => {
+                let noisy = self.picks_noisy(lr);
+                crate::dihedral::ensemble(lr, |v| self.enhance_by(v, noisy))
+            }
+            (Method::Bicubic, Runner::Gpu { engine, net, ws, .. }) => upscale_bicubic(engine, net, ws, lr),
             (Method::Bicubic, Runner::Cpu { weights, .. }) => Ok(lr.upscale(weights.scale as usize)),
         }
     }
 
-    /// Enhances one plane (values in [0, 1]) by the model's scale.
+    /// Enhances one plane (values in [0, 1]) by the model's scale: with the model for noisy
+    /// frames when there is one and the plane measures noisy ([`Runner::picks_noisy`]).
     pub fn enhance(&self, lr: &Plane) -> Result<Plane> {
+        self.enhance_by(lr, self.picks_noisy(lr))
+    }
+
+    /// Enhances with the model for noisy frames (when `noisy` and there is one) or the main one.
+    fn enhance_by(&self, lr: &Plane, noisy: bool) -> Result<Plane> {
         match self {
-            Runner::Gpu { engine, net, ws } => enhance(engine, net, ws, lr),
+            Runner::Gpu { engine, noisy: Some((n, _)), ws, .. } if noisy => enhance(engine, n, ws, lr),
+            Runner::Gpu { engine, net, ws, .. } => enhance(engine, net, ws, lr),
+            Runner::Cpu { noisy: Some((n, _)), .. } if noisy => Ok(enhance_cpu(n, lr)),
             Runner::Cpu { weights, .. } => Ok(enhance_cpu(weights, lr)),
         }
     }

@@ -254,8 +254,10 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         Some(w) => w?,
         None => Weights::he_init(a.scale, 1),
     };
+    // As `enhance --model auto` runs: each frame's noise is measured to pick the model.
+    let models = super::enhance::Models { main: weights, noisy: Weights::shipped_noisy(a.scale).transpose()? };
     // One runner per adapter of --adapter (`0,1`, `all`; the raw stream uses the first).
-    let runners = super::runners(Device::Gpu, &a.adapter, &weights, 512 << 20)?;
+    let runners = super::runners(Device::Gpu, &a.adapter, &models, 512 << 20)?;
     if a.method.uses_network() {
         for r in &runners {
             super::report_tune(r.tune(a.tune, lw * a.scale as usize, lh * a.scale as usize)?, a.json);

@@ -26,6 +26,11 @@ pub struct Args {
     /// shipped for --scale, built into the binary).
     #[arg(short, long)]
     weights: Option<PathBuf>,
+    /// Which shipped model: auto (per frame, the model for noisy frames where the frame measures
+    /// noisy and one is shipped for the scale, else the photo-trained one), clean (the
+    /// photo-trained model) or noisy (trained with sensor noise; shipped for x2).
+    #[arg(long, value_enum, default_value_t = ModelChoice::Auto)]
+    model: ModelChoice,
     /// What upscales: ten (bicubic, then the network), ten-x8 (the network's self-ensemble over
     /// the eight flips and transposes of each frame, averaged: +0.06 to +0.10 dB on the validation
     /// photos for eight times the work) or bicubic alone (the baseline, through the same pipeline and writers).
@@ -124,26 +129,64 @@ pub fn collect_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// The weights of `--weights`, else the shipped model for the scale; the scales must agree.
-pub fn load_weights(path: &Option<PathBuf>, scale: u32) -> Result<Weights> {
-    let w = match path {
-        Some(p) => Weights::load(p)?,
-        None => Weights::shipped(scale).ok_or_else(|| {
+/// Which shipped model runs (`--model`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModelChoice {
+    /// Per frame: the model for noisy frames where one is shipped for the scale and the
+    /// frame's measured noise sigma is at least `ten::runner::NOISY_FROM` levels, else the
+    /// photo-trained model. With --weights, the file alone.
+    Auto,
+    /// The photo-trained model (sharpest on clean frames; sharpens sensor noise too).
+    Clean,
+    /// The model trained with sensor noise on its low-resolution input (shipped for x2).
+    Noisy,
+}
+
+/// The model that runs and, with `--model auto`, the one for noisy frames beside it.
+pub struct Models {
+    pub main: Weights,
+    pub noisy: Option<Weights>,
+}
+
+/// The weights of `--weights`, else the shipped model(s) for the scale and `--model`; the
+/// scales must agree.
+pub fn load_models(path: &Option<PathBuf>, scale: u32, model: ModelChoice) -> Result<Models> {
+    let shipped_noisy = || {
+        Weights::shipped_noisy(scale).ok_or_else(|| {
             Error::Usage(format!(
-                "no --weights given and no model for x{scale} is shipped (shipped: {:?}); write one with `ten train` or `ten init-weights`",
-                Weights::shipped_scales()
+                "--model noisy: no model for noisy frames is shipped for x{scale} (shipped for: {:?}); use --model clean, or adapt one to the camera with `ten train --preset adapt`",
+                Weights::shipped_noisy_scales()
             ))
-        })??,
+        })
     };
-    if w.scale != scale {
+    let (main, noisy) = match (path, model) {
+        (Some(_), ModelChoice::Noisy) => {
+            return Err(Error::Usage(
+                "--model noisy runs the shipped model for noisy frames, --weights another model: give one of them".into(),
+            ))
+        }
+        (Some(p), _) => (Weights::load(p)?, None),
+        (None, ModelChoice::Noisy) => (shipped_noisy()??, None),
+        (None, choice) => {
+            let main = Weights::shipped(scale).ok_or_else(|| {
+                Error::Usage(format!(
+                    "no --weights given and no model for x{scale} is shipped (shipped: {:?}); write one with `ten train` or `ten init-weights`",
+                    Weights::shipped_scales()
+                ))
+            })??;
+            let noisy = if choice == ModelChoice::Auto { Weights::shipped_noisy(scale).transpose()? } else { None };
+            (main, noisy)
+        }
+    };
+    if main.scale != scale {
         let p = path.clone().unwrap_or_default();
-        return Err(Error::weights(p, format!("model is for x{}, but --scale is {scale}", w.scale)));
+        return Err(Error::weights(p, format!("model is for x{}, but --scale is {scale}", main.scale)));
     }
-    Ok(w)
+    Ok(Models { main, noisy })
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let weights = load_weights(&a.weights, a.scale)?;
+    let weights = load_models(&a.weights, a.scale, a.model)?;
     if a.compare && a.method == Method::Bicubic {
         return Err(Error::Usage("--compare puts bicubic beside TEN; with --method bicubic there is nothing to compare".into()));
     }
@@ -300,7 +343,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
 }
 
 /// `--raw`: one stream in, one stream out (see `ten::stream`).
-fn run_stream(a: &Args, spec: RawSpec, weights: Weights) -> Result<ExitCode> {
+fn run_stream(a: &Args, spec: RawSpec, weights: Models) -> Result<ExitCode> {
     if a.inputs.len() != 1 || a.inputs[0].is_dir() {
         return Err(Error::Usage("--raw takes exactly one input: `-` (standard input) or a raw file".into()));
     }
@@ -317,7 +360,7 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Weights) -> Result<ExitCode> {
     if !to_stdout {
         ten::atomic::refuse_existing(&a.output, a.overwrite)?;
     }
-    let runner = super::runner(a.device, &a.adapter, weights, a.memory_budget << 20)?;
+    let runner = super::runner(a.device, &a.adapter, &weights, a.memory_budget << 20)?;
     if !a.quiet {
         eprintln!("ten: {}", runner.describe());
     }

@@ -48,6 +48,10 @@ pub struct Args {
     /// Weights (default: the shipped model for --scale).
     #[arg(short, long)]
     pub(super) weights: Option<PathBuf>,
+    /// Which shipped model: auto (per image, the model for noisy frames where the degraded
+    /// input measures noisy and one is shipped for the scale), clean or noisy; as `enhance`.
+    #[arg(long, value_enum, default_value_t = super::enhance::ModelChoice::Auto)]
+    pub(super) model: super::enhance::ModelChoice,
     /// bicubic: antialiased bicubic downscale (the usual benchmark protocol); gaussian: the
     /// paper's blur (sigma 0.5 s) and decimation.
     #[arg(long, value_enum, default_value_t = Degrade::Bicubic)]
@@ -101,9 +105,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if a.task == Task::Psnr && a.draw.is_some() {
         return Err(ten::Error::Usage("--draw needs --task registration".into()));
     }
-    let weights = super::enhance::load_weights(&a.weights, a.scale)?;
+    let weights = super::enhance::load_models(&a.weights, a.scale, a.model)?;
     let files = ten::imageio::image_files(&a.data)?;
-    let runner = super::runner(a.device, &a.adapter, weights, 512 << 20)?;
+    let runner = super::runner(a.device, &a.adapter, &weights, 512 << 20)?;
     eprintln!("ten: {}", runner.describe());
     let (w, h) = files.iter().find_map(|f| image::image_dimensions(f).ok()).map_or((256, 256), |(w, h)| (w as usize, h as usize));
     super::report_tune(runner.tune(a.tune, w, h)?, a.quiet);
@@ -137,6 +141,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         let doc = serde_json::json!({
             "data": a.data.display().to_string(), "scale": a.scale, "degrade": format!("{:?}", a.degrade).to_lowercase(),
             "noise_sigma_levels": a.noise, "noise_seed": a.noise_seed, "method": a.method.name(),
+            "model": format!("{:?}", a.model).to_lowercase(), "noisy_model_images": rows.iter().filter(|r| r.noisy_model).count(),
             "images": rows.iter().map(|r| r.json()).collect::<Vec<_>>(), "mean": m.json(),
         });
         println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
@@ -154,6 +159,14 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 r.psnr_ten - r.psnr_bicubic,
                 r.ssim_bicubic,
                 r.ssim_ten
+            );
+        }
+        let noisy = rows.iter().filter(|r| r.noisy_model).count();
+        if noisy > 0 {
+            println!(
+                "the model for noisy frames took {noisy} of {} images (input noise sigma >= {} levels)",
+                rows.len(),
+                ten::runner::NOISY_FROM
             );
         }
     }

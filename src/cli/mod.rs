@@ -54,9 +54,13 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
     }
 }
 
-/// The runner of `enhance` and `eval`: warns on stderr when `--device auto` fell back to the CPU.
-fn runner(device: ten::Device, adapter: &Option<String>, weights: ten::Weights, budget: u64) -> ten::Result<ten::Runner> {
-    let r = ten::Runner::new(device, &ten::AdapterChoice { name: adapter.clone() }, weights, budget)?;
+/// The runner of `enhance` and `eval`, with the model for noisy frames beside the main one when
+/// `--model auto` found one: warns on stderr when `--device auto` fell back to the CPU.
+fn runner(device: ten::Device, adapter: &Option<String>, models: &enhance::Models, budget: u64) -> ten::Result<ten::Runner> {
+    let mut r = ten::Runner::new(device, &ten::AdapterChoice { name: adapter.clone() }, models.main.clone(), budget)?;
+    if let Some(n) = &models.noisy {
+        r = r.with_noisy(n.clone(), ten::runner::NOISY_FROM)?;
+    }
     if let Some(why) = r.fallback() {
         eprintln!("warning: {why}; using the CPU reference");
     }
@@ -94,11 +98,11 @@ fn adapters(spec: &Option<String>) -> Vec<Option<String>> {
 }
 
 /// One runner per adapter of `--adapter` (see [`adapters`]), each announced on stderr.
-fn runners(device: ten::Device, adapter: &Option<String>, weights: &ten::Weights, budget: u64) -> ten::Result<Vec<ten::Runner>> {
+fn runners(device: ten::Device, adapter: &Option<String>, models: &enhance::Models, budget: u64) -> ten::Result<Vec<ten::Runner>> {
     adapters(adapter)
         .iter()
         .map(|name| {
-            let r = runner(device, name, weights.clone(), budget)?;
+            let r = runner(device, name, models, budget)?;
             eprintln!("ten: {}", r.describe());
             Ok(r)
         })

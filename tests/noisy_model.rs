@@ -1,0 +1,95 @@
+//! The model for noisy frames beside the main one (`Runner::with_noisy`, `--model auto`): a
+//! frame goes to it exactly when its measured noise reaches the threshold, on the GPU and the
+//! CPU reference, for `ten` and `ten-x8` alike; and the `--model` choices the CLI refuses.
+
+mod common;
+
+use common::cli::{gray_png, s, stderr, ten};
+use ten::degrade::{add_noise, noise_sigma};
+use ten::runner::{Device, Method, Runner, NOISY_FROM};
+use ten::{AdapterChoice, Plane, Weights};
+
+/// A smooth ramp (measures 0 levels of noise) and the same ramp with sigma 3 levels.
+fn frames() -> (Plane, Plane) {
+    let (w, h) = (23, 17);
+    let ramp = Plane::new(w, h, (0..w * h).map(|i| 0.2 + 0.5 * (i % w) as f32 / w as f32 + 0.2 * (i / w) as f32 / h as f32).collect());
+    let noisy = add_noise(&ramp, 3.0, 11);
+    (ramp, noisy)
+}
+
+fn runner(device: Device, w: Weights) -> Runner {
+    Runner::new(device, &AdapterChoice::default(), w, 64 << 20).unwrap()
+}
+
+#[test]
+fn noisy_model_takes_exactly_the_frames_that_measure_noisy() {
+    let (clean, noisy) = frames();
+    assert!(noise_sigma(&clean) < NOISY_FROM && noise_sigma(&noisy) >= NOISY_FROM, "{} {}", noise_sigma(&clean), noise_sigma(&noisy));
+    let (main, other) = (Weights::he_init(2, 1), Weights::he_init(2, 2));
+    for device in [Device::Cpu, Device::Gpu] {
+        let both = runner(device, main.clone()).with_noisy(other.clone(), NOISY_FROM).unwrap();
+        let (only_main, only_other) = (runner(device, main.clone()), runner(device, other.clone()));
+        assert!(!both.picks_noisy(&clean) && both.picks_noisy(&noisy), "{device:?}");
+        assert!(!only_main.picks_noisy(&noisy), "{device:?}: a runner without a second model never picks one");
+        // The CPU reference is slow; its self-ensemble is the same code path as the GPU's.
+        let methods: &[Method] = if device == Device::Cpu { &[Method::Ten] } else { &[Method::Ten, Method::TenX8] };
+        for &method in methods {
+            let want = [only_main.upscale(&clean, method).unwrap(), only_other.upscale(&noisy, method).unwrap()];
+            let got = [both.upscale(&clean, method).unwrap(), both.upscale(&noisy, method).unwrap()];
+            assert_eq!(got[0], want[0], "{device:?} {method:?}: the clean frame goes to the main model");
+            assert_eq!(got[1], want[1], "{device:?} {method:?}: the noisy frame goes to the model for noisy frames");
+            assert_ne!(got[1], only_main.upscale(&noisy, method).unwrap(), "{device:?} {method:?}: the two models differ");
+        }
+    }
+    // A threshold above the frame's noise keeps it on the main model.
+    let high = runner(Device::Cpu, main.clone()).with_noisy(other, 50.0).unwrap();
+    assert!(!high.picks_noisy(&noisy));
+    let err = runner(Device::Cpu, main).with_noisy(Weights::he_init(3, 1), NOISY_FROM).err().expect("x3 beside x2 is refused");
+    assert!(err.to_string().contains("x3") && err.to_string().contains("x2"), "{err}");
+}
+
+#[test]
+fn model_choices_the_cli_refuses_name_the_flag() {
+    let d = tempfile::tempdir().unwrap();
+    let img = d.path().join("a.png");
+    gray_png(&img, 40, 30);
+    let w = common::cli::weights(d.path(), 2);
+    let out = d.path().join("out.png");
+    let o = ten(&["enhance", s(&img), "-o", s(&out), "--weights", s(&w), "--model", "noisy", "--device", "cpu"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--model noisy") && stderr(&o).contains("--weights"), "{}", stderr(&o));
+    assert!(!out.exists(), "a refused run writes nothing");
+    // No model for noisy frames is shipped for x3.
+    assert!(Weights::shipped_noisy(3).is_none() && Weights::shipped_noisy_scales().iter().all(|&k| k != 3));
+    let o = ten(&["eval", "--data", s(d.path()), "--scale", "3", "--model", "noisy", "--device", "cpu", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("x3") && stderr(&o).contains("--model clean"), "{}", stderr(&o));
+}
+
+/// `eval --json` reports each image's measured input noise and which model took it; with
+/// `--model clean` none is taken by the model for noisy frames, with `--model auto` exactly
+/// those measuring at least `NOISY_FROM` (where one is shipped for the scale).
+#[test]
+fn eval_reports_the_measured_noise_and_the_model_per_image() {
+    let d = tempfile::tempdir().unwrap();
+    image::GrayImage::from_fn(64, 48, |x, y| image::Luma([(40 + x * 2 + y) as u8])).save(d.path().join("ramp.png")).unwrap();
+    let run = |model: &str, noise: &str| {
+        let o = ten(&["eval", "--data", s(d.path()), "--device", "cpu", "--json", "--quiet", "--model", model, "--noise", noise]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    for (model, noise) in [("clean", "0"), ("clean", "3"), ("auto", "0"), ("auto", "3")] {
+        let v = run(model, noise);
+        let img = &v["images"][0];
+        let measured = img["input_noise_levels"].as_f64().unwrap();
+        let expect_noisy = model == "auto" && Weights::shipped_noisy(2).is_some() && measured >= NOISY_FROM;
+        assert_eq!(img["noisy_model"].as_bool(), Some(expect_noisy), "{model} noise {noise}: measured {measured}");
+        assert_eq!(v["noisy_model_images"].as_u64(), Some(expect_noisy as u64));
+        assert_eq!(v["model"].as_str(), Some(model));
+        if noise == "3" {
+            assert!((2.0..4.0).contains(&measured), "noise 3 measures {measured}");
+        } else {
+            assert!(measured < 0.5, "a clean ramp measures {measured}");
+        }
+    }
+}
