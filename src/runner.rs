@@ -167,17 +167,30 @@ impl Runner {
         }
     }
 
-    /// Upscales one plane (values in [0, 1]) by the model's scale with `method`.
+    /// Upscales one plane (values in [0, 1]) by the model's scale with `method`, the model
+    /// chosen by the plane's measured noise ([`Runner::picks_noisy`]).
     pub fn upscale(&self, lr: &Plane, method: Method) -> Result<Plane> {
+        let noisy = method.uses_network() && self.picks_noisy(lr);
+        self.upscale_by(lr, method, noisy)
+    }
+
+    /// [`Runner::upscale`] with the model chosen by the caller: the one for noisy frames when
+    /// `noisy` and the runner has one (a stream decides once, on its first frame).
+    pub fn upscale_by(&self, lr: &Plane, method: Method, noisy: bool) -> Result<Plane> {
         match (method, self) {
-            (Method::Ten, _) => self.enhance(lr),
-            // One choice of model for the frame, so that all eight views go to the same one.
-            (Method::TenX8, _) => {
-                let noisy = self.picks_noisy(lr);
-                crate::dihedral::ensemble(lr, |v| self.enhance_by(v, noisy))
-            }
+            (Method::Ten, _) => self.enhance_by(lr, noisy),
+            // One model for all eight views of the frame.
+            (Method::TenX8, _) => crate::dihedral::ensemble(lr, |v| self.enhance_by(v, noisy)),
             (Method::Bicubic, Runner::Gpu { engine, net, ws, .. }) => upscale_bicubic(engine, net, ws, lr),
             (Method::Bicubic, Runner::Cpu { weights, .. }) => Ok(lr.upscale(weights.scale as usize)),
+        }
+    }
+
+    /// Whether the runner holds a model for noisy frames.
+    pub fn has_noisy(&self) -> bool {
+        match self {
+            Runner::Gpu { noisy, .. } => noisy.is_some(),
+            Runner::Cpu { noisy, .. } => noisy.is_some(),
         }
     }
 

@@ -93,3 +93,33 @@ fn eval_reports_the_measured_noise_and_the_model_per_image() {
         }
     }
 }
+
+/// A raw stream decides once: with `--model auto` its first frame's noise picks the model for
+/// every frame, so a clean frame after a noisy one still goes to the model for noisy frames (and
+/// the other way round), and the choice is reported.
+#[test]
+fn a_stream_keeps_the_model_its_first_frame_picked() {
+    let d = tempfile::tempdir().unwrap();
+    let (clean, noisy) = frames();
+    let bytes = |p: &Plane| p.data.iter().map(|&v| (v * 255.0).round().clamp(0.0, 255.0) as u8).collect::<Vec<u8>>();
+    let spec = format!("{}x{}:gray8", clean.w, clean.h);
+    let frame = clean.w * clean.h * 4;
+    let run = |name: &str, frames: &[&Plane], model: &str| {
+        let (inp, out) = (d.path().join(format!("{name}.raw")), d.path().join(format!("{name}.out")));
+        std::fs::write(&inp, frames.iter().flat_map(|p| bytes(p)).collect::<Vec<u8>>()).unwrap();
+        let o = ten(&["enhance", "--raw", &spec, s(&inp), "-o", s(&out), "--device", "cpu", "--model", model]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        (std::fs::read(&out).unwrap(), stderr(&o))
+    };
+    let (noisy_first, err) = run("nc", &[&noisy, &clean], "auto");
+    assert!(err.contains("model: the model for noisy frames for every frame"), "{err}");
+    let (clean_first, err) = run("cn", &[&clean, &noisy], "auto");
+    assert!(err.contains("model: the photo-trained model for every frame"), "{err}");
+    let (clean_by_noisy, _) = run("c-noisy", &[&clean], "noisy");
+    let (noisy_by_clean, _) = run("n-clean", &[&noisy], "clean");
+    let (clean_by_clean, _) = run("c-clean", &[&clean], "clean");
+    assert_eq!(noisy_first.len(), 2 * frame);
+    assert_eq!(&noisy_first[frame..], &clean_by_noisy[..], "the clean second frame went to the model the noisy first frame picked");
+    assert_eq!(&clean_first[frame..], &noisy_by_clean[..], "the noisy second frame went to the model the clean first frame picked");
+    assert_ne!(clean_by_noisy, clean_by_clean, "the two models differ on the clean frame");
+}

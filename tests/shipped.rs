@@ -1,6 +1,7 @@
 //! The shipped models (compiled into the binary) load, carry their provenance, and beat bicubic
 //! on an image none of them was trained or selected on (tests/data/camera_256.png, from the
-//! test-natural set), on the GPU and on the CPU reference.
+//! test-natural set), on the GPU and on the CPU reference; the model for noisy frames beats both
+//! bicubic and the clean model on that image with sensor noise added.
 
 mod common;
 
@@ -11,6 +12,13 @@ use ten::Weights;
 
 /// Stated margin: every shipped model beats bicubic by at least this on the test image.
 const MARGIN_DB: f64 = 0.5;
+
+/// Every shipped model: the photo-trained x2, x3, x4 and the x2 model for noisy frames.
+fn all_shipped() -> Vec<(String, Weights)> {
+    let mut v: Vec<(String, Weights)> = [2u32, 3, 4].iter().map(|&s| (format!("x{s}"), Weights::shipped(s).unwrap().unwrap())).collect();
+    v.push(("x2 noisy".into(), Weights::shipped_noisy(2).expect("no shipped x2 model for noisy frames").unwrap()));
+    v
+}
 
 fn camera() -> ten::Plane {
     let f = ten::imageio::load(
@@ -27,10 +35,39 @@ fn shipped_models_exist_and_carry_provenance() {
     for s in [2u32, 3, 4] {
         let w = Weights::shipped(s).unwrap_or_else(|| panic!("no shipped x{s} model")).unwrap();
         assert_eq!(w.scale, s);
+    }
+    assert_eq!(Weights::shipped_noisy_scales(), vec![2]);
+    for (name, w) in all_shipped() {
         for k in ["recipe", "command", "data_manifest", "commit", "step", "val_psnr_bicubic", "val_psnr_model"] {
-            assert!(w.meta.contains_key(k), "x{s}: metadata lacks {k}");
+            assert!(w.meta.contains_key(k), "{name}: metadata lacks {k}");
         }
     }
+    let noisy = Weights::shipped_noisy(2).unwrap().unwrap();
+    assert!(noisy.meta["recipe"].contains("noise: 1.0..4.0"), "trained on noisy copies only: {}", noisy.meta["recipe"]);
+}
+
+/// On the test image with seeded noise of sigma 2 levels on its low-resolution input, the model
+/// for noisy frames beats bicubic by the margin and the clean x2 model by more, on the GPU and
+/// the CPU reference; and `--model auto`'s measurement sends the noisy input to it and the
+/// clean one to the clean model.
+#[test]
+fn noisy_model_beats_bicubic_and_the_clean_model_on_noisy_input() {
+    let (gt, low) = degrade(&camera(), 2, Degrade::Bicubic);
+    let noisy_low = ten::degrade::add_noise(&low, 2.0, 3);
+    let pb = psnr(&noisy_low.upscale(2), &gt, 2);
+    let (noisy, clean) = (Weights::shipped_noisy(2).unwrap().unwrap(), Weights::shipped(2).unwrap().unwrap());
+    let e = common::engine();
+    let ws = Workspace::new(e, 300, 2).unwrap();
+    let pc = psnr(&enhance_cpu(&clean, &noisy_low), &gt, 2);
+    let net = GpuNet::new(e, &noisy).unwrap();
+    for (dev, out) in [("GPU", enhance(e, &net, &ws, &noisy_low).unwrap()), ("CPU reference", enhance_cpu(&noisy, &noisy_low))] {
+        let pn = psnr(&out, &gt, 2);
+        eprintln!("noise 2, {dev}: bicubic {pb:.2} dB, clean model {pc:.2}, noisy model {pn:.2}");
+        assert!(pn - pb >= MARGIN_DB, "{dev}: noisy model {pn:.2} dB vs bicubic {pb:.2}, less than +{MARGIN_DB} dB");
+        assert!(pn - pc >= MARGIN_DB, "{dev}: noisy model {pn:.2} dB vs the clean model {pc:.2}, less than +{MARGIN_DB} dB");
+    }
+    let measured = (ten::degrade::noise_sigma(&noisy_low), ten::degrade::noise_sigma(&low));
+    assert!(measured.0 >= ten::runner::NOISY_FROM && measured.1 < ten::runner::NOISY_FROM, "measured noise {measured:?}");
 }
 
 #[test]
@@ -53,15 +90,15 @@ fn shipped_models_beat_bicubic_on_gpu_and_cpu() {
 }
 
 /// A flat frame stays flat up to its border: every output pixel equals the frame's interior
-/// value within 0.05 gray levels (the border no longer sees the convolutions' zero padding), at
-/// every shipped scale, for black, mid-gray and white, on the GPU and the CPU, and the interior
+/// value within 0.05 gray levels (the border no longer sees the convolutions' zero padding), for
+/// every shipped model (the one for noisy frames too), for black, mid-gray and white, on the GPU and the CPU, and the interior
 /// within half a level of the input (the flat-input correction, src/flat.rs, removes the
 /// offset of 0.9 to 2.3 levels on black the models have without it).
 #[test]
 fn flat_frames_stay_flat_up_to_the_border() {
     let e = common::engine();
-    for s in [2u32, 3, 4] {
-        let w = Weights::shipped(s).unwrap().unwrap();
+    for (name, w) in all_shipped() {
+        let s = w.scale;
         let net = GpuNet::new(e, &w).unwrap();
         let ws = Workspace::new(e, 300, s as usize).unwrap();
         for (level, max_offset) in [(0u8, 0.5f32), (128, 0.5), (255, 0.5)] {
@@ -72,12 +109,12 @@ fn flat_frames_stay_flat_up_to_the_border() {
                 let at = |i: usize| out.data[i].clamp(0.0, 1.0) * 255.0;
                 let centre = at(out.h / 2 * out.w + out.w / 2);
                 let offset = (centre - level as f32).abs();
-                assert!(offset <= max_offset, "x{s} {dev}, flat {level}: interior at {centre:.3}, more than {max_offset} levels off");
+                assert!(offset <= max_offset, "{name} {dev}, flat {level}: interior at {centre:.3}, more than {max_offset} levels off");
                 let (i, worst) =
                     (0..out.data.len()).map(|i| (i, (at(i) - centre).abs())).fold((0, 0.0f32), |a, b| if b.1 > a.1 { b } else { a });
                 assert!(
                     worst <= 0.05,
-                    "x{s} {dev}, flat {level}: pixel ({}, {}) at {:.3} differs from the interior ({centre:.3}) by {worst:.3} levels",
+                    "{name} {dev}, flat {level}: pixel ({}, {}) at {:.3} differs from the interior ({centre:.3}) by {worst:.3} levels",
                     i % out.w,
                     i / out.w,
                     at(i)

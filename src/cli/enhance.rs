@@ -370,20 +370,28 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models) -> Result<ExitCode> {
     }
     let method = a.method;
     let opts = ten::stream::StreamOptions { spec, range: a.range, scale: s, depth: a.queue as usize };
+    // One camera, one noise level: with --model auto the first frame's measured noise picks the
+    // model for the whole stream, so that the output never switches models between frames.
+    let first = std::sync::OnceLock::new();
+    let up = |p: &ten::Plane| runner.upscale_by(p, method, *first.get_or_init(|| method.uses_network() && runner.picks_noisy(p)));
     let t0 = std::time::Instant::now();
     let stats = if to_stdout {
-        ten::stream::run(&source, input, std::io::stdout(), opts, |p| runner.upscale(p, method))?
+        ten::stream::run(&source, input, std::io::stdout(), opts, up)?
     } else {
         // A temporary file beside the output, renamed over it only when the whole stream went
         // through: a failed stream leaves nothing.
         let dir = a.output.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
         let tmp = tempfile::Builder::new().suffix(".tmp").tempfile_in(dir).map_err(|e| Error::io(dir, e))?;
         let file = tmp.reopen().map_err(|e| Error::io(tmp.path(), e))?;
-        let stats = ten::stream::run(&source, input, file, opts, |p| runner.upscale(p, method))?;
+        let stats = ten::stream::run(&source, input, file, opts, up)?;
         let kept = if a.overwrite { tmp.persist(&a.output) } else { tmp.persist_noclobber(&a.output) };
         kept.map_err(|e| Error::io(&a.output, e.error))?;
         stats
     };
+    if !a.quiet && runner.has_noisy() && method.uses_network() {
+        let which = if first.get() == Some(&true) { "the model for noisy frames" } else { "the photo-trained model" };
+        eprintln!("model: {which} for every frame (--model auto, decided on the first frame's noise)");
+    }
     if !a.quiet {
         let secs = t0.elapsed().as_secs_f64();
         eprintln!(
