@@ -154,16 +154,21 @@ pub fn add_noise(p: &Plane, sigma_levels: f64, seed: u64) -> Plane {
 }
 
 /// The sigma of white noise in `p`, 8-bit gray levels, by Immerkaer's estimator ("Fast noise
-/// variance estimation", CVIU 1996) made robust with a median: the 3x3 mask
+/// variance estimation", CVIU 1996) on the flattest part of the frame. The 3x3 mask
 /// [1 -2 1; -2 4 -2; 1 -2 1] cancels planes and ramps and turns noise of sigma s into a response
-/// of sigma 6 s, so s = median |response| / (0.6745 * 6). Edges and texture are a minority of
-/// pixels in a thermal frame, so the median stays on the noise; busy photos read high. Needs at
-/// least 3x3 pixels (0 otherwise).
+/// of sigma 6 s (mean |response| = 6 s sqrt(2/pi)). Sensor noise covers the whole frame while
+/// edges and texture do not, so the frame is cut into blocks of 16x16 responses and the estimate
+/// is the mean |response| of the block at the 5th percentile (the flattest blocks), divided by
+/// that percentile's value on pure noise ([`FLAT_BLOCK_BIAS`]): a photo textured in most places
+/// still reads as clean where it has a few smooth blocks, which a median over all pixels does
+/// not. Frames with fewer than 16 blocks fall back to the median |response| over all pixels
+/// (s = median / (0.6745 * 6)). Needs at least 3x3 pixels (0 otherwise).
 pub fn noise_sigma(p: &Plane) -> f64 {
     if p.w < 3 || p.h < 3 {
         return 0.0;
     }
-    let mut r = Vec::with_capacity((p.w - 2) * (p.h - 2));
+    let (rw, rh) = (p.w - 2, p.h - 2);
+    let mut r = Vec::with_capacity(rw * rh);
     for y in 1..p.h - 1 {
         for x in 1..p.w - 1 {
             let at = |dx: usize, dy: usize| f64::from(p.data[(y + dy - 1) * p.w + x + dx - 1]);
@@ -172,7 +177,27 @@ pub fn noise_sigma(p: &Plane) -> f64 {
             r.push((4.0 * at(1, 1) - 2.0 * edges + corners).abs());
         }
     }
-    let mid = r.len() / 2;
-    let (_, m, _) = r.select_nth_unstable_by(mid, f64::total_cmp);
-    *m / (0.6745 * 6.0) * 255.0
+    let (bx, by) = (rw / NOISE_BLOCK, rh / NOISE_BLOCK);
+    if bx * by < 16 {
+        let mid = r.len() / 2;
+        let (_, m, _) = r.select_nth_unstable_by(mid, f64::total_cmp);
+        return *m / (0.6745 * 6.0) * 255.0;
+    }
+    let mut blocks: Vec<f64> = (0..bx * by)
+        .map(|b| {
+            let (x0, y0) = ((b % bx) * NOISE_BLOCK, (b / bx) * NOISE_BLOCK);
+            let sum: f64 = (y0..y0 + NOISE_BLOCK).map(|y| r[y * rw + x0..y * rw + x0 + NOISE_BLOCK].iter().sum::<f64>()).sum();
+            sum / (NOISE_BLOCK * NOISE_BLOCK) as f64
+        })
+        .collect();
+    let k = blocks.len() / 20;
+    let (_, m, _) = blocks.select_nth_unstable_by(k, f64::total_cmp);
+    *m / (6.0 * (2.0 / std::f64::consts::PI).sqrt()) / FLAT_BLOCK_BIAS * 255.0
 }
+
+/// Side of the blocks of [`noise_sigma`], in mask responses.
+const NOISE_BLOCK: usize = 16;
+
+/// The 5th-percentile block of [`noise_sigma`] on pure white noise reads this fraction of its
+/// sigma (simulated: 0.870 at 16 to 63 blocks, 0.863 at 285, 0.861 at 1209).
+pub const FLAT_BLOCK_BIAS: f64 = 0.865;

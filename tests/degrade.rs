@@ -153,6 +153,29 @@ fn noise_sigma_reads_the_noise_of_smooth_frames() {
     }
     assert!(noise_sigma(&noisy_frame(160, 120, 0.0, 3)) < 0.05, "a clean smooth frame reads as noisy");
     assert_eq!(noise_sigma(&Plane::new(2, 9, vec![0.5; 18])), 0.0, "too small to measure");
+    // Below 16 blocks of 16x16 responses the median over all pixels measures.
+    let small = noisy_frame(40, 30, 2.0, 5);
+    assert!((noise_sigma(&small) - 2.0).abs() < 0.3, "a 40x30 frame with sigma 2 reads as {}", noise_sigma(&small));
+}
+
+/// Texture is not noise: a frame whose left three quarters carry a fine, strong pattern (which
+/// the mask does not cancel) and whose right quarter is smooth reads as clean, and with noise
+/// of sigma 2 it reads 2 within 15 % (the flattest blocks see the noise alone, but with a
+/// quarter of the blocks smooth the 5th percentile of all is a higher one of theirs); the same pattern over
+/// the whole frame does read high, which is the estimator's documented limit.
+#[test]
+fn noise_sigma_is_not_fooled_by_texture_beside_smooth_areas() {
+    use ten::degrade::noise_sigma;
+    let (w, h) = (192, 128);
+    let textured = |x: usize, y: usize| 0.5 + 0.15 * ((x as f32 * 2.1).sin() * (y as f32 * 1.7).cos());
+    let smooth = noisy_frame(w, h, 0.0, 1);
+    let mixed = Plane::new(w, h, (0..w * h).map(|i| if i % w < 3 * w / 4 { textured(i % w, i / w) } else { smooth.data[i] }).collect());
+    let all = Plane::new(w, h, (0..w * h).map(|i| textured(i % w, i / w)).collect());
+    let clean = noise_sigma(&mixed);
+    assert!(clean < 0.2, "texture beside a smooth quarter reads as {clean} levels of noise");
+    let noisy = noise_sigma(&add_noise(&mixed, 2.0, 9));
+    assert!((noisy - 2.0).abs() < 0.3, "sigma 2 over texture and a smooth quarter reads as {noisy}");
+    assert!(noise_sigma(&all) > 5.0, "texture everywhere reads as {} (the documented limit)", noise_sigma(&all));
 }
 
 /// `--mix-noise auto` (the adapt preset): twice the median frame's noise, rounded to 0.1, and 0

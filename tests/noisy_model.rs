@@ -123,3 +123,34 @@ fn a_stream_keeps_the_model_its_first_frame_picked() {
     assert_eq!(&clean_first[frame..], &noisy_by_clean[..], "the noisy second frame went to the model the clean first frame picked");
     assert_ne!(clean_by_noisy, clean_by_clean, "the two models differ on the clean frame");
 }
+
+/// A folder with `--model auto`: each frame goes to the model its own noise picks, and the
+/// batch says how many the model for noisy frames took (text and JSON); each output equals the
+/// same frame through the model it should have had.
+#[test]
+fn a_batch_picks_per_frame_and_counts_the_noisy_ones() {
+    let d = tempfile::tempdir().unwrap();
+    let (clean, noisy) = frames();
+    let (inp, out) = (d.path().join("in"), d.path().join("out"));
+    std::fs::create_dir_all(&inp).unwrap();
+    let save = |p: &Plane, name: &str| {
+        let px = p.data.iter().map(|&v| (v * 255.0).round().clamp(0.0, 255.0) as u8).collect();
+        image::GrayImage::from_raw(p.w as u32, p.h as u32, px).unwrap().save(inp.join(name)).unwrap();
+    };
+    save(&clean, "a.png");
+    save(&noisy, "b.png");
+    save(&noisy, "c.png");
+    let o = ten(&["enhance", s(&inp), "-o", s(&out), "--device", "cpu", "--scale", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("model: the model for noisy frames took 2 of 3 frames"), "{}", stderr(&o));
+    for (name, model) in [("a.png", "clean"), ("b.png", "noisy")] {
+        let one = d.path().join(format!("{model}-{name}"));
+        let o = ten(&["enhance", s(&inp.join(name)), "-o", s(&one), "--device", "cpu", "--scale", "2", "--model", model]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(std::fs::read(out.join(name)).unwrap(), std::fs::read(&one).unwrap(), "{name} went to the {model} model");
+    }
+    let o = ten(&["enhance", s(&inp), "-o", s(&d.path().join("json")), "--device", "cpu", "--scale", "2", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["summary"]["noisy_model_frames"].as_u64(), Some(2), "{v}");
+}

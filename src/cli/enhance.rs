@@ -272,7 +272,22 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let mut records = Vec::new();
     let mut failed = Vec::new();
     let method = a.method;
-    let stats = batch::run_on(scale, runners.iter().map(|r| move |p: &ten::Plane| r.upscale(p, method)).collect(), &jobs, &opts, |o| {
+    // With --model auto each frame's measured noise picks its model; the summary says how many
+    // went to the model for noisy frames.
+    let noisy_frames = std::sync::atomic::AtomicUsize::new(0);
+    let count = &noisy_frames;
+    let compute = runners
+        .iter()
+        .map(|r| {
+            move |p: &ten::Plane| {
+                let noisy = method.uses_network() && r.picks_noisy(p);
+                let out = r.upscale_by(p, method, noisy)?;
+                count.fetch_add(usize::from(noisy), std::sync::atomic::Ordering::Relaxed);
+                Ok(out)
+            }
+        })
+        .collect();
+    let stats = batch::run_on(scale, compute, &jobs, &opts, |o| {
         let say = |m: String| match &bar {
             Some(b) => b.println(m),
             None => eprintln!("{m}"),
@@ -300,6 +315,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
         b.finish_and_clear();
     }
     let secs = stats.wall.as_secs_f64();
+    let noisy_frames = noisy_frames.into_inner();
+    let auto = method.uses_network() && runners.first().is_some_and(|r| r.has_noisy());
     if a.json {
         let doc = serde_json::json!({
             "files": records,
@@ -307,6 +324,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
                         "images_per_second": stats.frames_per_second(), "gpu_idle_share": stats.gpu_idle_share(),
                         "compute_seconds": stats.compute.as_secs_f64(), "load_seconds": stats.load.as_secs_f64(),
                         "save_seconds": stats.save.as_secs_f64(),
+                        "noisy_model_frames": noisy_frames,
                         "device": runners.first().map(|r| r.describe()),
                         "devices": runners.iter().zip(&stats.devices).map(|(r, d)| serde_json::json!({
                             "device": r.describe(), "frames": d.frames, "compute_seconds": d.compute.as_secs_f64(),
@@ -338,6 +356,13 @@ pub fn run(a: Args) -> Result<ExitCode> {
         for f in &failed {
             eprintln!("failed file: {}", f.display());
         }
+    }
+    if auto && !a.quiet && !a.json {
+        eprintln!(
+            "model: the model for noisy frames took {noisy_frames} of {} frames (measured noise sigma >= {} levels; --model clean|noisy forces one)",
+            stats.done,
+            ten::runner::NOISY_FROM
+        );
     }
     Ok(if stats.failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
