@@ -67,7 +67,7 @@ pub fn evaluate(
             ssim_bicubic: ssim(&bic, &gt, s),
             ssim_ten: ssim(&ten, &gt, s),
             input_noise: crate::degrade::noise_sigma(&low),
-            noisy_model: runner.picks_noisy(&low),
+            noisy_model: runner.chooses_noisy(&low, method),
         });
         progress(i + 1);
     }

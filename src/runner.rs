@@ -171,8 +171,13 @@ impl Runner {
     /// Upscales one plane (values in [0, 1]) by the model's scale with `method`, the model
     /// chosen by the plane's measured noise ([`Runner::picks_noisy`]).
     pub fn upscale(&self, lr: &Plane, method: Method) -> Result<Plane> {
-        let noisy = method.uses_network() && self.picks_noisy(lr);
-        self.upscale_by(lr, method, noisy)
+        self.upscale_by(lr, method, self.chooses_noisy(lr, method))
+    }
+
+    /// Whether [`Runner::upscale`] with `method` gives `lr` to the model for noisy frames: the
+    /// one rule that batches (which count the frames) and streams (which decide once) share.
+    pub fn chooses_noisy(&self, lr: &Plane, method: Method) -> bool {
+        method.uses_network() && self.picks_noisy(lr)
     }
 
     /// [`Runner::upscale`] with the model chosen by the caller: the one for noisy frames when

@@ -73,17 +73,33 @@ fn model_choices_the_cli_refuses_name_the_flag() {
 fn eval_reports_the_measured_noise_and_the_model_per_image() {
     let d = tempfile::tempdir().unwrap();
     image::GrayImage::from_fn(64, 48, |x, y| image::Luma([(40 + x * 2 + y) as u8])).save(d.path().join("ramp.png")).unwrap();
-    let run = |model: &str, noise: &str| {
-        let o = ten(&["eval", "--data", s(d.path()), "--device", "cpu", "--json", "--quiet", "--model", model, "--noise", noise]);
+    let run = |model: &str, noise: &str, method: &str| {
+        let o = ten(&[
+            "eval",
+            "--data",
+            s(d.path()),
+            "--device",
+            "cpu",
+            "--json",
+            "--quiet",
+            "--model",
+            model,
+            "--noise",
+            noise,
+            "--method",
+            method,
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
     };
-    for (model, noise) in [("clean", "0"), ("clean", "3"), ("auto", "0"), ("auto", "3")] {
-        let v = run(model, noise);
+    for (model, noise, method) in
+        [("clean", "0", "ten"), ("clean", "3", "ten"), ("auto", "0", "ten"), ("auto", "3", "ten"), ("auto", "3", "ten-x8")]
+    {
+        let v = run(model, noise, method);
         let img = &v["images"][0];
         let measured = img["input_noise_levels"].as_f64().unwrap();
         let expect_noisy = model == "auto" && Weights::shipped_noisy(2).is_some() && measured >= NOISY_FROM;
-        assert_eq!(img["noisy_model"].as_bool(), Some(expect_noisy), "{model} noise {noise}: measured {measured}");
+        assert_eq!(img["noisy_model"].as_bool(), Some(expect_noisy), "{model} {method} noise {noise}: measured {measured}");
         assert_eq!(v["noisy_model_images"].as_u64(), Some(expect_noisy as u64));
         assert_eq!(v["model"].as_str(), Some(model));
         if noise == "3" {

@@ -280,7 +280,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         .iter()
         .map(|r| {
             move |p: &ten::Plane| {
-                let noisy = method.uses_network() && r.picks_noisy(p);
+                let noisy = r.chooses_noisy(p, method);
                 let out = r.upscale_by(p, method, noisy)?;
                 count.fetch_add(usize::from(noisy), std::sync::atomic::Ordering::Relaxed);
                 Ok(out)
@@ -398,7 +398,7 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models) -> Result<ExitCode> {
     // One camera, one noise level: with --model auto the first frame's measured noise picks the
     // model for the whole stream, so that the output never switches models between frames.
     let first = std::sync::OnceLock::new();
-    let up = |p: &ten::Plane| runner.upscale_by(p, method, *first.get_or_init(|| method.uses_network() && runner.picks_noisy(p)));
+    let up = |p: &ten::Plane| runner.upscale_by(p, method, *first.get_or_init(|| runner.chooses_noisy(p, method)));
     let t0 = std::time::Instant::now();
     let stats = if to_stdout {
         ten::stream::run(&source, input, std::io::stdout(), opts, up)?
