@@ -256,6 +256,37 @@ impl Weights {
     }
 }
 
+impl Weights {
+    /// The weight-space interpolation `(1 - t) a + t b` of two models of one scale, parameter by
+    /// parameter (as WiSE-FT blends a model with its fine-tune): with `b` fine-tuned from `a` on
+    /// another degradation, `t` walks from `a`'s strengths to `b`'s. Metadata: `blend` says how,
+    /// every key of `a` and `b` is kept under `a.` and `b.`, and `data_manifest` is kept where
+    /// both share it.
+    pub fn blend(a: &Weights, b: &Weights, t: f32) -> Result<Weights> {
+        if a.scale != b.scale {
+            return Err(Error::Usage(format!("blend: the models are for x{} and x{}; both must be for one scale", a.scale, b.scale)));
+        }
+        if !(0.0..=1.0).contains(&t) {
+            return Err(Error::Usage(format!("blend: t {t} outside 0..=1")));
+        }
+        let params = a.params.iter().zip(&b.params).map(|(x, y)| (1.0 - t) * x + t * y).collect();
+        let mut meta = BTreeMap::new();
+        for (prefix, w) in [("a.", a), ("b.", b)] {
+            for (k, v) in &w.meta {
+                meta.insert(format!("{prefix}{k}"), v.clone());
+            }
+        }
+        meta.insert("blend".into(), format!("(1 - t) a + t b, t = {t}"));
+        // Trained on one data set, the blend is too (shipped models must say which).
+        if let (Some(x), Some(y)) = (a.meta.get("data_manifest"), b.meta.get("data_manifest")) {
+            if x == y {
+                meta.insert("data_manifest".into(), x.clone());
+            }
+        }
+        Ok(Weights { scale: a.scale, params, meta })
+    }
+}
+
 mod embedded {
     include!(concat!(env!("OUT_DIR"), "/embedded.rs"));
 }

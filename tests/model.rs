@@ -117,3 +117,30 @@ fn loader_rejects_missing_or_wrong_metadata() {
     rejects(&file(good_tensors(), &[("format_version", "1")]), "no scale");
     rejects(&file(good_tensors(), &[("format_version", "1"), ("scale", "x")]), "not a number");
 }
+
+/// `Weights::blend` is (1 - t) a + t b parameter by parameter: a at 0, b at 1; it keeps both
+/// models' metadata under `a.` and `b.` and the data manifest only where both share it.
+#[test]
+fn blend_interpolates_parameter_by_parameter() {
+    let mut a = Weights::he_init(2, 1);
+    let mut b = Weights::he_init(2, 2);
+    a.meta.insert("data_manifest".into(), "fnv1a64:1".into());
+    b.meta.insert("data_manifest".into(), "fnv1a64:1".into());
+    a.meta.insert("step".into(), "800".into());
+    assert_eq!(Weights::blend(&a, &b, 0.0).unwrap().params, a.params);
+    assert_eq!(Weights::blend(&a, &b, 1.0).unwrap().params, b.params);
+    let m = Weights::blend(&a, &b, 0.25).unwrap();
+    for (i, ((x, y), z)) in a.params.iter().zip(&b.params).zip(&m.params).enumerate() {
+        let want = 0.75 * x + 0.25 * y;
+        assert!((z - want).abs() <= 1e-6 * want.abs().max(1.0), "param {i}: expected {want}, got {z} (a {x}, b {y}, t 0.25)");
+    }
+    assert_eq!(m.scale, 2);
+    assert_eq!(m.meta.get("a.step").map(String::as_str), Some("800"));
+    assert_eq!(m.meta.get("data_manifest").map(String::as_str), Some("fnv1a64:1"));
+    assert!(m.meta["blend"].contains("t = 0.25"), "{:?}", m.meta);
+    b.meta.insert("data_manifest".into(), "fnv1a64:2".into());
+    assert!(!Weights::blend(&a, &b, 0.5).unwrap().meta.contains_key("data_manifest"), "different data, no manifest");
+    let e = Weights::blend(&a, &Weights::he_init(3, 1), 0.5).unwrap_err().to_string();
+    assert!(e.contains("x2") && e.contains("x3"), "{e}");
+    assert!(Weights::blend(&a, &b, 1.5).is_err() && Weights::blend(&a, &b, f32::NAN).is_err());
+}

@@ -30,6 +30,9 @@ fn camera() -> ten::Plane {
     f.luma
 }
 
+/// `../shared/data/train` (60 photos): every shipped model was trained on it and nothing else.
+const TRAIN_MANIFEST: &str = "fnv1a64:7b633b43b0367ee9";
+
 #[test]
 fn shipped_models_exist_and_carry_provenance() {
     for s in [2u32, 3, 4] {
@@ -38,9 +41,17 @@ fn shipped_models_exist_and_carry_provenance() {
     }
     assert_eq!(Weights::shipped_noisy_scales(), vec![2]);
     for (name, w) in all_shipped() {
-        for k in ["recipe", "command", "data_manifest", "commit", "step", "val_psnr_bicubic", "val_psnr_model"] {
-            assert!(w.meta.contains_key(k), "{name}: metadata lacks {k}");
+        // A trained model says how it was trained; a blend (`ten blend`) says how it was made and
+        // keeps both trained models' provenance under a. and b.; either names the data.
+        let keys: &[&str] = if w.meta.contains_key("blend") {
+            &["command", "commit", "data_manifest", "a.recipe", "a.command", "a.commit", "b.recipe", "b.command", "b.commit"]
+        } else {
+            &["recipe", "command", "data_manifest", "commit", "step", "val_psnr_bicubic", "val_psnr_model"]
+        };
+        for k in keys {
+            assert!(w.meta.contains_key(*k), "{name}: metadata lacks {k}");
         }
+        assert_eq!(w.meta["data_manifest"], TRAIN_MANIFEST, "{name}: shipped models are trained on ../shared/data/train");
     }
     let noisy = Weights::shipped_noisy(2).unwrap().unwrap();
     assert!(noisy.meta["recipe"].contains("noise: 1.0..4.0"), "trained on noisy copies only: {}", noisy.meta["recipe"]);

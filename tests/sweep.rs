@@ -40,6 +40,7 @@ struct Fixture {
     _root: tempfile::TempDir,
     data: PathBuf,
     small: PathBuf,
+    models: [PathBuf; 2],
 }
 
 fn fixture() -> Fixture {
@@ -49,7 +50,12 @@ fn fixture() -> Fixture {
     gray_png(&data.join("a.png"), 40, 40);
     let small = root.path().join("small.png");
     gray_png(&small, 16, 12);
-    Fixture { _root: root, data, small }
+    let models = [1, 2].map(|seed| {
+        let p = root.path().join(format!("m{seed}.safetensors"));
+        ten::Weights::he_init(2, seed).save(&p, false, &Vec::new()).unwrap();
+        p
+    });
+    Fixture { _root: root, data, small, models }
 }
 
 /// A quick, valid invocation of each subcommand; outputs are relative (they land in the run's
@@ -60,6 +66,7 @@ fn base(sub: &str, f: &Fixture) -> Vec<String> {
         "enhance" => vec![p(&f.small), "-o".into(), "out.png".into(), "--device".into(), "cpu".into(), "--quiet".into()],
         "eval" => vec!["--data".into(), p(&f.data), "--device".into(), "cpu".into(), "--quiet".into()],
         "init-weights" => vec!["-o".into(), "w.safetensors".into()],
+        "blend" => vec![p(&f.models[0]), p(&f.models[1]), "-t".into(), "0.5".into(), "-o".into(), "w.safetensors".into()],
         "bench" => vec!["--size".into(), "16x16".into(), "--runs".into(), "1".into()],
         "train" => [
             "--data",

@@ -113,3 +113,35 @@ fn config_validate_guards_library_callers_with_usage_errors() {
     assert_eq!((diverged.kind(), diverged.exit_code()), (ErrorKind::Diverged, 1));
     assert_eq!(ten::Error::Internal("x".into()).kind(), ErrorKind::Internal);
 }
+
+/// `ten blend` writes (1 - t) A + t B with its command and both models' provenance, refuses a
+/// t outside 0..=1 and models of two scales with one line each, and never overwrites unasked.
+#[test]
+fn blend_writes_the_interpolation_and_refuses_bad_input() {
+    let d = tempfile::tempdir().unwrap();
+    let (a, b, x3) = (d.path().join("a.safetensors"), d.path().join("b.safetensors"), d.path().join("x3.safetensors"));
+    ten::Weights::he_init(2, 1).save(&a, false, &Vec::new()).unwrap();
+    ten::Weights::he_init(2, 2).save(&b, false, &Vec::new()).unwrap();
+    ten::Weights::he_init(3, 1).save(&x3, false, &Vec::new()).unwrap();
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let o = ten(d.path(), &["blend", &s(&a), &s(&b), "-t", "0.3", "-o", "m.safetensors"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = ten::Weights::load(&d.path().join("m.safetensors")).unwrap();
+    let want = ten::Weights::blend(&ten::Weights::load(&a).unwrap(), &ten::Weights::load(&b).unwrap(), 0.3).unwrap();
+    assert_eq!(m.params, want.params);
+    assert!(m.meta["command"].contains("blend") && m.meta.contains_key("commit") && m.meta["blend"].contains("t = 0.3"), "{:?}", m.meta);
+    let before = std::fs::read(d.path().join("m.safetensors")).unwrap();
+    for (args, code, says) in
+        [(vec!["-t", "0.5"], 1, "exists"), (vec!["-t", "1.5", "--overwrite"], 2, "0..=1"), (vec!["-t", "nan", "--overwrite"], 2, "0..=1")]
+    {
+        let mut all = vec!["blend".to_string(), s(&a), s(&b), "-o".into(), "m.safetensors".into()];
+        all.extend(args.iter().map(|v| v.to_string()));
+        let o = ten(d.path(), &all.iter().map(String::as_str).collect::<Vec<_>>());
+        assert_eq!(o.status.code(), Some(code), "{all:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{all:?}: {}", stderr(&o));
+    }
+    let o = ten(d.path(), &["blend", &s(&a), &s(&x3), "-t", "0.5", "-o", "m3.safetensors"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("x2 and x3") && !d.path().join("m3.safetensors").exists(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(d.path().join("m.safetensors")).unwrap(), before, "refused runs left m.safetensors as it was");
+}

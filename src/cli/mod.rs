@@ -1,6 +1,7 @@
 //! Subcommands, one file each; each parses nothing itself and calls the library.
 
 mod bench;
+mod blend;
 mod devices;
 mod enhance;
 mod eval;
@@ -32,6 +33,8 @@ pub enum Cmd {
     Eval(eval::Args),
     /// Write a He-initialised (untrained) weights file.
     InitWeights(init_weights::Args),
+    /// Interpolate two models of one scale in weight space: (1 - t) A + t B.
+    Blend(blend::Args),
     /// Time each kernel and the whole forward pass; print a table.
     Bench(bench::Args),
     /// Train a model on the GPU kernels.
@@ -47,6 +50,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::Enhance(a) => enhance::run(a),
         Cmd::Eval(a) => eval::run(a),
         Cmd::InitWeights(a) => init_weights::run(a),
+        Cmd::Blend(a) => blend::run(a),
         Cmd::Bench(a) => bench::run(a),
         Cmd::Train(a) => train::run(a),
         Cmd::Tune(a) => tune::run(a),

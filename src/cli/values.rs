@@ -65,7 +65,7 @@ fn finite_in(s: &str, lo: f64, hi: f64, unit: &str) -> Result<f64, String> {
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(v)
     } else {
-        Err(format!("{v} is outside {lo}..={hi} {unit}"))
+        Err(format!("{v} is outside {lo}..={hi} {unit}").trim_end().to_string())
     }
 }
 
@@ -102,4 +102,9 @@ pub fn mix_noise(s: &str) -> Result<MixNoise, String> {
 /// A homography's largest corner move as a share of the side, finite, 0..=0.25.
 pub fn share(s: &str) -> Result<f64, String> {
     finite_in(s, 0.0, 0.25, "of the side")
+}
+
+/// A finite float in [0, 1]: where a blend lies between its two models.
+pub fn unit(s: &str) -> Result<f32, String> {
+    finite_in(s, 0.0, 1.0, "").map(|v| v as f32)
 }
