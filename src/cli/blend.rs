@@ -26,7 +26,7 @@ pub struct Args {
 pub fn run(a: Args) -> Result<ExitCode> {
     let mut w = Weights::blend(&Weights::load(&a.a)?, &Weights::load(&a.b)?, a.t)?;
     w.meta.insert("command".into(), std::env::args().collect::<Vec<_>>().join(" "));
-    w.meta.insert("commit".into(), env!("TEN_GIT_COMMIT").into());
+    w.meta.insert("commit".into(), ten::train::checkpoint::git_commit());
     w.save(&a.output, a.overwrite, &Vec::new())?;
     Ok(ExitCode::SUCCESS)
 }
