@@ -77,15 +77,32 @@ pub fn parse_jobs(s: &str) -> std::result::Result<(usize, usize), String> {
 
 #[derive(Debug)]
 pub enum Status {
-    /// Written; output size and the seconds the network took on it.
+    /// Written; output size, the seconds the network took on it, the compute device (its index
+    /// in [`run_on`]'s enhancers) and the model the enhancer reports it ran ([`Enhanced`]).
     Done {
         width: usize,
         height: usize,
         compute_seconds: f64,
+        device: usize,
+        model: Option<&'static str>,
     },
     /// `--skip-existing` and the output was there.
     Skipped,
     Failed(Error),
+}
+
+/// What an enhancer returns: the upscaled luma plane and, where the enhancer chooses between
+/// models per frame (`--model auto`), a label for the one it ran, reported per file.
+#[derive(Debug)]
+pub struct Enhanced {
+    pub plane: Plane,
+    pub model: Option<&'static str>,
+}
+
+impl From<Plane> for Enhanced {
+    fn from(plane: Plane) -> Self {
+        Enhanced { plane, model: None }
+    }
 }
 
 #[derive(Debug)]
@@ -205,7 +222,7 @@ pub fn run(
 /// `o.loaders` loader threads and `o.savers` saver threads share the work round-robin: job i is
 /// loaded by loader i % L and saved by saver i % S; compute threads take frames in input order
 /// (one at a time, under a lock), so every queue stays bounded by `depth`.
-pub fn run_on<E: FnMut(&Plane) -> Result<Plane> + Send>(
+pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
     s: usize,
     enhancers: Vec<E>,
     jobs: &[Job],
@@ -215,7 +232,7 @@ pub fn run_on<E: FnMut(&Plane) -> Result<Plane> + Send>(
     let depth = o.depth.max(1);
     let (nl, ns) = (o.loaders.max(1), o.savers.max(1));
     let t0 = Instant::now();
-    type Computed = (Frame, Plane, f64);
+    type Computed = (Frame, Plane, f64, usize, Option<&'static str>);
     let mut stats = std::thread::scope(|scope| {
         let mut from_loaders = Vec::new();
         let mut loaders = Vec::new();
@@ -246,10 +263,10 @@ pub fn run_on<E: FnMut(&Plane) -> Result<Plane> + Send>(
                 for it in rx {
                     let t = Instant::now();
                     let status = match it.data {
-                        Ok((frame, luma, secs)) => {
+                        Ok((frame, luma, secs, device, model)) => {
                             let (width, height) = (luma.w, luma.h);
                             match save(&it.job, o, &frame, luma, s) {
-                                Ok(()) => Status::Done { width, height, compute_seconds: secs },
+                                Ok(()) => Status::Done { width, height, compute_seconds: secs, device, model },
                                 Err(e) => Status::Failed(e),
                             }
                         }
@@ -292,7 +309,8 @@ pub fn run_on<E: FnMut(&Plane) -> Result<Plane> + Send>(
         let feed = std::sync::Arc::new(std::sync::Mutex::new((0usize, from_loaders)));
         let computes: Vec<_> = enhancers
             .into_iter()
-            .map(|mut enhance| {
+            .enumerate()
+            .map(|(device, mut enhance)| {
                 let (feed, to_savers) = (feed.clone(), to_savers.clone());
                 scope.spawn(move || {
                     let mut dev = DeviceStats::default();
@@ -313,7 +331,11 @@ pub fn run_on<E: FnMut(&Plane) -> Result<Plane> + Send>(
                             let dt = t.elapsed();
                             dev.compute += dt;
                             dev.frames += r.is_ok() as usize;
-                            r.map(|luma| (frame, luma, dt.as_secs_f64())).map_err(Status::Failed)
+                            r.map(|e| {
+                                let e = e.into();
+                                (frame, e.plane, dt.as_secs_f64(), device, e.model)
+                            })
+                            .map_err(Status::Failed)
                         });
                         if to_savers[it.index % ns].send(Item { index: it.index, job: it.job, data }).is_err() {
                             break;

@@ -173,7 +173,11 @@ fn several_devices_keep_the_order_and_a_failing_one_fails_its_frames_only() {
             Box::new(move |p: &ten::Plane| if healthy { Ok(p.upscale(2)) } else { Err(fault()) }),
         ];
         let stats = batch::run_on(2, enhancers, &jobs, &Options { loaders: 2, savers: 2, ..opts(2, false) }, |o| {
-            order.push((o.index, matches!(o.status, Status::Done { .. })))
+            order.push((o.index, matches!(o.status, Status::Done { .. })));
+            if let Status::Done { device, model, .. } = o.status {
+                assert!(device < 2 && (healthy || device == 0), "frame {} done on device {device} (healthy: {healthy})", o.index);
+                assert_eq!(model, None, "enhancers returning a plane report no model");
+            }
         });
         (jobs, order, stats)
     };

@@ -169,4 +169,17 @@ fn a_batch_picks_per_frame_and_counts_the_noisy_ones() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["summary"]["noisy_model_frames"].as_u64(), Some(2), "{v}");
+    let models: Vec<(String, String)> = v["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| (f["input"].as_str().unwrap().rsplit('/').next().unwrap().to_string(), f["model"].as_str().unwrap_or("-").to_string()))
+        .collect();
+    let want: Vec<(String, String)> =
+        [("a.png", "clean"), ("b.png", "noisy"), ("c.png", "noisy")].map(|(a, b)| (a.into(), b.into())).into();
+    assert_eq!(models, want, "each file's record names the model it went to: {v}");
+    let o = ten(&["enhance", s(&inp), "-o", s(&d.path().join("forced")), "--device", "cpu", "--scale", "2", "--json", "--model", "clean"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["files"].as_array().unwrap().iter().all(|f| f.get("model").is_none()), "no choice, no per-file model: {v}");
 }

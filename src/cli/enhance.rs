@@ -93,7 +93,8 @@ pub struct Args {
     /// docs/performance.md). The pixels are the same.
     #[arg(long, value_enum, default_value_t = imageio::PngLevel::Fast)]
     png: imageio::PngLevel,
-    /// Print one JSON document (per-file results and the summary) on stdout.
+    /// Print one JSON document on stdout: per file its status, size, seconds, device index and
+    /// (with --model auto) model; then the summary.
     #[arg(long)]
     json: bool,
     /// No per-file lines and no progress bar.
@@ -268,22 +269,24 @@ pub fn run(a: Args) -> Result<ExitCode> {
         );
         b
     });
-    let (quiet, json) = (a.quiet, a.json);
+    let (quiet, json, several) = (a.quiet, a.json, runners.len() > 1);
     let mut records = Vec::new();
     let mut failed = Vec::new();
     let method = a.method;
     // With --model auto each frame's measured noise picks its model; the summary says how many
     // went to the model for noisy frames.
+    // Each file's record names its model only where there is a choice.
     let noisy_frames = std::sync::atomic::AtomicUsize::new(0);
     let count = &noisy_frames;
+    let auto = method.uses_network() && runners.first().is_some_and(|r| r.has_noisy());
     let compute = runners
         .iter()
         .map(|r| {
             move |p: &ten::Plane| {
                 let noisy = r.chooses_noisy(p, method);
-                let out = r.upscale_by(p, method, noisy)?;
+                let plane = r.upscale_by(p, method, noisy)?;
                 count.fetch_add(usize::from(noisy), std::sync::atomic::Ordering::Relaxed);
-                Ok(out)
+                Ok(batch::Enhanced { plane, model: auto.then_some(if noisy { "noisy" } else { "clean" }) })
             }
         })
         .collect();
@@ -294,11 +297,18 @@ pub fn run(a: Args) -> Result<ExitCode> {
         };
         let (input, output) = (o.job.input.display().to_string(), o.job.output.display().to_string());
         records.push(match &o.status {
-            Status::Done { width, height, compute_seconds } => {
+            Status::Done { width, height, compute_seconds, device, model } => {
                 if !quiet && !json {
-                    say(format!("ok {input} -> {output} ({width}x{height}, {compute_seconds:.2} s)"));
+                    let on = if several { format!(", device {device}") } else { String::new() };
+                    let by = model.map(|m| format!(", {m} model")).unwrap_or_default();
+                    say(format!("ok {input} -> {output} ({width}x{height}, {compute_seconds:.2} s{on}{by})"));
                 }
-                serde_json::json!({"input": input, "output": output, "status": "ok", "width": width, "height": height, "seconds": compute_seconds})
+                let mut r = serde_json::json!({"input": input, "output": output, "status": "ok", "width": width, "height": height,
+                                               "seconds": compute_seconds, "device": device});
+                if let Some(m) = model {
+                    r["model"] = (*m).into();
+                }
+                r
             }
             Status::Skipped => serde_json::json!({"input": input, "output": output, "status": "skipped"}),
             Status::Failed(e) => {
@@ -316,7 +326,6 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     let secs = stats.wall.as_secs_f64();
     let noisy_frames = noisy_frames.into_inner();
-    let auto = method.uses_network() && runners.first().is_some_and(|r| r.has_noisy());
     if a.json {
         let doc = serde_json::json!({
             "files": records,
