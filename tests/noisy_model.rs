@@ -183,3 +183,51 @@ fn a_batch_picks_per_frame_and_counts_the_noisy_ones() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["files"].as_array().unwrap().iter().all(|f| f.get("model").is_none()), "no choice, no per-file model: {v}");
 }
+
+/// `--model auto` at a scale with no model for noisy frames: the frames that measure noisy go to
+/// the photo-trained model, and the run warns, naming how many (batch, JSON) or that the first
+/// frame did (stream); clean frames, `--model clean` and `--method bicubic` draw no warning.
+#[test]
+fn noisy_frames_without_a_model_for_them_are_warned_about() {
+    let scale = [3u32, 4].into_iter().find(|&s| Weights::shipped_noisy(s).is_none()).expect("a scale without a noisy model");
+    let sc = scale.to_string();
+    let d = tempfile::tempdir().unwrap();
+    let (clean, noisy) = frames();
+    let bytes = |p: &Plane| p.data.iter().map(|&v| (v * 255.0).round().clamp(0.0, 255.0) as u8).collect::<Vec<u8>>();
+    let inp = d.path().join("in");
+    std::fs::create_dir_all(&inp).unwrap();
+    let save = |p: &Plane, name: &str| image::GrayImage::from_raw(p.w as u32, p.h as u32, bytes(p)).unwrap().save(inp.join(name)).unwrap();
+    save(&clean, "a.png");
+    save(&noisy, "b.png");
+    let enhance = |out: &str, extra: &[&str]| {
+        let out = d.path().join(out);
+        let o = ten(&[&["enhance", s(&inp), "-o", s(&out), "--device", "cpu", "--scale", &sc][..], extra].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        o
+    };
+    let o = enhance("auto", &[]);
+    let want = format!(
+        "warning: 1 of 2 frames measure noisy (noise sigma >= {NOISY_FROM} levels) and no model for noisy frames is shipped for x{scale}"
+    );
+    assert!(stderr(&o).contains(&want), "{}", stderr(&o));
+    let o = enhance("json", &["--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["summary"]["noisy_frames_without_model"].as_u64(), Some(1), "{v}");
+    for (out, extra) in [("clean", &["--model", "clean"][..]), ("bicubic", &["--method", "bicubic"][..])] {
+        let o = enhance(out, extra);
+        assert!(!stderr(&o).contains("warning"), "{out}: {}", stderr(&o));
+    }
+    std::fs::remove_file(inp.join("b.png")).unwrap();
+    let o = enhance("clean-only", &[]);
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+    // A stream decides on its first frame.
+    let spec = format!("{}x{}:gray8", clean.w, clean.h);
+    for (name, first, warned) in [("nc", &noisy, true), ("cn", &clean, false)] {
+        let other = if warned { &clean } else { &noisy };
+        let (raw, out) = (d.path().join(format!("{name}.raw")), d.path().join(format!("{name}.out")));
+        std::fs::write(&raw, [bytes(first), bytes(other)].concat()).unwrap();
+        let o = ten(&["enhance", "--raw", &spec, s(&raw), "-o", s(&out), "--device", "cpu", "--scale", &sc]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        assert_eq!(stderr(&o).contains("warning: the first frame measures noisy"), warned, "{name}: {}", stderr(&o));
+    }
+}

@@ -188,11 +188,14 @@ pub fn load_models(path: &Option<PathBuf>, scale: u32, model: ModelChoice) -> Re
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let weights = load_models(&a.weights, a.scale, a.model)?;
+    // --model auto at a scale with no model for noisy frames: frames that measure noisy get
+    // the photo-trained model, which sharpens their noise; the run says so.
+    let unserved = a.weights.is_none() && a.model == ModelChoice::Auto && weights.noisy.is_none() && a.method.uses_network();
     if a.compare && a.method == Method::Bicubic {
         return Err(Error::Usage("--compare puts bicubic beside TEN; with --method bicubic there is nothing to compare".into()));
     }
     if let Some(spec) = a.raw {
-        return run_stream(&a, spec, weights);
+        return run_stream(&a, spec, weights, unserved);
     }
     let range = match a.range {
         StreamRange::Full => Range::Full,
@@ -277,7 +280,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     // went to the model for noisy frames.
     // Each file's record names its model only where there is a choice.
     let noisy_frames = std::sync::atomic::AtomicUsize::new(0);
-    let count = &noisy_frames;
+    let without_model = std::sync::atomic::AtomicUsize::new(0);
+    let (count, count_without) = (&noisy_frames, &without_model);
     let auto = method.uses_network() && runners.first().is_some_and(|r| r.has_noisy());
     let compute = runners
         .iter()
@@ -286,6 +290,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 let noisy = r.chooses_noisy(p, method);
                 let plane = r.upscale_by(p, method, noisy)?;
                 count.fetch_add(usize::from(noisy), std::sync::atomic::Ordering::Relaxed);
+                if unserved && measures_noisy(p) {
+                    count_without.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                }
                 Ok(batch::Enhanced { plane, model: auto.then_some(if noisy { "noisy" } else { "clean" }) })
             }
         })
@@ -326,6 +333,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     let secs = stats.wall.as_secs_f64();
     let noisy_frames = noisy_frames.into_inner();
+    let without_model = without_model.into_inner();
     if a.json {
         let doc = serde_json::json!({
             "files": records,
@@ -334,6 +342,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
                         "compute_seconds": stats.compute.as_secs_f64(), "load_seconds": stats.load.as_secs_f64(),
                         "save_seconds": stats.save.as_secs_f64(),
                         "noisy_model_frames": noisy_frames,
+                        "noisy_frames_without_model": without_model,
                         "device": runners.first().map(|r| r.describe()),
                         "devices": runners.iter().zip(&stats.devices).map(|(r, d)| serde_json::json!({
                             "device": r.describe(), "frames": d.frames, "compute_seconds": d.compute.as_secs_f64(),
@@ -373,11 +382,28 @@ pub fn run(a: Args) -> Result<ExitCode> {
             ten::runner::NOISY_FROM
         );
     }
+    if without_model > 0 && !a.quiet && !a.json {
+        eprintln!("warning: {}", unserved_warning(&format!("{without_model} of {} frames measure", stats.done), scale));
+    }
     Ok(if stats.failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
 
+/// Whether a low-resolution frame measures as noisy by `--model auto`'s rule.
+fn measures_noisy(p: &ten::Plane) -> bool {
+    ten::degrade::noise_sigma(p) >= ten::runner::NOISY_FROM
+}
+
+/// The warning for frames that measure noisy at a scale with no model for noisy frames.
+fn unserved_warning(which: &str, scale: usize) -> String {
+    format!(
+        "{which} noisy (noise sigma >= {} levels) and no model for noisy frames is shipped for x{scale} (shipped for: {:?}): the photo-trained model sharpens their noise (photos textured all over also measure so); --method bicubic does not, `ten train --preset adapt` fits a model to the camera",
+        ten::runner::NOISY_FROM,
+        Weights::shipped_noisy_scales()
+    )
+}
+
 /// `--raw`: one stream in, one stream out (see `ten::stream`).
-fn run_stream(a: &Args, spec: RawSpec, weights: Models) -> Result<ExitCode> {
+fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Result<ExitCode> {
     if a.inputs.len() != 1 || a.inputs[0].is_dir() {
         return Err(Error::Usage("--raw takes exactly one input: `-` (standard input) or a raw file".into()));
     }
@@ -407,7 +433,16 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models) -> Result<ExitCode> {
     // One camera, one noise level: with --model auto the first frame's measured noise picks the
     // model for the whole stream, so that the output never switches models between frames.
     let first = std::sync::OnceLock::new();
-    let up = |p: &ten::Plane| runner.upscale_by(p, method, *first.get_or_init(|| runner.chooses_noisy(p, method)));
+    let quiet = a.quiet;
+    let up = |p: &ten::Plane| {
+        let noisy = *first.get_or_init(|| {
+            if unserved && !quiet && measures_noisy(p) {
+                eprintln!("warning: {}", unserved_warning("the first frame measures", s));
+            }
+            runner.chooses_noisy(p, method)
+        });
+        runner.upscale_by(p, method, noisy)
+    };
     let t0 = std::time::Instant::now();
     let stats = if to_stdout {
         ten::stream::run(&source, input, std::io::stdout(), opts, up)?
