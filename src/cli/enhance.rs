@@ -276,9 +276,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let mut records = Vec::new();
     let mut failed = Vec::new();
     let method = a.method;
-    // With --model auto each frame's measured noise picks its model; the summary says how many
-    // went to the model for noisy frames.
-    // Each file's record names its model only where there is a choice.
+    // With --model auto each frame's measured noise picks its model: each file's record names
+    // it, and the summary says how many went to the model for noisy frames (or, at a scale
+    // without one, how many measured noisy).
     let noisy_frames = std::sync::atomic::AtomicUsize::new(0);
     let without_model = std::sync::atomic::AtomicUsize::new(0);
     let (count, count_without) = (&noisy_frames, &without_model);
