@@ -57,6 +57,12 @@ impl Method {
 /// 0.99-1.02; clean photos 0.02-0.29, except those textured all over (1.4-1.9).
 pub const NOISY_FROM: f64 = 0.75;
 
+/// The rule of `--model auto`: whether a low-resolution frame's measured noise sigma
+/// (`degrade::noise_sigma`, 8-bit levels) reaches the threshold `from` (normally [`NOISY_FROM`]).
+pub fn measures_noisy(lr: &Plane, from: f64) -> bool {
+    crate::degrade::noise_sigma(lr) >= from
+}
+
 pub enum Runner {
     Gpu {
         engine: Box<Engine>,
@@ -114,7 +120,7 @@ impl Runner {
             Runner::Gpu { noisy, .. } => noisy.as_ref().map(|n| n.1),
             Runner::Cpu { noisy, .. } => noisy.as_ref().map(|n| n.1),
         };
-        from.is_some_and(|f| crate::degrade::noise_sigma(lr) >= f)
+        from.is_some_and(|f| measures_noisy(lr, f))
     }
 
     /// The engine of a GPU runner.

@@ -290,7 +290,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 let noisy = r.chooses_noisy(p, method);
                 let plane = r.upscale_by(p, method, noisy)?;
                 count.fetch_add(usize::from(noisy), std::sync::atomic::Ordering::Relaxed);
-                if unserved && measures_noisy(p) {
+                if unserved && ten::runner::measures_noisy(p, ten::runner::NOISY_FROM) {
                     count_without.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 }
                 Ok(batch::Enhanced { plane, model: auto.then_some(if noisy { "noisy" } else { "clean" }) })
@@ -388,11 +388,6 @@ pub fn run(a: Args) -> Result<ExitCode> {
     Ok(if stats.failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
 
-/// Whether a low-resolution frame measures as noisy by `--model auto`'s rule.
-fn measures_noisy(p: &ten::Plane) -> bool {
-    ten::degrade::noise_sigma(p) >= ten::runner::NOISY_FROM
-}
-
 /// The warning for frames that measure noisy at a scale with no model for noisy frames.
 fn unserved_warning(which: &str, scale: usize) -> String {
     format!(
@@ -436,7 +431,7 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
     let quiet = a.quiet;
     let up = |p: &ten::Plane| {
         let noisy = *first.get_or_init(|| {
-            if unserved && !quiet && measures_noisy(p) {
+            if unserved && !quiet && ten::runner::measures_noisy(p, ten::runner::NOISY_FROM) {
                 eprintln!("warning: {}", unserved_warning("the first frame measures", s));
             }
             runner.chooses_noisy(p, method)
