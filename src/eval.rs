@@ -59,7 +59,8 @@ pub fn evaluate(
         let (gt, low) = degrade(&imageio::load_luma(f)?, s, how);
         let low = add_noise(&low, noise.sigma, noise.seed.wrapping_add(i as u64));
         let bic = low.upscale(s);
-        let ten = runner.upscale(&low, method)?;
+        let noisy_model = runner.chooses_noisy(&low, method);
+        let ten = runner.upscale_by(&low, method, noisy_model)?;
         rows.push(Row {
             name: f.file_name().unwrap_or_default().to_string_lossy().into(),
             psnr_bicubic: psnr(&bic, &gt, s),
@@ -67,7 +68,7 @@ pub fn evaluate(
             ssim_bicubic: ssim(&bic, &gt, s),
             ssim_ten: ssim(&ten, &gt, s),
             input_noise: crate::degrade::noise_sigma(&low),
-            noisy_model: runner.chooses_noisy(&low, method),
+            noisy_model,
         });
         progress(i + 1);
     }
