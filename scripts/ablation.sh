@@ -3,6 +3,8 @@
 # 15 epochs = 1,500 steps of 64 patches, seed 1, and one change per variant. Each variant trains
 # into runs/abl-<name> (resumed when its checkpoint exists, so an interrupted ablation continues
 # where it stopped); then the table of best validation gain and training seconds is printed.
+# A variant with a first phase (l1-mse: the L1 loss to step 1,200, then the MSE loss for the
+# last 300 steps of the same 1,500) trains its first flags to its switch step, its own after.
 #   scripts/ablation.sh [NAME ...]     run these variants (default: all), then print the table
 #   scripts/ablation.sh --table        print the table only
 # DATA (default ../shared/data) holds train/ and val/; TEN (default target/release/ten) is the
@@ -22,8 +24,11 @@ declare -A flags=(
   [l1]="--loss l1"
   [lr-half]="--lr 2.5e-4"
   [lr-double]="--lr 1e-3"
+  [l1-mse]=""
 )
-order=(fast patch48 patch64 margin7 energy l1 lr-half lr-double)
+declare -A first=([l1-mse]="--loss l1")
+declare -A switch_at=([l1-mse]=1200)
+order=(fast patch48 patch64 margin7 energy l1 l1-mse lr-half lr-double)
 
 table() {
   printf '| variant | flags | best val gain dB (step) | training seconds |\n|---|---|---|---|\n'
@@ -33,7 +38,10 @@ table() {
     # Best epoch by val_gain_db, and the sum of the per-epoch seconds.
     best=$(sed -n 's/.*"step":\([0-9]*\).*"val_gain_db":\([-0-9.e]*\).*/\2 \1/p' "$log" | sort -g | tail -1)
     secs=$(sed -n 's/.*"seconds":\([0-9.e]*\).*/\1/p' "$log" | awk '{s += $1} END {print s + 0}')
-    printf '| %s | `%s` | %.3f (%s) | %.0f |\n' "$n" "${flags[$n]:-}" "${best%% *}" "${best##* }" "${secs:-0}"
+    fl="\`${flags[$n]:-}\`"
+    [ -n "${first[$n]+set}" ] && fl="\`${first[$n]}\` to step ${switch_at[$n]}, then \`${flags[$n]:-}\`"
+    [ -n "$best" ] || { printf '| %s | %s | (no validation yet) | |\n' "$n" "$fl"; continue; }
+    printf '| %s | %s | %.3f (%s) | %.0f |\n' "$n" "$fl" "${best%% *}" "${best##* }" "${secs:-0}"
   done
 }
 
@@ -44,14 +52,21 @@ fi
 ten="${TEN:-target/release/ten}"
 [ -x "$ten" ] || cargo build --release --quiet
 names=("$@")
+# One training of variant $n's budget into $out with these flags, resumed when it has a checkpoint.
+run() {
+  local resume=()
+  [ -f "$out/last.safetensors" ] && resume=(--resume)
+  "$ten" train --data "$data/train" --val "$data/val" --scale 2 --preset fast --epochs 15 \
+    --seed 1 --tune off --quiet --out "$out" "$@" "${resume[@]}"
+}
 [ "${#names[@]}" -gt 0 ] || names=("${order[@]}")
 for n in "${names[@]}"; do
   [ -n "${flags[$n]+set}" ] || { echo "ablation: no variant $n (have: ${order[*]})" >&2; exit 2; }
   out="runs/abl-$n"
-  resume=()
-  [ -f "$out/last.safetensors" ] && resume=(--resume)
+  # The first phase stops at its step, and is a no-op once the checkpoint is past it.
   # shellcheck disable=SC2086 # the flags are words
-  "$ten" train --data "$data/train" --val "$data/val" --scale 2 --preset fast --epochs 15 \
-    --seed 1 --tune off --quiet --out "$out" ${flags[$n]} "${resume[@]}"
+  [ -n "${first[$n]+set}" ] && run ${first[$n]} --max-steps "${switch_at[$n]}"
+  # shellcheck disable=SC2086
+  run ${flags[$n]}
 done
 table
