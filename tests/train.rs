@@ -139,6 +139,33 @@ fn short_training_run_lowers_loss_and_beats_bicubic() {
 }
 
 #[test]
+fn recipe_change_names_each_changed_word_after_its_key() {
+    let was = "preset fast lr 0.0005 epochs 15 loss L1 seed 1";
+    assert_eq!(train::recipe_change(was, was), None);
+    let now = "preset fast lr 0.0005 epochs 8 loss Mean seed 1";
+    assert_eq!(train::recipe_change(was, now).as_deref(), Some("epochs 15 -> 8; loss L1 -> Mean"));
+    let longer = "preset fast lr 0.0005 epochs 15 loss L1 margin 7 seed 1";
+    assert_eq!(train::recipe_change(was, longer), Some(format!("{was} -> {longer}")));
+}
+
+#[test]
+fn resumed_run_with_another_loss_reports_it() {
+    let root = tempfile::tempdir().unwrap();
+    write_images(&root.path().join("train"), 3, 4, 64);
+    write_images(&root.path().join("val"), 1, 5, 64);
+    train::run(engine(), &config(root.path(), "run", 2, Some(10), false)).unwrap();
+    let rest = Config { loss: Loss::L1, ..config(root.path(), "run", 2, Some(20), true) };
+    let mut change = None;
+    train::run_with(engine(), &rest, &mut |e| {
+        if let train::Event::Resumed { recipe_change, .. } = e {
+            change = recipe_change;
+        }
+    })
+    .unwrap();
+    assert_eq!(change.as_deref(), Some("loss Mean -> L1"));
+}
+
+#[test]
 fn resumed_run_reproduces_the_uninterrupted_run() {
     let root = tempfile::tempdir().unwrap();
     write_images(&root.path().join("train"), 3, 4, 64);
@@ -149,8 +176,15 @@ fn resumed_run_reproduces_the_uninterrupted_run() {
     let part = config(root.path(), "part", 3, Some(37), false);
     train::run(engine(), &part).unwrap();
     let rest = config(root.path(), "part", 3, Some(60), true);
-    let p = train::run(engine(), &rest).unwrap();
+    let mut change = None;
+    let p = train::run_with(engine(), &rest, &mut |e| {
+        if let train::Event::Resumed { recipe_change, .. } = e {
+            change = Some(recipe_change);
+        }
+    })
+    .unwrap();
     assert_eq!(p.step, 60);
+    assert_eq!(change, Some(None), "a resume with the checkpoint's own recipe reports no change");
     let a = std::fs::read(train::last_path(&whole.out)).unwrap();
     let b = std::fs::read(train::last_path(&rest.out)).unwrap();
     let (wa, ea) = Weights::from_bytes(&a, Path::new("whole")).unwrap();

@@ -215,8 +215,11 @@ impl Reporter {
                 "train: {images} images{} ({manifest}), {val_pairs} validation pairs, {patches_per_epoch} patches/epoch = {steps_per_epoch} steps, {epochs} epochs; loaded in {seconds:.1}s",
                 copies.map_or(String::new(), |c| format!(" x {c} degraded copies")),
             ),
-            Event::Resumed { path, progress: p } => {
-                eprintln!("train: resuming {} at step {}, epoch {}, batch {}", path.display(), p.step, p.epoch, p.next_batch)
+            Event::Resumed { path, progress: p, recipe_change } => {
+                eprintln!("train: resuming {} at step {}, epoch {}, batch {}", path.display(), p.step, p.epoch, p.next_batch);
+                if let Some(c) = recipe_change {
+                    eprintln!("train: note: this recipe differs from the checkpoint's: {c}");
+                }
             }
             Event::Started { step, total } => {
                 if !self.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()) {

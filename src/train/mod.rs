@@ -217,8 +217,9 @@ pub enum Event {
         epochs: u64,
         seconds: f64,
     },
-    /// Continuing from a checkpoint.
-    Resumed { path: PathBuf, progress: Progress },
+    /// Continuing from a checkpoint; `recipe_change` says how this run's recipe differs from
+    /// the one the checkpoint was trained with ([`recipe_change`]), when it does.
+    Resumed { path: PathBuf, progress: Progress, recipe_change: Option<String> },
     /// The loop starts at `step` of `total` (the last step it will run).
     Started { step: u64, total: u64 },
     /// One step done: its learning rate, the mean loss since the last epoch, seconds per step.
@@ -232,13 +233,36 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
     run_with(engine, cfg, &mut |_| {})
 }
 
+/// How recipe line `now` differs from `was`, word by word, each change after the word before it
+/// (its key): `"loss L1 -> Mean"`; both lines whole when their word counts differ; `None` when
+/// they are the same. A resume continues with the flags given, so a changed preset or a
+/// forgotten flag changes the run, which the CLI says before the first step.
+pub fn recipe_change(was: &str, now: &str) -> Option<String> {
+    if was == now {
+        return None;
+    }
+    let (a, b): (Vec<&str>, Vec<&str>) = (was.split(' ').collect(), now.split(' ').collect());
+    if a.len() != b.len() {
+        return Some(format!("{was} -> {now}"));
+    }
+    let changes: Vec<String> = (0..a.len())
+        .filter(|&i| a[i] != b[i])
+        .map(|i| match i {
+            0 => format!("{} -> {}", a[i], b[i]),
+            _ => format!("{} {} -> {}", a[i - 1], a[i], b[i]),
+        })
+        .collect();
+    Some(changes.join("; "))
+}
+
 /// Where a run starts: the last checkpoint with its progress and optimizer state, or fresh
 /// weights at step 0.
 fn start(cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<Checkpoint> {
     if cfg.resume && last_path(&cfg.out).exists() {
         let path = last_path(&cfg.out);
         let ck = Checkpoint::load(&path, cfg.scale)?;
-        on(Event::Resumed { path, progress: ck.progress });
+        let recipe_change = ck.weights.meta.get("recipe").and_then(|was| recipe_change(was, &cfg.recipe()));
+        on(Event::Resumed { path, progress: ck.progress, recipe_change });
         return Ok(ck);
     }
     let w = match &cfg.init {
