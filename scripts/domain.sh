@@ -52,11 +52,11 @@ if [ "${1:-}" = "--table" ]; then
   exit 0
 fi
 [ -x "$ten" ] || cargo build --release --quiet
-fast=(--preset fast --epochs 15)
+fast=(--preset fast --loss mean --epochs 15)
 train runs/dom-thermal "${fast[@]}" --data "$data/thermal-train" --val "$data/thermal-val"
 train runs/abl-fast "${fast[@]}" --data "$data/train" --val "$data/val"
 train runs/dom-photos1000 "${fast[@]}" --data "$data/train" --val "$data/val" --max-steps 1000
-tune=(--preset fast --epochs 5 --lr 1e-4 --data "$data/thermal-train" --val "$data/thermal-val")
+tune=(--preset fast --loss mean --epochs 5 --lr 1e-4 --data "$data/thermal-train" --val "$data/thermal-val")
 train runs/dom-adapt "${tune[@]}" --init runs/dom-photos1000/last.safetensors
 mkdir -p target/x2-long-5000
 git show 1554448:runs/x2-long/last.safetensors > target/x2-long-5000/best.safetensors

@@ -193,6 +193,15 @@ fn resumed_run_reproduces_the_uninterrupted_run() {
     assert!(ea == eb, "resumed optimizer state differs");
 }
 
+/// The loss of each preset: `fast` trains with L1 (the ablation's winner), `paper` and
+/// `adapt` with the mean squared error.
+#[test]
+fn presets_train_with_their_losses() {
+    use ten::train::Preset;
+    let loss = |p| Config::preset(p, 2, "d".into(), "v".into(), "o".into()).loss;
+    assert_eq!((loss(Preset::Fast), loss(Preset::Paper), loss(Preset::Adapt)), (Loss::L1, Loss::Mean, Loss::Mean));
+}
+
 #[test]
 fn paper_preset_is_the_papers_recipe() {
     use ten::train::Preset;

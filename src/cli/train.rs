@@ -83,9 +83,9 @@ pub struct Args {
     /// uncooled sensor's 1-3 levels).
     #[arg(long, value_parser = super::values::mix_noise)]
     mix_noise: Option<super::values::MixNoise>,
-    /// Loss convention: mean (mean squared error over pixels; the default), caffe (Caffe's
-    /// EuclideanLoss 1/(2N) sum, the paper's eq. 4; diverges at the paper's lr 1e-3) or l1 (mean
-    /// absolute error).
+    /// Loss convention: mean (mean squared error over pixels; the default of paper and adapt),
+    /// caffe (Caffe's EuclideanLoss 1/(2N) sum, the paper's eq. 4; diverges at the paper's lr
+    /// 1e-3) or l1 (mean absolute error; the default of fast).
     #[arg(long, value_enum)]
     loss: Option<Loss>,
     /// Pixels within this many of a patch's edge carry no loss, 0..=127 and under half of
