@@ -25,7 +25,7 @@ declare -A flags=(
   [l1]="--loss l1"
   [lr-half]="--lr 2.5e-4"
   [lr-double]="--lr 1e-3"
-  [l1-mse]=""
+  [l1-mse]="--loss mean"
 )
 declare -A first=([l1-mse]="--loss l1")
 declare -A switch_at=([l1-mse]=1200)
