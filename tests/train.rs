@@ -138,6 +138,19 @@ fn short_training_run_lowers_loss_and_beats_bicubic() {
     assert!(train::best_path(&cfg.out).exists());
 }
 
+/// Runs `cfg` and returns where it stopped and its `Resumed` event's recipe change (`None`
+/// when it did not resume).
+fn run_resuming(cfg: &Config) -> (train::Progress, Option<Option<String>>) {
+    let mut change = None;
+    let p = train::run_with(engine(), cfg, &mut |e| {
+        if let train::Event::Resumed { recipe_change, .. } = e {
+            change = Some(recipe_change);
+        }
+    })
+    .unwrap();
+    (p, change)
+}
+
 #[test]
 fn recipe_change_names_each_changed_word_after_its_key() {
     let was = "preset fast lr 0.0005 epochs 15 loss L1 seed 1";
@@ -155,14 +168,8 @@ fn resumed_run_with_another_loss_reports_it() {
     write_images(&root.path().join("val"), 1, 5, 64);
     train::run(engine(), &config(root.path(), "run", 2, Some(10), false)).unwrap();
     let rest = Config { loss: Loss::L1, ..config(root.path(), "run", 2, Some(20), true) };
-    let mut change = None;
-    train::run_with(engine(), &rest, &mut |e| {
-        if let train::Event::Resumed { recipe_change, .. } = e {
-            change = recipe_change;
-        }
-    })
-    .unwrap();
-    assert_eq!(change.as_deref(), Some("loss Mean -> L1"));
+    let (_, change) = run_resuming(&rest);
+    assert_eq!(change, Some(Some("loss Mean -> L1".to_string())));
 }
 
 #[test]
@@ -176,13 +183,7 @@ fn resumed_run_reproduces_the_uninterrupted_run() {
     let part = config(root.path(), "part", 3, Some(37), false);
     train::run(engine(), &part).unwrap();
     let rest = config(root.path(), "part", 3, Some(60), true);
-    let mut change = None;
-    let p = train::run_with(engine(), &rest, &mut |e| {
-        if let train::Event::Resumed { recipe_change, .. } = e {
-            change = Some(recipe_change);
-        }
-    })
-    .unwrap();
+    let (p, change) = run_resuming(&rest);
     assert_eq!(p.step, 60);
     assert_eq!(change, Some(None), "a resume with the checkpoint's own recipe reports no change");
     let a = std::fs::read(train::last_path(&whole.out)).unwrap();

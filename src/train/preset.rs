@@ -18,8 +18,8 @@ pub enum Preset {
     Paper,
     /// Faster: identity initialisation, Adam lr 5e-4 (100 warm-up steps, then cosine to 1%),
     /// batch 64, 6400 random 36x36 patches per epoch with flips/transposes, 40 epochs, bicubic
-    /// degradation, mean absolute error (L1: ahead of the squared error in PSNR at every step of
-    /// the equal-budget ablation, `weights/README.md`).
+    /// degradation, mean absolute error (L1: ahead of every squared-error variant in validation
+    /// PSNR from step 500 of the equal-budget ablation on, `weights/README.md`).
     Fast,
     /// Camera adaptation (self-supervised: each frame is its own ground truth): starts from the
     /// shipped model of --scale (or --init), Adam lr 5e-5 (no warm-up, cosine to 1 %), batch 64,
@@ -74,9 +74,8 @@ impl Config {
             mix_noise_auto: adapt,
             // The mission's "MSE": the mean over pixels. Caffe's 1/(2N) sum convention (the paper's
             // eq. 4) is `--loss caffe`; at lr 1e-3 it diverged within 3 steps here. `fast` trains
-            // with L1, which reached a higher validation PSNR than MSE at equal steps (the
-            // squared error's gradient fades on the small residuals left late in training);
-            // `adapt` keeps MSE, as the shipped models it fine-tunes ended on.
+            // with L1, which reached a higher validation PSNR than MSE at equal steps (measured,
+            // not explained); `adapt` keeps MSE, as the shipped models it fine-tunes ended on.
             loss: if paper || adapt { Loss::Mean } else { Loss::L1 },
             loss_margin: 0,
             seed: 1,
