@@ -6,6 +6,7 @@
 # validation gain and training seconds is printed.
 # A variant with a first phase (l1-mse: the L1 loss to step 1,200, then the MSE loss for the
 # last 300 steps of the same 1,500) trains its first flags to its switch step, its own after.
+# lr-quad (lr x4) looks past lr-double's win; l1-lr-double combines the L1 loss and lr x2.
 #   scripts/ablation.sh [NAME ...]     run these variants (default: all), then print the table
 #   scripts/ablation.sh --table        print the table only
 # DATA (default ../shared/data) holds train/ and val/; TEN (default target/release/ten) is the
@@ -25,11 +26,13 @@ declare -A flags=(
   [l1]="--loss l1"
   [lr-half]="--lr 2.5e-4"
   [lr-double]="--lr 1e-3"
+  [l1-lr-double]="--loss l1 --lr 1e-3"
+  [lr-quad]="--lr 2e-3"
   [l1-mse]="--loss mean"
 )
 declare -A first=([l1-mse]="--loss l1")
 declare -A switch_at=([l1-mse]=1200)
-order=(fast patch48 patch64 margin7 energy l1 l1-mse lr-half lr-double)
+order=(fast patch48 patch64 margin7 energy l1 l1-mse lr-half lr-double lr-quad l1-lr-double)
 
 table() {
   printf '| variant | flags | best val gain dB (step) | training seconds |\n|---|---|---|---|\n'
