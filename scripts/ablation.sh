@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The equal-budget recipe ablation at x2: the `fast` preset as it was measured (the mean squared
-# error) from its identity initialisation, 15 epochs = 1,500 steps of 64 patches, seed 1, and one
+# error, lr 5e-4) from its identity initialisation, 15 epochs = 1,500 steps of 64 patches, seed 1, and one
 # change per variant. Each variant trains into runs/abl-<name> (resumed when its checkpoint
 # exists, so an interrupted ablation continues where it stopped); then the table of best
 # validation gain and training seconds is printed.
@@ -57,14 +57,15 @@ ten="${TEN:-target/release/ten}"
 [ -x "$ten" ] || cargo build --release --quiet
 names=("$@")
 # One training of variant $n's budget into $out with these flags, resumed when it has a checkpoint.
-# Every variant but the loss ones keeps the mean squared error the baseline was trained with,
-# now that `fast` trains with L1 (the winner of this ablation).
+# Every variant keeps the baseline's mean squared error and lr 5e-4 unless it changes them:
+# `fast`'s defaults have moved since (to this ablation's winner).
 run() {
-  local resume=() loss=(--loss mean)
+  local resume=() loss=(--loss mean) lr=(--lr 5e-4)
   [ -f "$out/last.safetensors" ] && resume=(--resume)
   [[ " $* " == *" --loss "* ]] && loss=()
+  [[ " $* " == *" --lr "* ]] && lr=()
   "$ten" train --data "$data/train" --val "$data/val" --scale 2 --preset fast --epochs 15 \
-    --seed 1 --tune off --quiet --out "$out" "${loss[@]}" "$@" "${resume[@]}"
+    --seed 1 --tune off --quiet --out "$out" "${loss[@]}" "${lr[@]}" "$@" "${resume[@]}"
 }
 [ "${#names[@]}" -gt 0 ] || names=("${order[@]}")
 for n in "${names[@]}"; do

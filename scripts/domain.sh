@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The paper's domain-selection table (its Table I) at x2, one equal budget of 1,500 steps of 64
-# patches (the `fast` recipe, 15-epoch cosine, seed 1, identity initialisation):
+# patches (the `fast` recipe as the ablation measured it: the mean squared error, lr 5e-4,
+# 15-epoch cosine, seed 1, identity initialisation):
 #   photos    runs/abl-fast          train/ (the ablation baseline: the same command)
 #   thermal   runs/dom-thermal       thermal-train/, selected on thermal-val/
 #   fine-tuned runs/dom-adapt        the photo run's first 1,000 steps (runs/dom-photos1000),
@@ -52,7 +53,7 @@ if [ "${1:-}" = "--table" ]; then
   exit 0
 fi
 [ -x "$ten" ] || cargo build --release --quiet
-fast=(--preset fast --loss mean --epochs 15)
+fast=(--preset fast --loss mean --lr 5e-4 --epochs 15)
 train runs/dom-thermal "${fast[@]}" --data "$data/thermal-train" --val "$data/thermal-val"
 train runs/abl-fast "${fast[@]}" --data "$data/train" --val "$data/val"
 train runs/dom-photos1000 "${fast[@]}" --data "$data/train" --val "$data/val" --max-steps 1000

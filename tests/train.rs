@@ -194,13 +194,15 @@ fn resumed_run_reproduces_the_uninterrupted_run() {
     assert!(ea == eb, "resumed optimizer state differs");
 }
 
-/// The loss of each preset: `fast` trains with L1 (the ablation's winner), `paper` and
-/// `adapt` with the mean squared error.
+/// The loss and lr of each preset: every preset trains on the mean squared error; `fast` at its
+/// ablation's best lr (2e-3), `paper` at the paper's.
 #[test]
-fn presets_train_with_their_losses() {
+fn presets_train_with_their_losses_and_rates() {
     use ten::train::Preset;
-    let loss = |p| Config::preset(p, 2, "d".into(), "v".into(), "o".into()).loss;
-    assert_eq!((loss(Preset::Fast), loss(Preset::Paper), loss(Preset::Adapt)), (Loss::L1, Loss::Mean, Loss::Mean));
+    let c = |p| Config::preset(p, 2, "d".into(), "v".into(), "o".into());
+    let (fast, paper, adapt) = (c(Preset::Fast), c(Preset::Paper), c(Preset::Adapt));
+    assert_eq!((fast.loss, paper.loss, adapt.loss), (Loss::Mean, Loss::Mean, Loss::Mean));
+    assert_eq!((fast.lr, paper.lr, adapt.lr), (2e-3, 1e-3, 5e-5));
 }
 
 #[test]

@@ -46,7 +46,7 @@ pub struct Args {
     /// Optimizer (default: sgd for paper, adam for fast).
     #[arg(long, value_enum)]
     optimizer: Option<OptKind>,
-    /// Base learning rate, in (0, 1] (default: 1e-3 paper, 5e-4 fast, 5e-5 adapt).
+    /// Base learning rate, in (0, 1] (default: 1e-3 paper, 2e-3 fast, 5e-5 adapt).
     #[arg(long, value_parser = super::values::rate)]
     lr: Option<f32>,
     /// Epochs, 1..=100000 (default: 100 paper, 40 fast, 10 adapt); the schedule spans them.
@@ -83,9 +83,9 @@ pub struct Args {
     /// uncooled sensor's 1-3 levels).
     #[arg(long, value_parser = super::values::mix_noise)]
     mix_noise: Option<super::values::MixNoise>,
-    /// Loss convention: mean (mean squared error over pixels; the default of paper and adapt),
+    /// Loss convention: mean (mean squared error over pixels; the default of every preset),
     /// caffe (Caffe's EuclideanLoss 1/(2N) sum, the paper's eq. 4; diverges at the paper's lr
-    /// 1e-3) or l1 (mean absolute error; the default of fast).
+    /// 1e-3) or l1 (mean absolute error).
     #[arg(long, value_enum)]
     loss: Option<Loss>,
     /// Pixels within this many of a patch's edge carry no loss, 0..=127 and under half of

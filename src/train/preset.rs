@@ -16,10 +16,10 @@ pub enum Preset {
     /// epochs 30 and 60, 100 epochs, batch 128, every 36x36 patch on a stride-6 grid, Gaussian
     /// degradation, mean squared error.
     Paper,
-    /// Faster: identity initialisation, Adam lr 5e-4 (100 warm-up steps, then cosine to 1%),
+    /// Faster: identity initialisation, Adam lr 2e-3 (100 warm-up steps, then cosine to 1%),
     /// batch 64, 6400 random 36x36 patches per epoch with flips/transposes, 40 epochs, bicubic
-    /// degradation, mean absolute error (L1: ahead of every squared-error variant in validation
-    /// PSNR from step 500 of the equal-budget ablation on, `weights/README.md`).
+    /// degradation, mean squared error (the best row of the equal-budget ablation,
+    /// `weights/README.md`; at lr 1e-3 the squared error led the absolute error).
     Fast,
     /// Camera adaptation (self-supervised: each frame is its own ground truth): starts from the
     /// shipped model of --scale (or --init), Adam lr 5e-5 (no warm-up, cosine to 1 %), batch 64,
@@ -41,12 +41,13 @@ impl Config {
             out,
             preset: format!("{p:?}").to_lowercase(),
             opt: if paper { OptKind::Sgd } else { OptKind::Adam },
+            // `fast`: the best of its ablation (x0.5, x1, x2 and x4 of the former 5e-4).
             lr: if paper {
                 1e-3
             } else if adapt {
                 5e-5
             } else {
-                5e-4
+                2e-3
             },
             schedule: if paper {
                 Schedule::Step { every: 30, gamma: 0.1, until: 60 }
@@ -73,10 +74,9 @@ impl Config {
             mix: adapt.then(Mix::default),
             mix_noise_auto: adapt,
             // The mission's "MSE": the mean over pixels. Caffe's 1/(2N) sum convention (the paper's
-            // eq. 4) is `--loss caffe`; at lr 1e-3 it diverged within 3 steps here. `fast` trains
-            // with L1, which reached a higher validation PSNR than MSE at equal steps (measured,
-            // not explained); `adapt` keeps MSE, as the shipped models it fine-tunes ended on.
-            loss: if paper || adapt { Loss::Mean } else { Loss::L1 },
+            // eq. 4) is `--loss caffe`; at lr 1e-3 it diverged within 3 steps here. `--loss l1`
+            // led the squared error at `fast`'s former lr 5e-4 and trailed it at 1e-3.
+            loss: Loss::Mean,
             loss_margin: 0,
             seed: 1,
             checkpoint_every: 50,
