@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The equal-budget recipe ablation at x2: the `fast` preset as it was measured (the mean squared
-# error, lr 5e-4) from its identity initialisation, 15 epochs = 1,500 steps of 64 patches, seed 1, and one
-# change per variant. Each variant trains into runs/abl-<name> (resumed when its checkpoint
+# error, lr 5e-4) from its identity initialisation, 15 epochs = 1,500 steps of 64 patches,
+# seed 1, and one change per variant. Each variant trains into runs/abl-<name> (resumed when its checkpoint
 # exists, so an interrupted ablation continues where it stopped); then the table of best
 # validation gain and training seconds is printed.
 # A variant with a first phase (l1-mse: the L1 loss to step 1,200, then the MSE loss for the
