@@ -8,8 +8,10 @@
 #                                    then 500 steps on thermal-train/ (the same recipe at lr 1e-4,
 #                                    a 5-epoch cosine), selected on thermal-val/
 # and, outside the equal budget, the longer photo model (runs/x2-long at step 5,000, the
-# checkpoint of commit 1554448) fine-tuned the same way (runs/dom-adapt-long). The fine-tune
-# keeps the clean bicubic degradation of the other rows, so that only the data differ.
+# checkpoint of commit 1554448) fine-tuned the same way (runs/dom-adapt-long), and the same run at
+# step 10,700 (commit 757a385) fine-tuned for 1,000 steps at lr 5e-4, a 10-epoch cosine
+# (runs/dom-adapt-longest). The fine-tunes keep the clean bicubic degradation of the other rows,
+# so that only the data differ.
 # then `ten eval` of each best model on thermal/ and test-natural/, bicubic and Gaussian
 # protocols. Resumable: a run whose checkpoint exists is continued, a finished one is skipped.
 #   scripts/domain.sh            train what is missing, then print the table
@@ -33,7 +35,8 @@ train() { # out, then the train flags
 table() {
   printf '| trained on | steps | thermal, bicubic | thermal, Gaussian | test-natural, bicubic | test-natural, Gaussian |\n|---|---|---|---|---|---|\n'
   for row in "photos:runs/abl-fast:1500" "thermal:runs/dom-thermal:1500" "photos, then thermal:runs/dom-adapt:1000 + 500" \
-    "photos, longer:target/x2-long-5000:5000" "photos, longer, then thermal:runs/dom-adapt-long:5000 + 500"; do
+    "photos, longer:target/x2-long-5000:5000" "photos, longer, then thermal:runs/dom-adapt-long:5000 + 500" \
+    "photos, longest:target/x2-long-10700:10700" "photos, longest, then thermal:runs/dom-adapt-longest:10700 + 1000"; do
     IFS=: read -r name dir steps <<<"$row"
     [ -f "$dir/best.safetensors" ] || { echo "domain: $dir/best.safetensors missing" >&2; continue; }
     cells=()
@@ -62,4 +65,8 @@ train runs/dom-adapt "${tune[@]}" --init runs/dom-photos1000/last.safetensors
 mkdir -p target/x2-long-5000
 git show 1554448:runs/x2-long/last.safetensors > target/x2-long-5000/best.safetensors
 train runs/dom-adapt-long "${tune[@]}" --init target/x2-long-5000/best.safetensors
+mkdir -p target/x2-long-10700
+git show 757a385:runs/x2-long/last.safetensors > target/x2-long-10700/best.safetensors
+train runs/dom-adapt-longest --preset fast --loss mean --epochs 10 --lr 5e-4 --data "$data/thermal-train" \
+  --val "$data/thermal-val" --init target/x2-long-10700/best.safetensors
 table
