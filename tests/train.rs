@@ -195,14 +195,16 @@ fn resumed_run_reproduces_the_uninterrupted_run() {
 }
 
 /// The loss and lr of each preset: every preset trains on the mean squared error; `fast` at its
-/// ablation's best lr (2e-3), `paper` at the paper's.
+/// ablation's best lr (2e-3), `paper` at the paper's, `adapt` at the rate that beat 5e-5 on LWIR
+/// frames (5e-4, 20 epochs).
 #[test]
 fn presets_train_with_their_losses_and_rates() {
     use ten::train::Preset;
     let c = |p| Config::preset(p, 2, "d".into(), "v".into(), "o".into());
     let (fast, paper, adapt) = (c(Preset::Fast), c(Preset::Paper), c(Preset::Adapt));
     assert_eq!((fast.loss, paper.loss, adapt.loss), (Loss::Mean, Loss::Mean, Loss::Mean));
-    assert_eq!((fast.lr, paper.lr, adapt.lr), (2e-3, 1e-3, 5e-5));
+    assert_eq!((fast.lr, paper.lr, adapt.lr), (2e-3, 1e-3, 5e-4));
+    assert_eq!((fast.epochs, paper.epochs, adapt.epochs), (40, 100, 20));
 }
 
 #[test]

@@ -46,10 +46,10 @@ pub struct Args {
     /// Optimizer (default: sgd for paper, adam for fast).
     #[arg(long, value_enum)]
     optimizer: Option<OptKind>,
-    /// Base learning rate, in (0, 1] (default: 1e-3 paper, 2e-3 fast, 5e-5 adapt).
+    /// Base learning rate, in (0, 1] (default: 1e-3 paper, 2e-3 fast, 5e-4 adapt).
     #[arg(long, value_parser = super::values::rate)]
     lr: Option<f32>,
-    /// Epochs, 1..=100000 (default: 100 paper, 40 fast, 10 adapt); the schedule spans them.
+    /// Epochs, 1..=100000 (default: 100 paper, 40 fast, 20 adapt); the schedule spans them.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000))]
     epochs: Option<u64>,
     /// Patches per step, 1..=1024 (default: 128 paper, 64 fast).

@@ -22,10 +22,11 @@ pub enum Preset {
     /// `weights/README.md`; at lr 1e-3 the squared error led the absolute error).
     Fast,
     /// Camera adaptation (self-supervised: each frame is its own ground truth): starts from the
-    /// shipped model of --scale (or --init), Adam lr 5e-5 (no warm-up, cosine to 1 %), batch 64,
-    /// 3200 random patches per epoch with flips/transposes, 10 epochs, the degradation mixture
+    /// shipped model of --scale (or --init), Adam lr 5e-4 (no warm-up, cosine to 1 %), batch 64,
+    /// 3200 random patches per epoch with flips/transposes, 20 epochs, the degradation mixture
     /// (--mix), mean squared error; --val is scored before the first step, so best.safetensors
-    /// is never worse on it than the model the run started from.
+    /// is never worse on it than the model the run started from. (On 30 LWIR frames, lr 5e-4
+    /// for 20 epochs beat lr 5e-5 for 10 on the camera's other frames: `docs/training.md`.)
     Adapt,
 }
 
@@ -45,7 +46,7 @@ impl Config {
             lr: if paper {
                 1e-3
             } else if adapt {
-                5e-5
+                5e-4
             } else {
                 2e-3
             },
@@ -59,7 +60,7 @@ impl Config {
             epochs: if paper {
                 100
             } else if adapt {
-                10
+                20
             } else {
                 40
             },
