@@ -56,17 +56,20 @@ if [ "${1:-}" = "--table" ]; then
   exit 0
 fi
 [ -x "$ten" ] || cargo build --release --quiet
+x2_long() { # commit step: runs/x2-long's checkpoint at that commit, as target/x2-long-<step>/best.safetensors
+  mkdir -p "target/x2-long-$2"
+  git show "$1:runs/x2-long/last.safetensors" >"target/x2-long-$2/best.safetensors"
+}
 fast=(--preset fast --loss mean --lr 5e-4 --epochs 15)
-train runs/dom-thermal "${fast[@]}" --data "$data/thermal-train" --val "$data/thermal-val"
+thermal=(--data "$data/thermal-train" --val "$data/thermal-val")
+train runs/dom-thermal "${fast[@]}" "${thermal[@]}"
 train runs/abl-fast "${fast[@]}" --data "$data/train" --val "$data/val"
 train runs/dom-photos1000 "${fast[@]}" --data "$data/train" --val "$data/val" --max-steps 1000
-tune=(--preset fast --loss mean --epochs 5 --lr 1e-4 --data "$data/thermal-train" --val "$data/thermal-val")
+tune=(--preset fast --loss mean --epochs 5 --lr 1e-4 "${thermal[@]}")
 train runs/dom-adapt "${tune[@]}" --init runs/dom-photos1000/last.safetensors
-mkdir -p target/x2-long-5000
-git show 1554448:runs/x2-long/last.safetensors > target/x2-long-5000/best.safetensors
+x2_long 1554448 5000
 train runs/dom-adapt-long "${tune[@]}" --init target/x2-long-5000/best.safetensors
-mkdir -p target/x2-long-10700
-git show 757a385:runs/x2-long/last.safetensors > target/x2-long-10700/best.safetensors
-train runs/dom-adapt-longest --preset fast --loss mean --epochs 10 --lr 5e-4 --data "$data/thermal-train" \
-  --val "$data/thermal-val" --init target/x2-long-10700/best.safetensors
+x2_long 757a385 10700
+train runs/dom-adapt-longest --preset fast --loss mean --epochs 10 --lr 5e-4 "${thermal[@]}" \
+  --init target/x2-long-10700/best.safetensors
 table
