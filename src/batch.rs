@@ -85,6 +85,8 @@ pub enum Status {
         compute_seconds: f64,
         device: usize,
         model: Option<&'static str>,
+        /// The enhancer measured the frame noisy ([`Enhanced::measured_noisy`]).
+        measured_noisy: bool,
     },
     /// `--skip-existing` and the output was there.
     Skipped,
@@ -92,16 +94,18 @@ pub enum Status {
 }
 
 /// What an enhancer returns: the upscaled luma plane and, where the enhancer chooses between
-/// models per frame (`--model auto`), a label for the one it ran, reported per file.
+/// models per frame (`--model auto`), a label for the one it ran, reported per file; and whether
+/// it measured the frame noisy, so that a caller counts only frames that were written.
 #[derive(Debug)]
 pub struct Enhanced {
     pub plane: Plane,
     pub model: Option<&'static str>,
+    pub measured_noisy: bool,
 }
 
 impl From<Plane> for Enhanced {
     fn from(plane: Plane) -> Self {
-        Enhanced { plane, model: None }
+        Enhanced { plane, model: None, measured_noisy: false }
     }
 }
 
@@ -232,7 +236,7 @@ pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
     let depth = o.depth.max(1);
     let (nl, ns) = (o.loaders.max(1), o.savers.max(1));
     let t0 = Instant::now();
-    type Computed = (Frame, Plane, f64, usize, Option<&'static str>);
+    type Computed = (Frame, Plane, f64, usize, Option<&'static str>, bool);
     let mut stats = std::thread::scope(|scope| {
         let mut from_loaders = Vec::new();
         let mut loaders = Vec::new();
@@ -263,10 +267,10 @@ pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
                 for it in rx {
                     let t = Instant::now();
                     let status = match it.data {
-                        Ok((frame, luma, secs, device, model)) => {
+                        Ok((frame, luma, secs, device, model, measured_noisy)) => {
                             let (width, height) = (luma.w, luma.h);
                             match save(&it.job, o, &frame, luma, s) {
-                                Ok(()) => Status::Done { width, height, compute_seconds: secs, device, model },
+                                Ok(()) => Status::Done { width, height, compute_seconds: secs, device, model, measured_noisy },
                                 Err(e) => Status::Failed(e),
                             }
                         }
@@ -333,7 +337,7 @@ pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
                             dev.frames += r.is_ok() as usize;
                             r.map(|e| {
                                 let e = e.into();
-                                (frame, e.plane, dt.as_secs_f64(), device, e.model)
+                                (frame, e.plane, dt.as_secs_f64(), device, e.model, e.measured_noisy)
                             })
                             .map_err(Status::Failed)
                         });

@@ -19,6 +19,8 @@ fn main() -> ExitCode {
     let args = cli::Cli::parse();
     match cli::run(args) {
         Ok(code) => code,
+        // A reader that closed the report's pipe ends the command quietly (see cli::out).
+        Err(e) if cli::out::is_quiet_end(&e) => ExitCode::SUCCESS,
         Err(e) => {
             let mut msg = format!("error: {e}");
             let mut src = std::error::Error::source(&e);
@@ -29,7 +31,7 @@ fn main() -> ExitCode {
                 }
                 src = s.source();
             }
-            eprintln!("{msg}");
+            cli::out::err_line(format_args!("{msg}"));
             ExitCode::from(e.exit_code())
         }
     }

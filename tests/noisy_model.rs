@@ -231,3 +231,30 @@ fn noisy_frames_without_a_model_for_them_are_warned_about() {
         assert_eq!(stderr(&o).contains("warning: the first frame measures noisy"), warned, "{name}: {}", stderr(&o));
     }
 }
+
+/// The summary counts written frames only: a noisy frame that went through the model for noisy
+/// frames but could not be written (its folder does not exist) is not counted ("took 1 of 0"
+/// before), and two written ones are "2 of 2".
+#[test]
+fn the_noisy_model_summary_counts_only_written_frames() {
+    let d = tempfile::tempdir().unwrap();
+    let (_, noisy) = frames();
+    let img = image::GrayImage::from_fn(noisy.w as u32, noisy.h as u32, |x, y| {
+        image::Luma([(noisy.data[y as usize * noisy.w + x as usize] * 255.0).round().clamp(0.0, 255.0) as u8])
+    });
+    let (a, b) = (d.path().join("a.png"), d.path().join("b.png"));
+    img.save(&a).unwrap();
+    img.save(&b).unwrap();
+    let out = d.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    // Into a folder that does not exist: the write fails after the network ran.
+    let o = ten(&["enhance", s(&a), "-o", s(&out.join("missing").join("a.png")), "--device", "cpu"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("took 1 of 0"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("model for noisy frames took"), "no frame was written: {}", stderr(&o));
+    if Weights::shipped_noisy(2).is_some() {
+        let o = ten(&["enhance", s(&a), s(&b), "-o", s(&out), "--device", "cpu"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stderr(&o).contains("took 2 of 2 frames"), "{}", stderr(&o));
+    }
+}

@@ -180,3 +180,124 @@ fn every_option_survives_hostile_values() {
     assert!(swept.len() >= 30, "only {} options found in the CLI definition: {swept:?}", swept.len());
     assert!(failures.is_empty(), "{} of {runs} runs misbehaved:\n{}", failures.len(), failures.join("\n"));
 }
+
+/// How one run's standard streams are set up.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Streams {
+    /// stdout and stderr captured: the reference run.
+    Normal,
+    /// stdout a pipe whose reader is gone before the first write (`| head -c 0`).
+    StdoutClosed,
+    /// stdout on /dev/full (every write fails with ENOSPC).
+    StdoutFull,
+    /// stderr on /dev/full, stdout captured.
+    StderrFull,
+}
+
+struct Run {
+    code: Option<i32>,
+    stdout: Vec<u8>,
+    stderr: String,
+    files: Vec<PathBuf>,
+}
+
+fn run_with(sub: &str, args: &[String], streams: Streams) -> Run {
+    use std::process::Stdio;
+    let cwd = tempfile::tempdir().unwrap();
+    let full = || Stdio::from(std::fs::OpenOptions::new().write(true).open("/dev/full").expect("/dev/full"));
+    let mut c = common::cli::bin();
+    c.arg(sub).args(args).current_dir(cwd.path()).stdin(Stdio::null());
+    match streams {
+        Streams::Normal => c.stdout(Stdio::piped()).stderr(Stdio::piped()),
+        Streams::StdoutClosed => c.stdout(Stdio::piped()).stderr(Stdio::piped()),
+        Streams::StdoutFull => c.stdout(full()).stderr(Stdio::piped()),
+        Streams::StderrFull => c.stdout(Stdio::piped()).stderr(full()),
+    };
+    let mut child = c.spawn().unwrap();
+    if streams == Streams::StdoutClosed {
+        drop(child.stdout.take());
+    }
+    let o = child.wait_with_output().unwrap();
+    let mut files: Vec<PathBuf> = files_under(cwd.path()).iter().map(|p| p.strip_prefix(cwd.path()).unwrap().to_path_buf()).collect();
+    files.sort();
+    Run { code: o.status.code(), stdout: o.stdout, stderr: String::from_utf8_lossy(&o.stderr).into_owned(), files }
+}
+
+/// Every subcommand, with its report in text and (where it has one) in JSON, and `enhance`
+/// writing its image to stdout: with stdout closed early it ends quietly with the status of the
+/// normal run; with stdout on a full disk it fails with one error naming `<stdout>` (when it
+/// has a report to write) and keeps every file it wrote; with stderr on a full disk it exits
+/// as the normal run. Never a panic or exit 101.
+#[test]
+fn every_subcommand_survives_a_failing_stdout_or_stderr() {
+    let f = fixture();
+    let root = cli::Cli::command();
+    let mut invocations = Vec::new();
+    for sub in root.get_subcommands() {
+        let name = sub.get_name().to_string();
+        let b = base(&name, &f);
+        let has = |id: &str| sub.get_arguments().any(|a| a.get_id() == id);
+        // The report in text: without --quiet where the base has it.
+        invocations.push((name.clone(), b.iter().filter(|a| *a != "--quiet").cloned().collect::<Vec<_>>()));
+        if has("json") {
+            invocations.push((name.clone(), b.iter().cloned().chain(["--json".to_string()]).collect()));
+        }
+    }
+    let p = |p: &Path| p.display().to_string();
+    invocations.push(("enhance".into(), vec![p(&f.small), "-o".into(), "-".into(), "--device".into(), "cpu".into()]));
+    let mut failures = Vec::new();
+    for (sub, args) in &invocations {
+        let what = format!("ten {sub} {}", args.join(" "));
+        let normal = run_with(sub, args, Streams::Normal);
+        assert!(matches!(normal.code, Some(0..=1)), "{what}: the reference run exits {:?}: {}", normal.code, normal.stderr);
+        for streams in [Streams::StdoutClosed, Streams::StdoutFull, Streams::StderrFull] {
+            let r = run_with(sub, args, streams);
+            let how = format!("{what} ({streams:?})");
+            if r.code == Some(101) || r.stderr.contains("panicked") {
+                failures.push(format!("{how}: panicked (exit {:?}): {}", r.code, r.stderr));
+                continue;
+            }
+            let image_to_stdout = args.iter().any(|a| a == "-");
+            match streams {
+                // The image itself on a closed stdout is an error (the output was not delivered).
+                Streams::StdoutClosed if image_to_stdout => {
+                    if r.code != Some(1) || !r.stderr.contains("error: ") {
+                        failures.push(format!("{how}: expected a clear error and exit 1, got {:?}: {}", r.code, r.stderr));
+                    }
+                }
+                Streams::StdoutClosed => {
+                    if r.code != normal.code || r.stderr.contains("<stdout>") {
+                        failures.push(format!("{how}: expected a quiet end with exit {:?}, got {:?}: {}", normal.code, r.code, r.stderr));
+                    }
+                }
+                Streams::StdoutFull => {
+                    let wrote_stdout = !normal.stdout.is_empty();
+                    let errors: Vec<&str> = r.stderr.lines().filter(|l| l.contains("error")).collect();
+                    if wrote_stdout && (r.code != Some(1) || errors.len() != 1 || !errors[0].contains("<stdout>")) {
+                        failures.push(format!("{how}: expected one error naming <stdout> and exit 1, got {:?}: {}", r.code, r.stderr));
+                    } else if !wrote_stdout && r.code != normal.code {
+                        failures.push(format!("{how}: writes nothing to stdout, yet exits {:?} (normally {:?})", r.code, normal.code));
+                    }
+                    if r.files != normal.files {
+                        failures.push(format!("{how}: left {:?}, the normal run {:?}", r.files, normal.files));
+                    }
+                }
+                Streams::StderrFull | Streams::Normal => {
+                    if r.code != normal.code || r.stdout.is_empty() != normal.stdout.is_empty() || r.files != normal.files {
+                        failures.push(format!(
+                            "{how}: exit {:?}, {} bytes of stdout, {:?}; the normal run {:?}, {}, {:?}",
+                            r.code,
+                            r.stdout.len(),
+                            r.files,
+                            normal.code,
+                            normal.stdout.len(),
+                            normal.files
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    assert!(invocations.len() >= 10, "only {} invocations", invocations.len());
+    assert!(failures.is_empty(), "{} runs misbehaved:\n{}", failures.len(), failures.join("\n"));
+}

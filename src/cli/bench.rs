@@ -80,32 +80,35 @@ struct Report {
 }
 
 impl Report {
-    fn line(&self, text: String) {
+    fn line(&self, text: String) -> Result<()> {
         if !self.json {
-            println!("{text}");
+            outln!("{text}")?;
         }
+        Ok(())
     }
     /// name, ms, GFLOP, GFLOP/s, % of ceiling (the last three optional).
-    fn row(&mut self, name: &str, secs: f64, flops: Option<f64>, ceiling: Option<f64>) {
+    fn row(&mut self, name: &str, secs: f64, flops: Option<f64>, ceiling: Option<f64>) -> Result<()> {
         let gf = flops.map(|f| f / 1e9);
         let rate = flops.map(|f| f / secs / 1e9);
         let pct = rate.zip(ceiling).map(|(r, c)| 100.0 * r / c);
         let f = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |v| format!("{v:.p$}"));
-        self.line(format!("{:<34} {:>10.2} {:>10} {:>10} {:>10}", name, secs * 1e3, f(gf, 2), f(rate, 1), f(pct, 1)));
+        self.line(format!("{:<34} {:>10.2} {:>10} {:>10} {:>10}", name, secs * 1e3, f(gf, 2), f(rate, 1), f(pct, 1)))?;
         self.rows.push(serde_json::json!({"name": name, "ms": secs * 1e3, "gflop": gf, "gflops": rate, "percent_of_ceiling": pct}));
+        Ok(())
     }
 }
 
 impl Report {
     /// Ends the report: peak memory, then (with --json) the document with `extra` fields.
-    fn finish(self, mut extra: serde_json::Value) {
+    fn finish(self, mut extra: serde_json::Value) -> Result<()> {
         let rss = peak_rss_mib();
-        self.line(format!("peak resident memory: {}", rss.map_or("unknown".into(), |m| format!("{m:.0} MiB"))));
+        self.line(format!("peak resident memory: {}", rss.map_or("unknown".into(), |m| format!("{m:.0} MiB"))))?;
         if self.json {
             extra["rows"] = serde_json::Value::Array(self.rows);
             extra["peak_rss_mib"] = serde_json::json!(rss);
-            println!("{}", serde_json::to_string_pretty(&extra).unwrap_or_default());
+            outln!("{}", serde_json::to_string_pretty(&extra).unwrap_or_default())?;
         }
+        Ok(())
     }
 }
 
@@ -136,7 +139,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::ALL)?;
     let mut rep = Report { json: a.json, rows: Vec::new() };
-    eprintln!("ten: {}", engine.describe());
+    errln!("ten: {}", engine.describe());
     let (lw, lh) = (w.div_ceil(s), h.div_ceil(s));
     let work = if a.train {
         Workload { frame: None, train: Some((a.batch, 36)) }
@@ -161,12 +164,12 @@ pub fn run(a: Args) -> Result<ExitCode> {
         Ok(())
     })?;
     let ceiling = peak_flops / peak_t / 1e9;
-    rep.line(format!("output {w}x{h} (input {lw}x{lh}, x{s}), median of {} runs", a.runs));
-    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "kernel", "ms", "GFLOP", "GFLOP/s", "% ceiling"));
-    rep.row("fma_peak (ceiling)", peak_t, Some(peak_flops), Some(ceiling));
+    rep.line(format!("output {w}x{h} (input {lw}x{lh}, x{s}), median of {} runs", a.runs))?;
+    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "kernel", "ms", "GFLOP", "GFLOP/s", "% ceiling"))?;
+    rep.row("fma_peak (ceiling)", peak_t, Some(peak_flops), Some(ceiling))?;
     let shape = BicubicShape { crop: source_crop(Rect { x: 0, y: 0, w, h }, s, lw, lh), ..BicubicShape::whole(lw, lh, s) };
     let tb = median(&engine, a.runs, |rec| bicubic(rec, ws.lowres(), &shape, &t[0]))?;
-    rep.row("bicubic", tb, None, None);
+    rep.row("bicubic", tb, None, None)?;
     let mut total = 0.0;
     for (i, l) in TEN.iter().enumerate() {
         let f = Conv2dShape::new(1, h, w, l.f).flops();
@@ -180,7 +183,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             let tl = median(&engine, a.runs, |rec| conv2d_variant(rec, &t[i], &net.packed[i], lf.k, l.relu, &t[i + 1], v))?;
             let pick = if Variant::choose(&engine, &Conv2dShape::new(1, h, w, lf)) == v { "*" } else { "" };
             let name = format!("conv2d {} {}->{} {}x{} {}{pick}", l.name, lf.cin, lf.cout, lf.k, lf.k, v.name());
-            rep.row(&name, tl, Some(f), Some(ceiling));
+            rep.row(&name, tl, Some(f), Some(ceiling))?;
         }
     }
     let region = Rect { x: 0, y: 0, w, h };
@@ -195,12 +198,12 @@ pub fn run(a: Args) -> Result<ExitCode> {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    rep.row("whole forward (+io)", tf, Some(total), Some(ceiling));
+    rep.row("whole forward (+io)", tf, Some(total), Some(ceiling))?;
     rep.finish(
         serde_json::json!({"adapter": engine.describe(), "width": w, "height": h, "scale": s, "runs": a.runs, "ceiling_gflops": ceiling,
         "frames_per_second": 1.0 / tf, "subgroups": engine.subgroups(),
         "conv2d_variants": Variant::available(&engine).iter().map(|v| v.name()).collect::<Vec<_>>()}),
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -228,20 +231,20 @@ fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {
     }
     times.sort_by(f64::total_cmp);
     let whole = times[times.len() / 2];
-    rep.line(format!("training step: batch {n} x 1 x {p} x {p}, median of {} runs", a.runs));
-    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "stage", "ms", "GFLOP", "GFLOP/s", ""));
+    rep.line(format!("training step: batch {n} x 1 x {p} x {p}, median of {} runs", a.runs))?;
+    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "stage", "ms", "GFLOP", "GFLOP/s", ""))?;
     let mut fl = 0.0;
     for s in &stages {
         fl += s.flops;
-        rep.row(&s.name, s.seconds, (s.flops > 0.0).then_some(s.flops), None);
+        rep.row(&s.name, s.seconds, (s.flops > 0.0).then_some(s.flops), None)?;
     }
     let fwd: f64 = stages[1..5].iter().map(|s| s.seconds).sum();
-    rep.row("whole step (one submission)", whole, Some(fl), None);
-    rep.line(format!("patches/s: {:.1}; step / forward time: {:.2}", n as f64 / whole, whole / fwd));
-    rep.line(format!("host: {dispatches} dispatches, {groups} bind groups created in the last step (the rest cached)"));
+    rep.row("whole step (one submission)", whole, Some(fl), None)?;
+    rep.line(format!("patches/s: {:.1}; step / forward time: {:.2}", n as f64 / whole, whole / fwd))?;
+    rep.line(format!("host: {dispatches} dispatches, {groups} bind groups created in the last step (the rest cached)"))?;
     rep.finish(serde_json::json!({"adapter": engine.describe(), "batch": n, "patch": p, "runs": a.runs,
         "patches_per_second": n as f64 / whole, "step_over_forward": whole / fwd,
-        "dispatches_per_step": dispatches, "bind_groups_per_step": groups}));
+        "dispatches_per_step": dispatches, "bind_groups_per_step": groups}))?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -336,25 +339,25 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         threads.1,
         runners.len(),
         if runners.len() == 1 { "" } else { "s, one per device" }
-    ));
-    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "per frame", "ms", "GFLOP", "GFLOP/s", ""));
-    rep.row("load (read + decode), busy", st.load.as_secs_f64() / k, None, None);
-    rep.row("compute (upload, network, read)", st.compute.as_secs_f64() / k, fl, None);
-    rep.row("save (encode + atomic write), busy", st.save.as_secs_f64() / k, None, None);
-    rep.row("wall (pipelined)", st.wall.as_secs_f64() / k, fl, None);
+    ))?;
+    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "per frame", "ms", "GFLOP", "GFLOP/s", ""))?;
+    rep.row("load (read + decode), busy", st.load.as_secs_f64() / k, None, None)?;
+    rep.row("compute (upload, network, read)", st.compute.as_secs_f64() / k, fl, None)?;
+    rep.row("save (encode + atomic write), busy", st.save.as_secs_f64() / k, None, None)?;
+    rep.row("wall (pipelined)", st.wall.as_secs_f64() / k, fl, None)?;
     let serial = (st.load + st.compute + st.save).as_secs_f64() / k;
     let bytes: u64 = jobs.iter().filter_map(|j| std::fs::metadata(&j.output).ok()).map(|m| m.len()).sum();
     rep.line(format!(
         "output: {:.0} bytes per frame (--png {:?}; synthetic frames, see docs/performance.md for photos)",
         bytes as f64 / k,
         a.png
-    ));
+    ))?;
     rep.line(format!(
         "frames/s: {:.2} pipelined (stages one after another would give {:.2}); GPU queue idle {:.1}% of the run",
         st.frames_per_second(),
         1.0 / serial,
         100.0 * st.gpu_idle_share()
-    ));
+    ))?;
     let wall = st.wall.as_secs_f64().max(1e-9);
     if runners.len() > 1 {
         for (i, (r, d)) in runners.iter().zip(&st.devices).enumerate() {
@@ -364,7 +367,7 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
                 d.frames as f64 / wall,
                 d.compute.as_secs_f64(),
                 r.describe()
-            ));
+            ))?;
         }
     }
     let devices: Vec<serde_json::Value> = runners
@@ -377,7 +380,7 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         "bits": a.bits, "method": format!("{:?}", a.method).to_lowercase(), "loaders": threads.0, "savers": threads.1,
         "scale": a.scale, "frames_per_second": st.frames_per_second(), "serial_frames_per_second": 1.0 / serial,
         "gpu_idle_share": st.gpu_idle_share(), "png": format!("{:?}", a.png).to_lowercase(), "output_bytes_per_frame": bytes as f64 / k}),
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -422,12 +425,12 @@ fn bench_stream(
     rep.line(format!(
         "raw stream of {} {}-bit frames {lw}x{lh} -> x{}, {:?} (read, compute, write on three threads)",
         st.frames, a.bits, a.scale, a.method
-    ));
-    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "per frame", "ms", "GFLOP", "GFLOP/s", ""));
-    rep.row("compute (upload, kernels, read)", compute.as_secs_f64() / k, None, None);
-    rep.row("wall (pipelined)", wall / k, None, None);
-    rep.line(format!("frames/s: {:.2}; compute busy {:.1}% of the run", k / wall, 100.0 * compute.as_secs_f64() / wall));
+    ))?;
+    rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "per frame", "ms", "GFLOP", "GFLOP/s", ""))?;
+    rep.row("compute (upload, kernels, read)", compute.as_secs_f64() / k, None, None)?;
+    rep.row("wall (pipelined)", wall / k, None, None)?;
+    rep.line(format!("frames/s: {:.2}; compute busy {:.1}% of the run", k / wall, 100.0 * compute.as_secs_f64() / wall))?;
     rep.finish(serde_json::json!({"adapter": runner.describe(), "frames": st.frames, "input_width": lw, "input_height": lh,
-        "bits": a.bits, "method": format!("{:?}", a.method).to_lowercase(), "raw_stream": true, "frames_per_second": k / wall}));
+        "bits": a.bits, "method": format!("{:?}", a.method).to_lowercase(), "raw_stream": true, "frames_per_second": k / wall}))?;
     Ok(ExitCode::SUCCESS)
 }

@@ -13,7 +13,7 @@ pub fn run() -> Result<ExitCode> {
     for (i, a) in all.iter().enumerate() {
         let info = a.get_info();
         let l = a.limits();
-        println!(
+        outln!(
             "{i}: {} | {:?} | {:?} | driver {} {} | subgroup {}..{} | max storage binding {} MiB | max workgroup invocations {} | workgroup memory {} KiB",
             info.name,
             info.backend,
@@ -25,7 +25,7 @@ pub fn run() -> Result<ExitCode> {
             l.max_storage_buffer_binding_size >> 20,
             l.max_compute_invocations_per_workgroup,
             l.max_compute_workgroup_storage_size >> 10
-        );
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }

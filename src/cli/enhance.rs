@@ -277,11 +277,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let mut failed = Vec::new();
     let method = a.method;
     // With --model auto each frame's measured noise picks its model: each file's record names
-    // it, and the summary says how many went to the model for noisy frames (or, at a scale
-    // without one, how many measured noisy).
-    let noisy_frames = std::sync::atomic::AtomicUsize::new(0);
-    let without_model = std::sync::atomic::AtomicUsize::new(0);
-    let (count, count_without) = (&noisy_frames, &without_model);
+    // it, and the summary says how many of the written frames went to the model for noisy
+    // frames (or, at a scale without one, how many measured noisy). Counted as outcomes come
+    // in, so that a frame whose write failed is not counted.
+    let (mut noisy_frames, mut without_model) = (0usize, 0usize);
     let auto = method.uses_network() && runners.first().is_some_and(|r| r.has_noisy());
     let compute = runners
         .iter()
@@ -289,22 +288,21 @@ pub fn run(a: Args) -> Result<ExitCode> {
             move |p: &ten::Plane| {
                 let noisy = r.chooses_noisy(p, method);
                 let plane = r.upscale_by(p, method, noisy)?;
-                count.fetch_add(usize::from(noisy), std::sync::atomic::Ordering::Relaxed);
-                if unserved && ten::runner::measures_noisy(p, ten::runner::NOISY_FROM) {
-                    count_without.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                }
-                Ok(batch::Enhanced { plane, model: auto.then_some(if noisy { "noisy" } else { "clean" }) })
+                let measured_noisy = unserved && ten::runner::measures_noisy(p, ten::runner::NOISY_FROM);
+                Ok(batch::Enhanced { plane, model: auto.then_some(if noisy { "noisy" } else { "clean" }), measured_noisy })
             }
         })
         .collect();
     let stats = batch::run_on(scale, compute, &jobs, &opts, |o| {
         let say = |m: String| match &bar {
             Some(b) => b.println(m),
-            None => eprintln!("{m}"),
+            None => errln!("{m}"),
         };
         let (input, output) = (o.job.input.display().to_string(), o.job.output.display().to_string());
         records.push(match &o.status {
-            Status::Done { width, height, compute_seconds, device, model } => {
+            Status::Done { width, height, compute_seconds, device, model, measured_noisy } => {
+                noisy_frames += usize::from(*model == Some("noisy"));
+                without_model += usize::from(*measured_noisy);
                 if !quiet && !json {
                     let on = if several { format!(", device {device}") } else { String::new() };
                     let by = model.map(|m| format!(", {m} model")).unwrap_or_default();
@@ -332,8 +330,6 @@ pub fn run(a: Args) -> Result<ExitCode> {
         b.finish_and_clear();
     }
     let secs = stats.wall.as_secs_f64();
-    let noisy_frames = noisy_frames.into_inner();
-    let without_model = without_model.into_inner();
     if a.json {
         let doc = serde_json::json!({
             "files": records,
@@ -348,10 +344,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
                             "device": r.describe(), "frames": d.frames, "compute_seconds": d.compute.as_secs_f64(),
                             "images_per_second": d.frames as f64 / secs.max(1e-9)})).collect::<Vec<_>>()},
         });
-        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        // The images are written: a closed stdout only cuts the report short (see cli::out).
+        super::out::tolerate_closed(outln!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default()))?;
     }
     if jobs.len() > 1 || stats.skipped > 0 {
-        eprintln!(
+        errln!(
             "summary: {} done, {} failed, {} skipped in {secs:.1} s ({:.2} images/s; compute busy {:.1} s, idle {:.0}% of the run)",
             stats.done,
             stats.failed,
@@ -362,7 +359,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         );
         if runners.len() > 1 {
             for (i, (r, d)) in runners.iter().zip(&stats.devices).enumerate() {
-                eprintln!(
+                errln!(
                     "device {i}: {} frames ({:.2} images/s, compute busy {:.1} s) on {}",
                     d.frames,
                     d.frames as f64 / secs.max(1e-9),
@@ -372,18 +369,18 @@ pub fn run(a: Args) -> Result<ExitCode> {
             }
         }
         for f in &failed {
-            eprintln!("failed file: {}", f.display());
+            errln!("failed file: {}", f.display());
         }
     }
-    if auto && !a.quiet && !a.json {
-        eprintln!(
+    if auto && stats.done > 0 && !a.quiet && !a.json {
+        errln!(
             "model: the model for noisy frames took {noisy_frames} of {} frames (measured noise sigma >= {} levels; --model clean|noisy forces one)",
             stats.done,
             ten::runner::NOISY_FROM
         );
     }
     if without_model > 0 && !a.quiet && !a.json {
-        eprintln!("warning: {}", unserved_warning(&format!("{without_model} of {} frames measure", stats.done), scale));
+        errln!("warning: {}", unserved_warning(&format!("{without_model} of {} frames measure", stats.done), scale));
     }
     Ok(if stats.failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
@@ -417,7 +414,7 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
     }
     let runner = super::runner(a.device, &a.adapter, &weights, a.memory_budget << 20)?;
     if !a.quiet {
-        eprintln!("ten: {}", runner.describe());
+        errln!("ten: {}", runner.describe());
     }
     let s = runner.scale();
     if a.method.uses_network() {
@@ -432,7 +429,7 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
     let up = |p: &ten::Plane| {
         let noisy = *first.get_or_init(|| {
             if unserved && !quiet && ten::runner::measures_noisy(p, ten::runner::NOISY_FROM) {
-                eprintln!("warning: {}", unserved_warning("the first frame measures", s));
+                errln!("warning: {}", unserved_warning("the first frame measures", s));
             }
             runner.chooses_noisy(p, method)
         });
@@ -454,11 +451,11 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
     };
     if !a.quiet && runner.has_noisy() && method.uses_network() {
         let which = if first.get() == Some(&true) { "the model for noisy frames" } else { "the photo-trained model" };
-        eprintln!("model: {which} for every frame (--model auto, decided on the first frame's noise)");
+        errln!("model: {which} for every frame (--model auto, decided on the first frame's noise)");
     }
     if !a.quiet {
         let secs = t0.elapsed().as_secs_f64();
-        eprintln!(
+        errln!(
             "summary: {} frames {}x{} -> {}x{} in {secs:.1} s ({:.2} frames/s)",
             stats.frames,
             spec.w,

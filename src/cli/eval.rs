@@ -108,7 +108,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let weights = super::enhance::load_models(&a.weights, a.scale, a.model)?;
     let files = ten::imageio::image_files(&a.data)?;
     let runner = super::runner(a.device, &a.adapter, &weights, 512 << 20)?;
-    eprintln!("ten: {}", runner.describe());
+    errln!("ten: {}", runner.describe());
     let (w, h) = files.iter().find_map(|f| image::image_dimensions(f).ok()).map_or((256, 256), |(w, h)| (w as usize, h as usize));
     super::report_tune(runner.tune(a.tune, w, h)?, a.quiet);
     let bar = (!a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
@@ -144,14 +144,14 @@ pub fn run(a: Args) -> Result<ExitCode> {
             "model": format!("{:?}", a.model).to_lowercase(), "noisy_model_images": rows.iter().filter(|r| r.noisy_model).count(),
             "images": rows.iter().map(|r| r.json()).collect::<Vec<_>>(), "mean": m.json(),
         });
-        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        outln!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default())?;
     } else {
         let noise = if a.noise > 0.0 { format!(", noise sigma {} levels, seed {}", a.noise, a.noise_seed) } else { String::new() };
         let x8 = if a.method == ten::runner::Method::TenX8 { ", TEN self-ensemble x8" } else { "" };
-        println!("x{} on {} ({:?} degradation{noise}{x8})", a.scale, a.data.display(), a.degrade);
-        println!("{:<44} {:>9} {:>9} {:>7} {:>8} {:>8}", "image", "PSNR bic", "PSNR TEN", "gain", "SSIM bic", "SSIM TEN");
+        outln!("x{} on {} ({:?} degradation{noise}{x8})", a.scale, a.data.display(), a.degrade)?;
+        outln!("{:<44} {:>9} {:>9} {:>7} {:>8} {:>8}", "image", "PSNR bic", "PSNR TEN", "gain", "SSIM bic", "SSIM TEN")?;
         for r in rows.iter().chain(std::iter::once(&m)) {
-            println!(
+            outln!(
                 "{:<44} {:>9.2} {:>9.2} {:>+7.2} {:>8.4} {:>8.4}",
                 r.name,
                 r.psnr_bicubic,
@@ -159,15 +159,15 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 r.psnr_ten - r.psnr_bicubic,
                 r.ssim_bicubic,
                 r.ssim_ten
-            );
+            )?;
         }
         let noisy = rows.iter().filter(|r| r.noisy_model).count();
         if noisy > 0 {
-            println!(
+            outln!(
                 "the model for noisy frames took {noisy} of {} images (input noise sigma >= {} levels)",
                 rows.len(),
                 ten::runner::NOISY_FROM
-            );
+            )?;
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -57,18 +57,25 @@ pub fn run(
             "pairs": pairs, "mean": summary.iter().map(|s| s.json()).collect::<Vec<_>>(),
             "failed": ev.failed.iter().map(|(p, e)| serde_json::json!({"pair": p, "error": e.to_string()})).collect::<Vec<_>>(),
         });
-        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        // A closed stdout ends the report, not the verdict: failed pairs still fail the run.
+        super::out::tolerate_closed(outln!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default()))?;
         return Ok(finish(&ev));
     }
-    println!("registration, {title}");
+    super::out::tolerate_closed(table(&title, results, &summary))?;
+    Ok(finish(&ev))
+}
+
+/// The table: per pair and method, then the means.
+fn table(title: &str, results: &[register::PairResult], summary: &[register::Summary]) -> Result<()> {
+    outln!("registration, {title}")?;
     let err = |e: Option<f64>| e.map_or("-".to_string(), |v| format!("{v:.2}"));
-    println!(
+    outln!(
         "{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>7} {:>8} {:>9} {:>5}",
         "pair", "method", "keypoints", "matches", "inliers", "ratio", "spread", "resid px", "error px", "reg."
-    );
+    )?;
     for r in results {
         for o in &r.outcomes {
-            println!(
+            outln!(
                 "{:<40} {:<13} {:>5}/{:<5} {:>8} {:>8} {:>7.3} {:>7.3} {:>8} {:>9} {:>5}",
                 r.name.chars().take(40).collect::<String>(),
                 o.method.name(),
@@ -81,15 +88,15 @@ pub fn run(
                 err(o.residual),
                 err(o.corner_error),
                 if o.registered { "yes" } else { "no" }
-            );
+            )?;
         }
     }
-    println!(
+    outln!(
         "{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>7} {:>8} {:>9} {:>5}",
         "mean", "method", "per view", "matches", "inliers", "ratio", "spread", "resid px", "median px", "reg."
-    );
-    for s in &summary {
-        println!(
+    )?;
+    for s in summary {
+        outln!(
             "{:<40} {:<13} {:>11.1} {:>8.1} {:>8.1} {:>7.3} {:>7.3} {:>8} {:>9} {:>4.0}%",
             format!("{} pairs", s.pairs),
             s.method.name(),
@@ -101,20 +108,20 @@ pub fn run(
             err(s.residual),
             err(s.median_corner_error),
             100.0 * s.registered
-        );
+        )?;
     }
-    Ok(finish(&ev))
+    Ok(())
 }
 
 /// Names every pair that failed (one line each) and fails the run if any did.
 fn finish(ev: &register::Evaluation) -> ExitCode {
     for (p, e) in &ev.failed {
-        eprintln!("error: pair {p}: {e}");
+        errln!("error: pair {p}: {e}");
     }
     if ev.failed.is_empty() {
         ExitCode::SUCCESS
     } else {
-        eprintln!("registration: {} of {} pairs failed", ev.failed.len(), ev.failed.len() + ev.pairs.len());
+        errln!("registration: {} of {} pairs failed", ev.failed.len(), ev.failed.len() + ev.pairs.len());
         ExitCode::from(1)
     }
 }

@@ -1,4 +1,8 @@
-//! Subcommands, one file each; each parses nothing itself and calls the library.
+//! Subcommands, one file each; each parses nothing itself and calls the library. Every line
+//! they print goes through `out` (`outln!`, `errln!`).
+
+#[macro_use]
+pub(crate) mod out;
 
 mod bench;
 mod blend;
@@ -66,7 +70,7 @@ fn runner(device: ten::Device, adapter: &Option<String>, models: &enhance::Model
         r = r.with_noisy(n.clone(), ten::runner::NOISY_FROM)?;
     }
     if let Some(why) = r.fallback() {
-        eprintln!("warning: {why}; using the CPU reference");
+        errln!("warning: {why}; using the CPU reference");
     }
     Ok(r)
 }
@@ -76,11 +80,11 @@ fn runner(device: ten::Device, adapter: &Option<String>, models: &enhance::Model
 fn report_tune(outcome: Option<ten::tune::Outcome>, quiet: bool) {
     let Some(o) = outcome else { return };
     for w in &o.warnings {
-        eprintln!("{w}");
+        errln!("{w}");
     }
     if !quiet && o.timed > 0 {
         let cache = o.cache.as_ref().map_or("no cache directory".to_string(), |p| format!("cached in {}", p.display()));
-        eprintln!("tune: timed {} shapes in {:.1}s ({cache}; --tune off skips it)", o.timed, o.seconds);
+        errln!("tune: timed {} shapes in {:.1}s ({cache}; --tune off skips it)", o.timed, o.seconds);
     }
 }
 
@@ -107,7 +111,7 @@ fn runners(device: ten::Device, adapter: &Option<String>, models: &enhance::Mode
         .iter()
         .map(|name| {
             let r = runner(device, name, models, budget)?;
-            eprintln!("ten: {}", r.describe());
+            errln!("ten: {}", r.describe());
             Ok(r)
         })
         .collect()

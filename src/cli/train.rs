@@ -176,28 +176,33 @@ pub fn config(a: &Args) -> Config {
 pub fn run(a: Args) -> Result<ExitCode> {
     let cfg = config(&a);
     let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::ALL)?;
-    eprintln!("ten: {}", engine.describe());
-    eprintln!("recipe: {}", cfg.recipe());
+    errln!("ten: {}", engine.describe());
+    errln!("recipe: {}", cfg.recipe());
     // The training step's shapes, and validation's tiles (centre crops of --val-crop px).
     let v = if cfg.val_crop > 0 { cfg.val_crop } else { 256 };
     let work = ten::tune::Workload { frame: Some((v, v)), train: Some((cfg.batch, cfg.patch)) };
     super::report_tune(Some(ten::tune::prepare(&engine, work, a.tune, None)?), a.quiet);
-    let p = train::run_with(&engine, &cfg, &mut Reporter::new(a.quiet).callback())?;
-    eprintln!("train: stopped at step {}, epoch {}; best val gain {:.3} dB", p.step, p.epoch, p.best_gain);
+    let mut reporter = Reporter::new(a.quiet);
+    let p = train::run_with(&engine, &cfg, &mut reporter.callback())?;
+    errln!("train: stopped at step {}, epoch {}; best val gain {:.3} dB", p.step, p.epoch, p.best_gain);
+    // The checkpoints are written; a stdout that failed on the way fails the run now.
+    reporter.stdout?;
     Ok(ExitCode::SUCCESS)
 }
 
 /// Prints the loop's events: the JSON line of every validation on stdout; warnings, the data
 /// summary and progress on stderr (a bar on a terminal, a line every 20 steps otherwise, none
-/// with --quiet).
+/// with --quiet). Training goes on when stdout fails (the log is in the run's log.jsonl too):
+/// a closed stdout only ends the lines there, any other failure is kept in `stdout` for the end.
 struct Reporter {
     quiet: bool,
     bar: Option<indicatif::ProgressBar>,
+    stdout: Result<()>,
 }
 
 impl Reporter {
     fn new(quiet: bool) -> Reporter {
-        Reporter { quiet, bar: None }
+        Reporter { quiet, bar: None, stdout: Ok(()) }
     }
 
     fn callback(&mut self) -> impl FnMut(Event) + '_ {
@@ -206,19 +211,19 @@ impl Reporter {
 
     fn event(&mut self, e: Event) {
         match e {
-            Event::Skipped(what) => eprintln!("warning: skipped {what}"),
-            Event::MixNoise(e) => eprintln!(
+            Event::Skipped(what) => errln!("warning: skipped {what}"),
+            Event::MixNoise(e) => errln!(
                 "train: mix noise auto: median noise sigma {:.2} levels over {} training frames -> noise up to {} levels",
                 e.median_sigma, e.frames, e.level
             ),
-            Event::Loaded { images, copies, manifest, val_pairs, patches_per_epoch, steps_per_epoch, epochs, seconds } => eprintln!(
+            Event::Loaded { images, copies, manifest, val_pairs, patches_per_epoch, steps_per_epoch, epochs, seconds } => errln!(
                 "train: {images} images{} ({manifest}), {val_pairs} validation pairs, {patches_per_epoch} patches/epoch = {steps_per_epoch} steps, {epochs} epochs; loaded in {seconds:.1}s",
                 copies.map_or(String::new(), |c| format!(" x {c} degraded copies")),
             ),
             Event::Resumed { path, progress: p, recipe_change } => {
-                eprintln!("train: resuming {} at step {}, epoch {}, batch {}", path.display(), p.step, p.epoch, p.next_batch);
+                errln!("train: resuming {} at step {}, epoch {}, batch {}", path.display(), p.step, p.epoch, p.next_batch);
                 if let Some(c) = recipe_change {
-                    eprintln!("train: note: this recipe differs from the checkpoint's: {c}");
+                    errln!("train: note: this recipe differs from the checkpoint's: {c}");
                 }
             }
             Event::Started { step, total } => {
@@ -238,13 +243,14 @@ impl Reporter {
                     b.set_message(format!("epoch {epoch} lr {lr:.2e} loss {loss:.6}"));
                 }
                 None if !self.quiet && step % 20 == 0 => {
-                    eprintln!("step {step} epoch {epoch} lr {lr:.2e} loss {loss:.6} ({seconds_per_step:.2} s/step)")
+                    errln!("step {step} epoch {epoch} lr {lr:.2e} loss {loss:.6} ({seconds_per_step:.2} s/step)")
                 }
                 None => {}
             },
             Event::Validated(line) => match &self.bar {
                 Some(b) => b.println(line.to_string()),
-                None => println!("{line}"),
+                None if self.stdout.is_ok() => self.stdout = super::out::tolerate_closed(outln!("{line}")),
+                None => {}
             },
         }
     }

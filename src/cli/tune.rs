@@ -28,11 +28,11 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::ALL)?;
-    eprintln!("ten: {}", engine.describe());
+    errln!("ten: {}", engine.describe());
     let work = Workload { frame: Some(a.size), train: a.train.then_some((a.batch, 36)) };
     let o = tune::prepare(&engine, work, Mode::Force, None)?;
     for w in &o.warnings {
-        eprintln!("{w}");
+        errln!("{w}");
     }
     let timed = &o.entries[..o.timed];
     if a.json {
@@ -40,18 +40,18 @@ pub fn run(a: Args) -> Result<ExitCode> {
             "adapter": engine.describe(), "cache": o.cache, "seconds": o.seconds,
             "key": tune::cache_key(&engine), "entries": timed.iter().map(tune::entry_json).collect::<Vec<_>>(),
         });
-        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        outln!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default())?;
         return Ok(ExitCode::SUCCESS);
     }
     for e in timed {
         let times: Vec<String> =
             e.times.iter().map(|(v, t)| format!("{v} {:.2}{}", t * 1e3, if *v == e.pick { "*" } else { "" })).collect();
-        println!("{:<28} {:<22} {:<12} {}", e.role, e.kernel, e.shape, times.join("  "));
+        outln!("{:<28} {:<22} {:<12} {}", e.role, e.kernel, e.shape, times.join("  "))?;
     }
-    println!("times in ms (best of up to 2 runs), * = pick; tuning took {:.1} s", o.seconds);
+    outln!("times in ms (best of up to 2 runs), * = pick; tuning took {:.1} s", o.seconds)?;
     match &o.cache {
-        Some(p) => println!("cache: {}", p.display()),
-        None => println!("cache: none (no $XDG_CACHE_HOME or $HOME)"),
+        Some(p) => outln!("cache: {}", p.display())?,
+        None => outln!("cache: none (no $XDG_CACHE_HOME or $HOME)")?,
     }
     Ok(ExitCode::SUCCESS)
 }
