@@ -26,8 +26,10 @@ fn main() {
     for s in 2..=8u32 {
         for (noisy, suffix) in [(false, ""), (true, "_noisy")] {
             let f = dir.join(format!("ten_x{s}{suffix}.safetensors"));
-            println!("cargo:rerun-if-changed={}", f.display());
+            // Only files that exist: cargo reruns a build script on every build while a path
+            // it watches is missing (a new model shows through the directory watched above).
             if f.is_file() {
+                println!("cargo:rerun-if-changed={}", f.display());
                 writeln!(code, "    ({s}, {noisy}, include_bytes!({:?})),", f.display().to_string()).unwrap();
             }
         }

@@ -1,37 +1,15 @@
-//! The flat-input correction (src/flat.rs): the `flat_correct` kernel against its CPU twin, the
-//! exact flat response against the forward pass, the table against the response, and flat
+//! The flat-input correction (src/flat.rs): the `flat_correct` kernel's refusals (its match with
+//! the CPU twin is `flat_correct_matches_cpu_*` in tests/kernels.rs), the exact flat response against the forward pass, the table against the response, and flat
 //! frames coming out flat for models of any weights.
 
 mod common;
 
-use common::{assert_close, engine, rand_vec, tensor};
+use common::{engine, rand_vec, tensor};
 use ten::flat::{response, FlatTable, TABLE_LEN};
 use ten::kernels::flat_correct::{flat_correct, TableShape};
 use ten::network::{enhance, enhance_cpu, enhance_cpu_with, forward_cpu, GpuNet, Workspace};
 use ten::tensor::Layout;
-use ten::{cpu, Plane, Weights};
-
-/// Seeded inputs reaching past both ends of the table (the clamped ends), seeded outputs, a
-/// seeded table, odd sizes and several planes.
-#[test]
-fn flat_correct_matches_cpu_on_odd_sizes_and_past_the_table() {
-    let e = engine();
-    for (i, &(n, h, w, len)) in [(1, 1, 1, 2), (1, 23, 37, TABLE_LEN), (3, 5, 130, 17)].iter().enumerate() {
-        let l = Layout::new(n, 1, h, w);
-        let seed = 100 + 10 * i as u64;
-        let x = rand_vec(seed, l.count(), -0.9, 1.9);
-        let y = rand_vec(seed + 1, l.count(), -0.2, 1.2);
-        let table = rand_vec(seed + 2, len, -0.05, 0.05);
-        let (lo, step) = (-0.5f32, 2.0 / (len - 1) as f32);
-        let mut expected = y.clone();
-        cpu::flat_correct(&x, &table, lo, step, &mut expected);
-        let (xt, yt) = (tensor(l, &x), tensor(l, &y));
-        let tb = e.upload("table", &table).unwrap();
-        e.run("test", |rec| flat_correct(rec, &xt, &tb, TableShape { len, lo, step }, &yt)).unwrap();
-        let v = e.read(&yt.buffer, 0, l.len()).unwrap();
-        assert_close(&format!("flat_correct {l:?} table of {len}"), &expected, &l.unpad(&v), 1e-6, 1e-6);
-    }
-}
+use ten::{Plane, Weights};
 
 #[test]
 fn flat_correct_refuses_mismatched_layouts_and_short_tables() {

@@ -1,11 +1,18 @@
 //! Each GPU kernel against its CPU reference (`<name>_matches_cpu_*`) on seeded random data with
 //! odd shapes: 13x7, 1 and 127 channels, kernels 1/3/5/7, sizes that are not multiples of the
 //! workgroup or of the 8-pixel register block, borders included.
+//!
+//! Every buffer has poisoned slack after its logical end (`common::POISON`, as long as the
+//! buffer), checked unchanged after the kernel ran and never read into a result (a read turns the
+//! result NaN); outputs a kernel must write in full start as poison; the folded 2-D grids run on
+//! an engine with a 7-workgroup limit per dimension. `scripts/mutants.sh` holds these tests to a
+//! catalogue of plausible shader bugs (docs/testing.md).
 
 mod common;
 
-use common::{assert_close, engine, rand_vec, read, tensor, zeros};
+use common::{assert_close, dirty, engine, rand_vec, read, read_flat, read_flat_on, read_on, tensor, upload, upload_on, POISON};
 use std::collections::HashSet;
+use std::sync::OnceLock;
 
 use ten::cpu;
 use ten::kernels::bicubic::{bicubic, source_crop};
@@ -13,10 +20,12 @@ use ten::kernels::conv2d::{conv2d_variant, plan, Launch, Variant};
 use ten::kernels::conv2d_backward_input::{conv2d_backward_input, scratch_len};
 use ten::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
 use ten::kernels::conv2d_pack::conv2d_pack;
-use ten::kernels::{adam, mse, relu_backward, sgd};
+use ten::engine::{Engine, EngineOptions, KernelSpec};
+use ten::kernels::flat_correct::{flat_correct, TableShape};
+use ten::kernels::{adam, flat_correct as flat_kernel, fma_peak, mse, relu_backward, sgd};
 use ten::model::LayerSlot;
 use ten::op::{AdamStep, BicubicShape, Conv2dShape, Filter, LossOp, SgdStep};
-use ten::tensor::{Layout, Rect};
+use ten::tensor::{GpuTensor, Layout, Rect};
 
 /// f32 accumulation on the GPU vs f64 on the CPU: rounding grows like sqrt(terms) (values are
 /// O(1)), so the tolerance is 2e-6 * sqrt(terms) absolute plus 1e-5 relative. An indexing error
@@ -45,13 +54,14 @@ fn check_conv2d(s: Conv2dShape, relu: bool, seed: u64) -> Vec<(Variant, Launch)>
     let x = rand_vec(seed + 2, s.input().count(), -1.0, 1.0);
     let expected = cpu::conv2d(&x, &w, &b, s, relu);
     let xt = tensor(s.input(), &x);
-    let params = e.upload("params", &flat).unwrap();
-    let packed = e.storage("packed", (f.packed_len() * 16) as u64).unwrap();
+    let params = upload("params", &flat);
+    // Poison: conv2d_pack must write every packed float, and conv2d read none past them.
+    let packed = upload("packed", &vec![POISON; f.packed_len() * 4]);
     // Every selectable variant, whatever `conv2d` would pick for this shape (Sg where the engine
     // has subgroups: `engine_builds_the_subgroup_variant_on_lavapipe` makes sure CI has them).
     let mut ran = Vec::new();
     for v in Variant::available(e) {
-        let yt = zeros(s.output());
+        let yt = dirty(s.output());
         e.run("test", |rec| {
             conv2d_pack(rec, &params, slot, false, &packed)?;
             conv2d_variant(rec, &xt, &packed, f.k, relu, &yt, v)
@@ -61,6 +71,8 @@ fn check_conv2d(s: Conv2dShape, relu: bool, seed: u64) -> Vec<(Variant, Launch)>
         assert_close(&format!("conv2d {v:?} {launch:?} {s:?} relu {relu}"), &expected, &read(&yt), tol(f.cin * f.k * f.k), 1e-5);
         ran.push((v, launch));
     }
+    read_flat(&packed, f.packed_len() * 4);
+    read_flat(&params, flat.len());
     ran
 }
 
@@ -86,6 +98,20 @@ fn conv2d_matches_cpu_every_launch_mapping() {
     for v in Variant::available(engine()) {
         for l in [Launch::Tiled, Launch::RowAfterRow] {
             assert!(seen.contains(&(v, l)), "no conv2d test shape runs {v:?} with the {l:?} mapping");
+        }
+    }
+}
+
+#[test]
+fn conv2d_matches_cpu_tiled_with_partial_band_tiles_over_several_images() {
+    // Two 228x128 images: every variant takes 8x8-unit tiles, and the Rows family's band counts
+    // (57, 114 and 29 for 4, 2 and 8 rows) are not multiples of 8, so each image ends in a
+    // partial tile row that a tile count rounded down would drop (and misplace the next image).
+    let s = sh(2, 3, 1, 228, 128, 3);
+    for (v, launch) in check_conv2d(s, true, 48) {
+        assert_eq!(launch, Launch::Tiled, "{v:?} on {s:?}");
+        if let Some(r) = v.rows() {
+            assert_ne!(s.h.div_ceil(r) % 8, 0, "{v:?}: bands must not fill whole tiles");
         }
     }
 }
@@ -171,11 +197,12 @@ fn check_bicubic(w: usize, h: usize, s: usize, planes: usize, seed: u64) {
     let e = engine();
     let src = rand_vec(seed, planes * w * h, 0.0, 1.0);
     let expected = cpu::bicubic(&src, planes, w, h, s);
-    let out = zeros(Layout::new(1, planes, h * s, w * s));
-    let buf = e.upload("src", &src).unwrap();
+    let out = dirty(Layout::new(1, planes, h * s, w * s));
+    let buf = upload("src", &src);
     e.run("test", |rec| bicubic(rec, &buf, &BicubicShape::whole(w, h, s), &out)).unwrap();
     // Sums of 16 weighted O(1) taps in f32 against f64: 1e-5 absolute.
     assert_close(&format!("bicubic {w}x{h} x{s} planes {planes}"), &expected, &read(&out), 1e-5, 0.0);
+    read_flat(&buf, src.len());
 }
 
 #[test]
@@ -200,8 +227,8 @@ fn bicubic_matches_cpu_on_a_tile_of_a_crop() {
     for y in crop.y..crop.y + crop.h {
         cd.extend_from_slice(&src[y * w + crop.x..y * w + crop.x + crop.w]);
     }
-    let buf = e.upload("src", &cd).unwrap();
-    let out = zeros(Layout::new(1, 1, tile.h, tile.w));
+    let buf = upload("src", &cd);
+    let out = dirty(Layout::new(1, 1, tile.h, tile.w));
     let shape = BicubicShape { crop, dst: (tile.x, tile.y), ..BicubicShape::whole(w, h, s) };
     e.run("test", |rec| bicubic(rec, &buf, &shape, &out)).unwrap();
     let mut expected = Vec::new();
@@ -224,8 +251,8 @@ fn bicubic_matches_opencv_golden_values() {
         let (src, dst) = (f("src"), f("dst"));
         // OpenCV computes in f32 with its own tap order: 2e-6 on [0, 1] data.
         assert_close(&format!("cpu::bicubic vs OpenCV {w}x{h} x{s}"), &dst, &cpu::bicubic(&src, 1, w, h, s), 2e-6, 0.0);
-        let buf = e.upload("src", &src).unwrap();
-        let out = zeros(Layout::new(1, 1, h * s, w * s));
+        let buf = upload("src", &src);
+        let out = dirty(Layout::new(1, 1, h * s, w * s));
         e.run("test", |rec| bicubic(rec, &buf, &BicubicShape::whole(w, h, s), &out)).unwrap();
         assert_close(&format!("bicubic GPU vs OpenCV {w}x{h} x{s}"), &dst, &read(&out), 2e-6, 0.0);
     }
@@ -237,11 +264,12 @@ fn check_backward_input(s: Conv2dShape, seed: u64) {
     let dy = rand_vec(seed + 2, s.output().count(), -1.0, 1.0);
     let expected = cpu::conv2d_backward_input(&dy, &w, s);
     let dyt = tensor(s.output(), &dy);
-    let dxt = zeros(s.input());
-    let params = e.upload("params", &flat).unwrap();
-    let scratch = e.storage("scratch", (scratch_len(slot) * 16) as u64).unwrap();
+    let dxt = dirty(s.input());
+    let params = upload("params", &flat);
+    let scratch = upload("scratch", &vec![POISON; scratch_len(slot) * 4]);
     e.run("test", |rec| conv2d_backward_input(rec, &dyt, &params, slot, &scratch, &dxt)).unwrap();
     assert_close(&format!("conv2d_backward_input {s:?}"), &expected, &read(&dxt), tol(s.f.cout * s.f.k * s.f.k), 1e-5);
+    read_flat(&scratch, scratch_len(slot) * 4);
 }
 
 #[test]
@@ -264,11 +292,12 @@ fn check_backward_weight(s: Conv2dShape, seed: u64) {
     for m in Mapping::available(e) {
         // Partials poisoned for each mapping, so one that skips a slot cannot pass on what the
         // previous mapping left there.
-        let part = e.upload("part", &vec![f32::NAN; partial_len(s.n, s.f) * 4]).unwrap();
+        let part = upload("part", &vec![POISON; partial_len(s.n, s.f) * 4]);
         let sentinel = vec![7.0f32; slot.offset + s.f.len() + 3];
-        let grad = e.upload("grad", &sentinel).unwrap();
+        let grad = upload("grad", &sentinel);
         e.run("test", |rec| conv2d_backward_weight_with(rec, &xt, &dyt, slot, &part, &grad, m)).unwrap();
-        let g = e.read(&grad, 0, sentinel.len()).unwrap();
+        let g = read_flat(&grad, sentinel.len());
+        read_flat(&part, partial_len(s.n, s.f) * 4);
         let terms = s.n * s.h * s.w;
         assert_close(&format!("conv2d_backward_weight dW {s:?} {m:?}"), &dw, &g[5..5 + s.f.weights()], tol(terms), 1e-5);
         assert_close(&format!("conv2d_backward_weight db {s:?} {m:?}"), &db, &g[5 + s.f.weights()..5 + s.f.len()], tol(terms), 1e-5);
@@ -295,78 +324,220 @@ fn conv2d_backward_weight_matches_cpu_odd_shapes() {
     check_backward_weight(sh(2, 5, 3, 2, 1, 1), 61);
 }
 
+/// The grid limit of [`folded`]: 7 workgroups per dimension, so 1-D grids of more than 7
+/// workgroups fold into two dimensions (as above 65,535 on a real device).
+const FOLD_AT: u32 = 7;
+
+/// An engine with only the kernels that fold their grid, limited to [`FOLD_AT`] workgroups per
+/// dimension (the shader directory hook still applies).
+fn folded() -> &'static Engine {
+    static SPECS: [&KernelSpec; 3] = [&relu_backward::SPEC, &mse::SPEC, &flat_kernel::SPEC];
+    static E: OnceLock<Engine> = OnceLock::new();
+    E.get_or_init(|| {
+        let o = EngineOptions { max_workgroups_per_dimension: Some(FOLD_AT), ..EngineOptions::from_env() };
+        Engine::with_options(&Default::default(), &SPECS, &o).unwrap()
+    })
+}
+
+fn tensor_on(e: &Engine, l: Layout, plain: &[f32]) -> GpuTensor {
+    GpuTensor { buffer: upload_on(e, "test", &l.pad(plain)), layout: l }
+}
+
+fn check_relu_backward(e: &Engine, l: Layout, seed: u64) {
+    let mut a = rand_vec(seed, l.count(), -1.0, 1.0);
+    cpu::relu(&mut a);
+    let g = rand_vec(seed + 1, l.count(), -1.0, 1.0);
+    let expected = cpu::relu_backward(&g, &a);
+    let (at, gt) = (tensor_on(e, l, &a), tensor_on(e, l, &g));
+    e.run("test", |rec| relu_backward::relu_backward(rec, &at, &gt)).unwrap();
+    // A select, no arithmetic: exact.
+    assert_close(&format!("relu_backward {l:?}"), &expected, &read_on(e, &gt), 0.0, 0.0);
+    read_flat_on(e, &at.buffer, l.len());
+}
+
 #[test]
 fn relu_backward_matches_cpu() {
-    let e = engine();
-    let l = Layout::new(2, 3, 7, 13);
-    let mut a = rand_vec(60, l.count(), -1.0, 1.0);
-    cpu::relu(&mut a);
-    let g = rand_vec(61, l.count(), -1.0, 1.0);
-    let expected = cpu::relu_backward(&g, &a);
-    let (at, gt) = (tensor(l, &a), tensor(l, &g));
-    e.run("test", |rec| relu_backward::relu_backward(rec, &at, &gt)).unwrap();
-    assert_close("relu_backward", &expected, &read(&gt), 0.0, 0.0);
+    check_relu_backward(engine(), Layout::new(2, 3, 7, 13), 60);
+}
+
+#[test]
+fn relu_backward_matches_cpu_on_a_folded_grid() {
+    // 2 x 9 x 21 x 37 padded is 2 x 9 x 27 x 48: 5,832 vec4s = 23 workgroups, a 7 x 4 grid.
+    let l = Layout::new(2, 9, 21, 37);
+    assert!(l.len() / 4 > 256 * FOLD_AT as usize, "{l:?} does not fold");
+    check_relu_backward(folded(), l, 62);
 }
 
 /// Every loss the kernel computes: squared and absolute error, over every pixel and inside
-/// margins of 3 and 7 (7 leaves a 0-px interior in 13-px-high planes: nothing counts).
-#[test]
-fn mse_matches_cpu_squared_absolute_and_margins() {
-    let e = engine();
-    let l = Layout::new(3, 1, 13, 7 + 30);
-    let y = rand_vec(70, l.count(), 0.0, 1.0);
-    let g = rand_vec(71, l.count(), 0.0, 1.0);
+/// margins of 3 and 7 (7 leaves a 0-px interior in 13-px-high planes: nothing counts). dY
+/// starts as poison, as a reused buffer would be: the kernel must write every interior element
+/// (0 outside the margin).
+fn check_mse(e: &Engine, planes: usize, h: usize, w: usize, seed: u64) {
+    let l = Layout::new(planes, 1, h, w);
+    let y = rand_vec(seed, l.count(), 0.0, 1.0);
+    let g = rand_vec(seed + 1, l.count(), 0.0, 1.0);
     for (margin, l1) in [(0, false), (3, false), (0, true), (3, true), (7, false)] {
-        let mut op = LossOp { planes: 3, h: 13, w: 37, margin, l1, grad_scale: 0.0 };
+        let mut op = LossOp { planes, h, w, margin, l1, grad_scale: 0.0 };
         op.grad_scale = 2.0 / op.count().max(1) as f32;
         let (sum, grad) = cpu::mse(&y, &g, op);
-        let (yt, gt, dt) = (tensor(l, &y), tensor(l, &g), zeros(l));
-        let n = mse::partial_len(l.count());
-        let part = e.storage("part", (n * 4) as u64).unwrap();
+        let (yt, gt) = (tensor_on(e, l, &y), tensor_on(e, l, &g));
+        let dt = GpuTensor { buffer: upload_on(e, "dY", &l.pad(&vec![POISON; l.count()])), layout: l };
+        let n = mse::partial_len(e, l.count());
+        let part = upload_on(e, "part", &vec![POISON; n]);
         e.run("test", |rec| mse::mse(rec, &yt, &gt, op, &dt, &part)).unwrap();
-        let gsum: f64 = e.read(&part, 0, n).unwrap().iter().map(|&v| v as f64).sum();
+        // Per workgroup a fixed-order f32 tree of <= 256 terms of O(1): relative error below
+        // 256 * 2^-24 = 1.5e-5 of the sum in the worst case, ~1e-6 in practice.
+        let gsum: f64 = read_flat_on(e, &part, n).iter().map(|&v| v as f64).sum();
         assert!((gsum - sum).abs() <= 1e-5 * sum.max(1e-9), "loss sum {op:?}: expected {sum}, actual {gsum}");
-        assert_close(&format!("loss gradient {op:?}"), &grad, &read(&dt), 1e-9, 1e-6);
+        // One product in f32 against f64: 1 ulp.
+        assert_close(&format!("loss gradient {op:?}"), &grad, &read_on(e, &dt), 1e-9, 1e-6);
         let counted = grad.iter().filter(|&&v| v != 0.0).count();
         assert!(counted <= op.count(), "{op:?}: {counted} nonzero gradients for {} counted pixels", op.count());
     }
 }
 
 #[test]
-fn sgd_matches_cpu_over_steps() {
+fn mse_matches_cpu_squared_absolute_and_margins() {
+    check_mse(engine(), 3, 13, 37, 70);
+}
+
+#[test]
+fn mse_matches_cpu_on_a_folded_grid() {
+    // 5 x 17 x 90 = 7,650 elements: 30 workgroups, a 7 x 5 grid with 5 idle workgroups.
+    assert!(5 * 17 * 90 > 256 * FOLD_AT as usize);
+    check_mse(folded(), 5, 17, 90, 72);
+}
+
+/// Seeded inputs reaching past both ends of the table (the clamped ends), a seeded table with
+/// steps of about 0.1 between neighbours (so an uninterpolated lookup misses by up to 0.05,
+/// not by the tolerance), odd sizes and several planes.
+fn check_flat_correct(e: &Engine, n: usize, h: usize, w: usize, len: usize, seed: u64) {
+    let l = Layout::new(n, 1, h, w);
+    let x = rand_vec(seed, l.count(), -0.9, 1.9);
+    let y = rand_vec(seed + 1, l.count(), -0.2, 1.2);
+    let table = rand_vec(seed + 2, len, -0.1, 0.1);
+    // An offset grid: lo and step that are not 0 and 1/(len - 1), so a position without its
+    // offset or scale lands on other table entries.
+    let (lo, step) = (-0.5f32, 2.0 / (len - 1) as f32);
+    let mut expected = y.clone();
+    cpu::flat_correct(&x, &table, lo, step, &mut expected);
+    let (xt, yt) = (tensor_on(e, l, &x), tensor_on(e, l, &y));
+    let tb = upload_on(e, "table", &table);
+    e.run("test", |rec| flat_correct(rec, &xt, &tb, TableShape { len, lo, step }, &yt)).unwrap();
+    // y - (a + f (b - a)) in f32, values O(1): 1e-6.
+    let v = read_flat_on(e, &yt.buffer, l.len());
+    assert_close(&format!("flat_correct {l:?} table of {len}"), &expected, &l.unpad(&v), 1e-6, 1e-6);
+    read_flat_on(e, &tb, len);
+    read_flat_on(e, &xt.buffer, l.len());
+}
+
+#[test]
+fn flat_correct_matches_cpu_on_odd_sizes_and_past_the_table() {
+    for (i, &(n, h, w, len)) in [(1, 1, 1, 2), (1, 23, 37, ten::flat::TABLE_LEN), (3, 5, 130, 17)].iter().enumerate() {
+        check_flat_correct(engine(), n, h, w, len, 100 + 10 * i as u64);
+    }
+}
+
+#[test]
+fn flat_correct_matches_cpu_on_a_folded_grid() {
+    // 2 x 31 x 77 padded is 2 x 37 x 88 = 6,512 floats: 26 workgroups, a 7 x 4 grid.
+    check_flat_correct(folded(), 2, 31, 77, 33, 130);
+}
+
+/// Optimizer buffers with poisoned slack: a bounds guard off by one writes the slack.
+fn check_sgd(n: usize, seed: u64) {
     let e = engine();
-    let n = 1000;
-    let mut w = rand_vec(80, n, -1.0, 1.0);
+    let mut w = rand_vec(seed, n, -1.0, 1.0);
     let mut v = vec![0.0; n];
-    let (wb, vb) = (e.upload("w", &w).unwrap(), e.upload("v", &v).unwrap());
+    let (wb, vb) = (upload("w", &w), upload("v", &v));
     for step in 0..3 {
-        let g = rand_vec(81 + step, n, -1.0, 1.0);
+        let g = rand_vec(seed + 1 + step, n, -1.0, 1.0);
         let step = SgdStep { lr: 0.01, momentum: 0.9, wd: 0.0005 };
         cpu::sgd(&mut w, &g, &mut v, step);
-        let gb = e.upload("g", &g).unwrap();
+        let gb = upload("g", &g);
         e.run("test", |rec| sgd::sgd(rec, n, step, &wb, &gb, &vb)).unwrap();
+        read_flat(&gb, n);
     }
-    assert_close("sgd w", &w, &e.read(&wb, 0, n).unwrap(), 1e-6, 1e-6);
-    assert_close("sgd v", &v, &e.read(&vb, 0, n).unwrap(), 1e-6, 1e-6);
+    // Three steps of a few f32 operations on O(1) values: 1e-6.
+    assert_close(&format!("sgd w, {n} weights"), &w, &read_flat(&wb, n), 1e-6, 1e-6);
+    assert_close(&format!("sgd v, {n} weights"), &v, &read_flat(&vb, n), 1e-6, 1e-6);
+}
+
+#[test]
+fn sgd_matches_cpu_over_steps() {
+    // 1000 (a partial last workgroup) and 512 (whole workgroups: the guard's edge).
+    check_sgd(1000, 80);
+    check_sgd(512, 85);
+}
+
+/// Adam over three steps; `scale` sets the gradients' size. At 1e-5 the second moment's root
+/// (~1e-5) is comparable with eps = 1e-6, so where eps enters the formula decides the step:
+/// eps inside the root changes the update by a factor of about 2 (a 5e-4 miss in w), against a
+/// tolerance of 1e-6 + 1e-5 |w|.
+fn check_adam(n: usize, scale: f32, eps: f32, seed: u64) {
+    let e = engine();
+    let mut w = rand_vec(seed, n, -1.0, 1.0);
+    let (mut m, mut v) = (vec![0.0; n], vec![0.0; n]);
+    let (wb, mb, vb) = (upload("w", &w), upload("m", &m), upload("v", &v));
+    for t in 1..=3u64 {
+        let g = rand_vec(seed + 1 + t, n, -scale, scale);
+        let step = AdamStep { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps, wd: 1e-4, t };
+        cpu::adam(&mut w, &g, &mut m, &mut v, step);
+        let gb = upload("g", &g);
+        e.run("test", |rec| adam::adam(rec, n, step, &wb, &gb, &mb, &vb)).unwrap();
+    }
+    let what = |b: &str| format!("adam {b}, {n} weights, gradients of {scale}, eps {eps}");
+    assert_close(&what("w"), &w, &read_flat(&wb, n), 1e-6, 1e-5);
+    assert_close(&what("m"), &m, &read_flat(&mb, n), 1e-7 * scale, 1e-5);
+    assert_close(&what("v"), &v, &read_flat(&vb, n), 1e-8 * scale * scale, 1e-5);
 }
 
 #[test]
 fn adam_matches_cpu_over_steps() {
+    check_adam(777, 1.0, 1e-8, 90);
+    check_adam(512, 1e-5, 1e-6, 95);
+}
+
+/// The ceiling kernel does the work it is timed on. Each chain moves by about 1e-6 of its value
+/// per iteration (a -> 0.1), so one iteration more or less changes every term by ~1e-6 relative;
+/// an fma that rounds once (fused, as on lavapipe, where the result is bit-identical to the CPU's
+/// `mul_add` summed in the same order) or twice differs by at most 1 ulp (1.2e-7) per iteration:
+/// the tolerance is 2 ulp per iteration. 50 iterations check the chains and the sum.
+#[test]
+fn fma_peak_matches_cpu() {
     let e = engine();
-    let n = 777;
-    let mut w = rand_vec(90, n, -1.0, 1.0);
-    let (mut m, mut v) = (vec![0.0; n], vec![0.0; n]);
-    let (wb, mb, vb) = (e.upload("w", &w).unwrap(), e.upload("m", &m).unwrap(), e.upload("v", &v).unwrap());
-    for t in 1..=3u64 {
-        let g = rand_vec(91 + t, n, -1.0, 1.0);
-        let step = AdamStep { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, wd: 1e-4, t };
-        cpu::adam(&mut w, &g, &mut m, &mut v, step);
-        let gb = e.upload("g", &g).unwrap();
-        e.run("test", |rec| adam::adam(rec, n, step, &wb, &gb, &mb, &vb)).unwrap();
+    for (groups, iters) in [(3u32, 1u32), (1, 2), (3, 50)] {
+        let n = groups as usize * 256;
+        let out = upload("out", &vec![POISON; n]);
+        e.run("test", |rec| fma_peak::fma_peak(rec, groups, iters, &out).map(|_| ())).unwrap();
+        let what = format!("fma_peak {groups} x 256 invocations, {iters} iterations");
+        assert_close(&what, &cpu::fma_peak(n, iters, 1.0), &read_flat(&out, n), 0.0, 2.4e-7 * iters as f32);
     }
-    assert_close("adam w", &w, &e.read(&wb, 0, n).unwrap(), 1e-6, 1e-5);
-    assert_close("adam m", &m, &e.read(&mb, 0, n).unwrap(), 1e-7, 1e-5);
-    assert_close("adam v", &v, &e.read(&vb, 0, n).unwrap(), 1e-8, 1e-5);
+}
+
+/// The development hook: an engine built from a shader directory runs that directory's shader
+/// (here relu_backward with the comparison turned round), and a directory without the file is an
+/// error naming it.
+#[test]
+fn engine_builds_its_shaders_from_a_shader_directory() {
+    static SPECS: [&KernelSpec; 1] = [&relu_backward::SPEC];
+    let dir = tempfile::tempdir().unwrap();
+    let src = relu_backward::SPEC.source.replace("act[i] > vec4<f32>(0.0)", "act[i] <= vec4<f32>(0.0)");
+    assert_ne!(src, relu_backward::SPEC.source);
+    std::fs::write(dir.path().join("relu_backward.wgsl"), &src).unwrap();
+    let opts = |d: &std::path::Path| EngineOptions { shader_dir: Some(d.to_path_buf()), ..EngineOptions::default() };
+    let e = Engine::with_options(&Default::default(), &SPECS, &opts(dir.path())).unwrap();
+    let l = Layout::new(1, 2, 5, 9);
+    let mut a = rand_vec(64, l.count(), -1.0, 1.0);
+    cpu::relu(&mut a);
+    let g = rand_vec(65, l.count(), -1.0, 1.0);
+    let (at, gt) = (tensor_on(&e, l, &a), tensor_on(&e, l, &g));
+    e.run("test", |rec| relu_backward::relu_backward(rec, &at, &gt)).unwrap();
+    let flipped: Vec<f32> = g.iter().zip(&a).map(|(&g, &a)| if a > 0.0 { 0.0 } else { g }).collect();
+    assert_close("relu_backward from the shader directory", &flipped, &read_on(&e, &gt), 0.0, 0.0);
+    let empty = tempfile::tempdir().unwrap();
+    let err = Engine::with_options(&Default::default(), &SPECS, &opts(empty.path())).err().expect("a missing shader is an error");
+    assert!(err.to_string().contains("relu_backward.wgsl"), "{err}");
 }
 
 #[test]

@@ -39,7 +39,29 @@ fn shaders_parse_validate_and_match_their_launchers() {
         }
         assert!(seen.iter().all(Option::is_some), "{}: launcher declares bindings the shader lacks: {seen:?}", spec.name);
         assert!(spec.source.starts_with("// "), "{}: shader must open with its header comment", spec.name);
+        // The file name is what the TEN_SHADER_DIR hook reads: it must name the embedded text.
+        let on_disk = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders").join(spec.file))
+            .unwrap_or_else(|e| panic!("{}: shaders/{}: {e}", spec.name, spec.file));
+        assert!(on_disk == spec.source, "{}: `file` says shaders/{}, which is not the embedded source", spec.name, spec.file);
         let entry = module.entry_points.iter().find(|e| e.name == "main");
         assert!(entry.is_some(), "{}: no entry point main", spec.name);
+    }
+}
+
+/// The shaders of the `TEN_SHADER_DIR` development hook (`scripts/mutants.sh` sets it), or the
+/// repository's `shaders/` when it is unset: each parses and validates, so a mutant that is not
+/// valid WGSL is reported as a broken catalogue entry, not counted as killed.
+#[test]
+fn shader_directory_parses_and_validates() {
+    let dir = ten::engine::EngineOptions::from_env()
+        .shader_dir
+        .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders"));
+    for spec in ALL {
+        let p = dir.join(spec.file);
+        let src = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}: {}", p.display(), e.emit_to_string(&src)));
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{}: validation: {e:?}", p.display()));
     }
 }

@@ -5,11 +5,13 @@
 mod bicubic;
 mod conv2d;
 mod flat;
+mod fma_peak;
 mod loss;
 mod optim;
 
 pub use bicubic::bicubic;
 pub use conv2d::{conv2d, conv2d_backward_input, conv2d_backward_weight, relu, relu_backward};
 pub use flat::{flat_correct, flat_lookup};
+pub use fma_peak::fma_peak;
 pub use loss::mse;
 pub use optim::{adam, sgd};

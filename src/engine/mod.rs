@@ -63,6 +63,33 @@ pub struct Counters {
 /// Storage buffers: shaders read and write them, the host uploads into and copies out of them.
 pub const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE.union(wgpu::BufferUsages::COPY_DST).union(wgpu::BufferUsages::COPY_SRC);
 
+/// The environment variable of the shader-directory development hook ([`EngineOptions::shader_dir`]).
+pub const SHADER_DIR_ENV: &str = "TEN_SHADER_DIR";
+
+/// What [`Engine::with_options`] can change; the default is [`Engine::new`]'s engine without
+/// the environment's hook.
+#[derive(Clone, Debug, Default)]
+pub struct EngineOptions {
+    /// Read each spec's shader from `dir/<spec.file>` in place of the copy compiled in: a
+    /// development hook, so that a changed shader (a mutant of `scripts/mutants.sh`) costs a
+    /// test run, not a rebuild. A file that cannot be read is an error naming it; the shaders
+    /// there must keep the specs' binding contracts.
+    pub shader_dir: Option<std::path::PathBuf>,
+    /// Ask the device for at most this many workgroups per grid dimension (wgpu's default is
+    /// 65,535): the kernels that fold a long 1-D grid into two dimensions then fold at this
+    /// limit, so tests reach that path on small buffers.
+    pub max_workgroups_per_dimension: Option<u32>,
+}
+
+impl EngineOptions {
+    /// The options [`Engine::new`] uses: the shader directory from `TEN_SHADER_DIR` (unset or
+    /// empty: the shaders compiled in), nothing else changed.
+    pub fn from_env() -> EngineOptions {
+        let shader_dir = std::env::var_os(SHADER_DIR_ENV).filter(|d| !d.is_empty()).map(std::path::PathBuf::from);
+        EngineOptions { shader_dir, ..EngineOptions::default() }
+    }
+}
+
 pub fn instance() -> wgpu::Instance {
     wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
 }
@@ -77,7 +104,25 @@ impl Engine {
     /// `kernels::ALL`). The shaders are built with wgpu's loop bounding off (it costs lavapipe
     /// half the speed of the conv kernels), so every loop of a spec's shader must end by a bound
     /// it reads from its params, as ten's do.
+    ///
+    /// With `TEN_SHADER_DIR` set ([`SHADER_DIR_ENV`]) the shaders are read from that directory
+    /// instead ([`EngineOptions::shader_dir`]).
     pub fn new(choice: &AdapterChoice, specs: &'static [&'static KernelSpec]) -> Result<Engine> {
+        Engine::with_options(choice, specs, &EngineOptions::from_env())
+    }
+
+    /// [`Engine::new`] with the [`EngineOptions`] of development and testing.
+    pub fn with_options(choice: &AdapterChoice, specs: &'static [&'static KernelSpec], options: &EngineOptions) -> Result<Engine> {
+        let sources: Vec<std::borrow::Cow<'static, str>> = specs
+            .iter()
+            .map(|spec| match &options.shader_dir {
+                None => Ok(std::borrow::Cow::Borrowed(spec.source)),
+                Some(d) => {
+                    let p = d.join(spec.file);
+                    std::fs::read_to_string(&p).map(std::borrow::Cow::Owned).map_err(|e| Error::io(p, e))
+                }
+            })
+            .collect::<Result<_>>()?;
         let instance = instance();
         let adapter = pick_adapter(&instance, choice)?;
         let info = adapter.get_info();
@@ -88,6 +133,10 @@ impl Engine {
             max_buffer_size: al.max_buffer_size,
             max_storage_buffers_per_shader_stage: al.max_storage_buffers_per_shader_stage.min(8),
             ..wgpu::Limits::downlevel_defaults()
+        };
+        let limits = match options.max_workgroups_per_dimension {
+            Some(m) => wgpu::Limits { max_compute_workgroups_per_dimension: m.clamp(1, limits.max_compute_workgroups_per_dimension), ..limits },
+            None => limits,
         };
         // Subgroup kernels broadcast from lanes 0..7: only where every subgroup has 8 lanes or more.
         let subgroups = adapter.features().contains(wgpu::Features::SUBGROUP) && info.subgroup_min_size >= 8 && !no_subgroups_env();
@@ -119,7 +168,10 @@ impl Engine {
         }));
 
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let mut pipelines: Vec<Pipeline> = specs.iter().filter(|spec| !spec.subgroups).map(|spec| pipeline::build(&device, spec)).collect();
+        let built = |sg: bool| -> Vec<Pipeline> {
+            specs.iter().zip(&sources).filter(|(spec, _)| spec.subgroups == sg).map(|(spec, src)| pipeline::build(&device, spec, src)).collect()
+        };
+        let mut pipelines = built(false);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu { what: "building pipelines".into(), message: e.to_string() });
         }
@@ -129,7 +181,7 @@ impl Engine {
         let mut fallback_note = None;
         if subgroups {
             let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-            let sg: Vec<Pipeline> = specs.iter().filter(|spec| spec.subgroups).map(|spec| pipeline::build(&device, spec)).collect();
+            let sg = built(true);
             match pollster::block_on(scope.pop()) {
                 None => pipelines.extend(sg),
                 Some(e) => {

@@ -16,6 +16,9 @@ pub enum Binding {
 #[derive(Debug)]
 pub struct KernelSpec {
     pub name: &'static str,
+    /// The shader's file name in `shaders/` (tests/shaders.rs checks that `source` is its text):
+    /// where the `TEN_SHADER_DIR` development hook reads it from ([`crate::engine::SHADER_DIR_ENV`]).
+    pub file: &'static str,
     pub source: &'static str,
     pub bindings: &'static [Binding],
     pub params_size: usize,
@@ -32,7 +35,8 @@ pub(super) struct Pipeline {
     pub pipeline: wgpu::ComputePipeline,
 }
 
-pub(super) fn build(device: &wgpu::Device, spec: &'static KernelSpec) -> Pipeline {
+/// Builds `spec`'s pipeline from `source` (its embedded text, or the development hook's copy).
+pub(super) fn build(device: &wgpu::Device, spec: &'static KernelSpec, source: &str) -> Pipeline {
     let entries: Vec<wgpu::BindGroupLayoutEntry> = spec
         .bindings
         .iter()
@@ -58,13 +62,14 @@ pub(super) fn build(device: &wgpu::Device, spec: &'static KernelSpec) -> Pipelin
         bind_group_layouts: &[Some(&layout)],
         immediate_size: 0,
     });
-    let desc = wgpu::ShaderModuleDescriptor { label: Some(spec.name), source: wgpu::ShaderSource::Wgsl(spec.source.into()) };
+    let desc = wgpu::ShaderModuleDescriptor { label: Some(spec.name), source: wgpu::ShaderSource::Wgsl(source.into()) };
     // Our own shaders only, every loop bounded by its params: wgpu's default loop bounding adds a
     // second exit to every loop, which keeps Mesa's NIR from unrolling the tap loops and costs
     // lavapipe a masked update per iteration (conv2d 64->32 5x5 ran at half speed with it).
     // Bounds checks stay on.
     let checks = wgpu::ShaderRuntimeChecks { force_loop_bounding: false, ..wgpu::ShaderRuntimeChecks::checked() };
-    // SAFETY: ten's shaders are compiled into its binary (no user input) and every loop in them
+    // SAFETY: ten's shaders are compiled into its binary (no user input; the TEN_SHADER_DIR
+    // development hook reads a developer's copies of the same files) and every loop in them
     // runs to a bound taken from its params, so none can spin forever; bounds checks are kept.
     // `Engine::new` documents the same duty for specs a library user passes.
     let module = unsafe { device.create_shader_module_trusted(desc, checks) };

@@ -22,6 +22,7 @@ pub struct AdamParams {
 
 pub static SPEC: KernelSpec = KernelSpec {
     name: "adam",
+    file: "adam.wgsl",
     source: include_str!("../../shaders/adam.wgsl"),
     bindings: &[Binding::Uniform, Binding::ReadWrite, Binding::Read, Binding::ReadWrite, Binding::ReadWrite],
     params_size: std::mem::size_of::<AdamParams>(),

@@ -32,6 +32,7 @@ pub struct BicubicParams {
 
 pub static SPEC: KernelSpec = KernelSpec {
     name: "bicubic",
+    file: "bicubic.wgsl",
     source: include_str!("../../shaders/bicubic.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<BicubicParams>(),

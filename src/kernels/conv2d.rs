@@ -27,6 +27,7 @@ pub struct Conv2dParams {
 
 pub static SPEC: KernelSpec = KernelSpec {
     name: "conv2d",
+    file: "conv2d.wgsl",
     source: include_str!("../../shaders/conv2d.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dParams>(),
@@ -41,6 +42,7 @@ pub static SPEC_C8: KernelSpec = KernelSpec { name: "conv2d_c8", constants: &[("
 /// unroll): same params, packed weights and result as `conv2d.wgsl`.
 pub static SPEC_SG: KernelSpec = KernelSpec {
     name: "conv2d_sg",
+    file: "conv2d_sg.wgsl",
     source: include_str!("../../shaders/conv2d_sg.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dParams>(),
@@ -57,6 +59,7 @@ pub static SPEC_SG_K7: KernelSpec = KernelSpec { name: "conv2d_sg_k7", constants
 /// and result.
 pub static SPEC_ROWS: KernelSpec = KernelSpec {
     name: "conv2d_rows",
+    file: "conv2d_rows.wgsl",
     source: include_str!("../../shaders/conv2d_rows.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dParams>(),

@@ -46,6 +46,7 @@ pub struct Conv2dBackwardWeightReduceParams {
 /// runs exactly k taps per row (see the shader's header for the two mappings).
 pub static SPEC: KernelSpec = KernelSpec {
     name: "conv2d_backward_weight",
+    file: "conv2d_backward_weight.wgsl",
     source: include_str!("../../shaders/conv2d_backward_weight.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dBackwardWeightParams>(),
@@ -65,6 +66,7 @@ pub static SPEC_K7_PACKED: KernelSpec =
 /// subgroup broadcasts; one pipeline per kernel size. Same params and partials.
 pub static SPEC_SG: KernelSpec = KernelSpec {
     name: "conv2d_backward_weight_sg",
+    file: "conv2d_backward_weight_sg.wgsl",
     source: include_str!("../../shaders/conv2d_backward_weight_sg.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dBackwardWeightParams>(),
@@ -200,6 +202,7 @@ fn spec_for(f: Filter, m: Mapping) -> &'static KernelSpec {
 
 pub static REDUCE_SPEC: KernelSpec = KernelSpec {
     name: "conv2d_backward_weight_reduce",
+    file: "conv2d_backward_weight_reduce.wgsl",
     source: include_str!("../../shaders/conv2d_backward_weight_reduce.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dBackwardWeightReduceParams>(),

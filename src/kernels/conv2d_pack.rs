@@ -23,6 +23,7 @@ pub struct Conv2dPackParams {
 
 pub static SPEC: KernelSpec = KernelSpec {
     name: "conv2d_pack",
+    file: "conv2d_pack.wgsl",
     source: include_str!("../../shaders/conv2d_pack.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<Conv2dPackParams>(),

@@ -17,6 +17,7 @@ pub struct FmaPeakParams {
 
 pub static SPEC: KernelSpec = KernelSpec {
     name: "fma_peak",
+    file: "fma_peak.wgsl",
     source: include_str!("../../shaders/fma_peak.wgsl"),
     bindings: &[Binding::Uniform, Binding::ReadWrite],
     params_size: std::mem::size_of::<FmaPeakParams>(),

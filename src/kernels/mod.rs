@@ -74,11 +74,13 @@ pub(crate) fn groups(n: usize, per: usize) -> u32 {
     n.div_ceil(per) as u32
 }
 
-/// Splits a 1-D grid of `groups` workgroups into x * y with x <= 65535.
-pub(crate) fn fold(groups: u32) -> [u32; 3] {
-    if groups <= 65535 {
+/// Splits a 1-D grid of `groups` workgroups into x * y with x at most the engine's workgroups
+/// per dimension (65,535 unless `EngineOptions::max_workgroups_per_dimension` lowers it).
+pub(crate) fn fold(engine: &crate::engine::Engine, groups: u32) -> [u32; 3] {
+    let max = engine.limits().max_compute_workgroups_per_dimension.max(1);
+    if groups <= max {
         [groups, 1, 1]
     } else {
-        [65535, groups.div_ceil(65535), 1]
+        [max, groups.div_ceil(max), 1]
     }
 }

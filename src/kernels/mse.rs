@@ -4,7 +4,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{fold, groups, Binding, KernelSpec};
-use crate::engine::Recorder;
+use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
 use crate::op::LossOp;
 use crate::tensor::GpuTensor;
@@ -28,6 +28,7 @@ pub struct MseParams {
 
 pub static SPEC: KernelSpec = KernelSpec {
     name: "mse",
+    file: "mse.wgsl",
     source: include_str!("../../shaders/mse.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite, Binding::ReadWrite],
     params_size: std::mem::size_of::<MseParams>(),
@@ -35,9 +36,10 @@ pub static SPEC: KernelSpec = KernelSpec {
     subgroups: false,
 };
 
-/// Number of partial sums (f32) `mse` writes for a tensor of `count` interior elements.
-pub fn partial_len(count: usize) -> usize {
-    let g = fold(groups(count, 256));
+/// Number of partial sums (f32) `mse` writes on `engine` for a tensor of `count` interior
+/// elements (the folded grid's workgroups: the grid depends on the engine's limits).
+pub fn partial_len(engine: &Engine, count: usize) -> usize {
+    let g = fold(engine, groups(count, 256));
     (g[0] * g[1]) as usize
 }
 
@@ -49,8 +51,8 @@ pub fn mse(rec: &mut Recorder, y: &GpuTensor, g: &GpuTensor, op: LossOp, dy: &Gp
     }
     let l = y.layout;
     let count = l.count();
-    let grid = fold(groups(count, 256));
-    if (part.size() as usize) < partial_len(count) * 4 {
+    let grid = fold(rec.engine(), groups(count, 256));
+    if (part.size() as usize) < partial_len(rec.engine(), count) * 4 {
         return Err(Error::Shape("mse: partials buffer too small".into()));
     }
     let p = MseParams {

@@ -18,6 +18,7 @@ pub struct ReluBackwardParams {
 
 pub static SPEC: KernelSpec = KernelSpec {
     name: "relu_backward",
+    file: "relu_backward.wgsl",
     source: include_str!("../../shaders/relu_backward.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<ReluBackwardParams>(),
@@ -30,7 +31,7 @@ pub fn relu_backward(rec: &mut Recorder, act: &GpuTensor, grad: &GpuTensor) -> R
         return Err(Error::Shape(format!("relu_backward: A {:?} vs dA {:?}", act.layout, grad.layout)));
     }
     let count4 = act.layout.len() / 4;
-    let grid = fold(groups(count4, 256));
+    let grid = fold(rec.engine(), groups(count4, 256));
     let p = ReluBackwardParams { count4: count4 as u32, row: grid[0] * 256, _pad0: 0, _pad1: 0 };
     rec.dispatch(&SPEC, &p, &[&act.buffer, &grad.buffer], grid)
 }

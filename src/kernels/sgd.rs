@@ -18,6 +18,7 @@ pub struct SgdParams {
 
 pub static SPEC: KernelSpec = KernelSpec {
     name: "sgd",
+    file: "sgd.wgsl",
     source: include_str!("../../shaders/sgd.wgsl"),
     bindings: &[Binding::Uniform, Binding::ReadWrite, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<SgdParams>(),

@@ -107,7 +107,7 @@ impl Trainer {
             packed: packed_buffers(engine)?,
             scratch: engine.storage("scratch", (scratch_v * 16) as u64)?,
             part: engine.storage("wgrad partials", (part_v * 16) as u64)?,
-            loss_part: engine.storage("loss partials", (mse::partial_len(lay(1).count()) * 4) as u64)?,
+            loss_part: engine.storage("loss partials", (mse::partial_len(engine, lay(1).count()) * 4) as u64)?,
             acts,
             grads,
             gt,
@@ -219,7 +219,7 @@ impl Trainer {
     }
 
     fn loss(&self, engine: &Engine) -> Result<f64> {
-        let n = mse::partial_len(self.acts[0].layout.count());
+        let n = mse::partial_len(engine, self.acts[0].layout.count());
         let v = engine.read(&self.loss_part, 0, n)?;
         Ok(v.iter().map(|&x| x as f64).sum::<f64>() / self.loss_op(Loss::Mean).count().max(1) as f64)
     }

@@ -25,23 +25,78 @@ pub fn rand_vec(seed: u64, n: usize, lo: f32, hi: f32) -> Vec<f32> {
     (0..n).map(|_| r.random_range(lo..hi)).collect()
 }
 
-/// Uploads plain NCHW data as a padded tensor.
+/// The poison of test buffers: a signaling NaN with a payload of its own. Read into a result it
+/// makes the result NaN (which `assert_close` rejects); any arithmetic on it gives a quiet NaN,
+/// so a stray write of `f(POISON)` changes its bits too (a quiet NaN would pass its payload on
+/// unchanged and hide the write).
+pub const POISON: f32 = f32::from_bits(0x7f80_5eed);
+
+/// Floats of poison after the logical end of every test buffer: as many as the buffer holds
+/// (at least 256), so that an access past the end lands in the slack however far it strays
+/// within one buffer's length, and shows on every driver (past a binding, reads give 0 and
+/// writes vanish on lavapipe, so an out-of-bounds access there is invisible).
+pub fn slack(len: usize) -> usize {
+    len.max(256)
+}
+
+/// Uploads `data` followed by its poisoned slack.
+pub fn upload(label: &str, data: &[f32]) -> wgpu::Buffer {
+    upload_on(engine(), label, data)
+}
+
+/// [`upload`] on another engine than the test binary's.
+pub fn upload_on(e: &Engine, label: &str, data: &[f32]) -> wgpu::Buffer {
+    let mut v = data.to_vec();
+    v.resize(data.len() + slack(data.len()), POISON);
+    e.upload(label, &v).unwrap()
+}
+
+/// Reads the first `len` floats of a buffer made by [`upload`], and checks that its slack was
+/// left alone.
+pub fn read_flat(buf: &wgpu::Buffer, len: usize) -> Vec<f32> {
+    read_flat_on(engine(), buf, len)
+}
+
+/// [`read_flat`] on another engine than the test binary's.
+pub fn read_flat_on(e: &Engine, buf: &wgpu::Buffer, len: usize) -> Vec<f32> {
+    let mut v = e.read(buf, 0, len + slack(len)).unwrap();
+    let tail = v.split_off(len);
+    if let Some(i) = tail.iter().position(|x| x.to_bits() != POISON.to_bits()) {
+        panic!("slack of a {len}-float buffer changed: float {} after the end holds {} (bits {:#x})", i, tail[i], tail[i].to_bits());
+    }
+    v
+}
+
+/// Uploads plain NCHW data as a padded tensor with poisoned slack after it.
 pub fn tensor(l: Layout, plain: &[f32]) -> GpuTensor {
-    GpuTensor { buffer: engine().upload("test", &l.pad(plain)).unwrap(), layout: l }
+    GpuTensor { buffer: upload("test", &l.pad(plain)), layout: l }
 }
 
+/// A tensor of zeros (border and interior) with poisoned slack after it.
 pub fn zeros(l: Layout) -> GpuTensor {
-    GpuTensor { buffer: engine().storage("test", l.bytes()).unwrap(), layout: l }
+    GpuTensor { buffer: upload("test", &vec![0.0; l.len()]), layout: l }
 }
 
-/// Reads a padded tensor back as plain NCHW, and checks that its border stayed zero.
+/// An output tensor whose interior is poison (its border zero, as the layout requires): for
+/// kernels that must write every interior element, so a skipped one reads back as NaN.
+pub fn dirty(l: Layout) -> GpuTensor {
+    GpuTensor { buffer: upload("test", &l.pad(&vec![POISON; l.count()])), layout: l }
+}
+
+/// Reads a padded tensor back as plain NCHW, and checks that its border stayed zero and its
+/// slack poisoned.
 pub fn read(t: &GpuTensor) -> Vec<f32> {
-    let v = engine().read(&t.buffer, 0, t.layout.len()).unwrap();
-    let plain = t.layout.unpad(&v);
-    let interior: f64 = plain.iter().map(|x| x.abs() as f64).sum();
-    let all: f64 = v.iter().map(|x| x.abs() as f64).sum();
-    assert!((all - interior).abs() <= 1e-6 * all.max(1.0), "border of {:?} is not zero", t.layout);
-    plain
+    read_on(engine(), t)
+}
+
+/// [`read`] on another engine than the test binary's.
+pub fn read_on(e: &Engine, t: &GpuTensor) -> Vec<f32> {
+    let v = read_flat_on(e, &t.buffer, t.layout.len());
+    let mask = t.layout.pad(&vec![1.0; t.layout.count()]);
+    if let Some(i) = (0..v.len()).find(|&i| mask[i] == 0.0 && v[i] != 0.0) {
+        panic!("border of {:?} is not zero: padded index {i} holds {}", t.layout, v[i]);
+    }
+    t.layout.unpad(&v)
 }
 
 /// |a - e| <= atol + rtol*|e| everywhere, else panics with the first mismatch.
