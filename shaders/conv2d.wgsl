@@ -1,7 +1,7 @@
 // conv2d: Y = conv(X, W) + b, optional fused ReLU. Square kernel k (odd, <= 7), zero padding (k-1)/2,
 // stride 1, so Y has X's spatial size.
 //
-// Layout ("padded activation", see src/tensor.rs): N x C x rows x pitch, row-major, f32, with a zero
+// Layout ("padded activation", see src/engine/tensor.rs): N x C x rows x pitch, row-major, f32, with a zero
 // border of PAD = 3 pixels left/top and pitch = align8(W) + 8, rows = H + 6. Element (n, c, y, x)
 // lives at ((n*C + c)*rows + y + 3)*pitch + x + 3. The border is never written, so reads at
 // y - p .. y + p and x - p .. x + 7 + p need no bounds checks: that is what makes this kernel fast.

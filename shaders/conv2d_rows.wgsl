@@ -3,7 +3,7 @@
 // output channels (TEN's c4: 32 -> 1). Square kernel K (pipeline constant: 1, 3, 5 or 7), zero
 // padding (K-1)/2, stride 1.
 //
-// Layout ("padded activation", src/tensor.rs): N x C x rows x pitch, row-major, f32, zero border of
+// Layout ("padded activation", src/engine/tensor.rs): N x C x rows x pitch, row-major, f32, zero border of
 // PAD = 3 pixels, pitch = align8(W) + 8, rows = H + 6; (n, c, y, x) lives at
 // ((n*C + c)*rows + y + 3)*pitch + x + 3. X is read as vec4s: pitch and rows*pitch are multiples
 // of 4 floats and so is x0 (a multiple of 16), so the input row [x0 - p, x0 + 16 + p) of a unit

@@ -2,7 +2,7 @@
 // params, same packed weights, same result). Square kernel K (pipeline constant: 1, 3, 5 or 7),
 // zero padding (K-1)/2, stride 1. Needs subgroups of at least 8 invocations.
 //
-// Layout ("padded activation", src/tensor.rs): N x C x rows x pitch, row-major, f32, zero border of
+// Layout ("padded activation", src/engine/tensor.rs): N x C x rows x pitch, row-major, f32, zero border of
 // PAD = 3 pixels, pitch = align8(W) + 8, rows = H + 6; (n, c, y, x) lives at
 // ((n*C + c)*rows + y + 3)*pitch + x + 3. X is read as vec4s: pitch, rows*pitch and the 8-pixel
 // blocks are multiples of 4 floats, so a block's input row [x0 - p, x0 + 8 + p) lies inside the

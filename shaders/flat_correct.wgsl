@@ -1,5 +1,5 @@
 // flat_correct: y <- y - h(x), where x is the network's input (the bicubic upscale), y its output
-// and h the model's flat-input offset (src/flat.rs) sampled at P.len points from P.lo in steps of
+// and h the model's flat-input offset (src/net/flat.rs) sampled at P.len points from P.lo in steps of
 // P.step, interpolated linearly and held at the end values outside. x and y share one
 // single-channel padded layout; the whole buffer is processed flat (borders included: x's are
 // zero and y's are never read).

@@ -2,8 +2,21 @@
 //! and gray images, as WGSL compute shaders scheduled through wgpu, with a plain CPU reference for
 //! every kernel.
 //!
-//! Data flows one way: CLI -> [`network`] / [`train`] -> [`kernels`] -> `shaders/`, with [`cpu`]
-//! beside the kernels. An [`Engine`] is built once and passed to everything.
+//! The folders are the layers, and imports run one way, down:
+//!
+//! | layer | owns | imports |
+//! |---|---|---|
+//! | CLI (`ten` binary) | parsing, reports, pictures | the library |
+//! | [`train`] | the training loop, presets, checkpoints, patches | everything below |
+//! | [`quality`] | PSNR/SSIM tables, the registration task | `net`, `image` |
+//! | [`io`] | the file batch and raw-stream pipelines | `image`, `util` |
+//! | [`net`] | model and weights, forward passes, tiles, flat correction, self-ensemble, tuning, [`Runner`] | `image`, `kernels`, `cpu`, `engine`, `util` |
+//! | [`image`] | [`Plane`], image files, degradations, metrics, renderings | `cpu`, `util` |
+//! | [`kernels`] + [`cpu`] | one launcher per shader, the op descriptions; the CPU twin of each | `engine`, `util` |
+//! | [`engine`] | adapter, device, pipelines, submissions, buffers, tensors | `util` |
+//! | [`util`] | atomic file output, the content hash | - |
+//!
+//! An [`Engine`] is built once and passed to everything (a [`Runner`] builds its own).
 //!
 //! # Example
 //!
@@ -24,31 +37,28 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
-pub mod atomic;
-pub mod batch;
+// The layers, lowest first (docs/architecture.md; tests/architecture.rs holds every import to
+// this order): util, engine, kernels + cpu, image, net, io, quality, train; the CLI above.
 pub mod cpu;
-pub mod degrade;
-pub mod dihedral;
 pub mod engine;
 pub mod error;
-pub mod eval;
-pub mod flat;
-pub mod hash;
-pub mod imageio;
+pub mod image;
+pub mod io;
 pub mod kernels;
-pub mod metrics;
-pub mod model;
-pub mod network;
-pub mod op;
-pub mod plane;
-pub mod register;
-pub mod render;
-pub mod runner;
-pub mod stream;
-pub mod tensor;
-pub mod tiling;
+pub mod net;
+pub mod quality;
 pub mod train;
-pub mod tune;
+pub mod util;
+
+// The modules under their names before the folders: the paths users and the tests already write
+// (`ten::model::Weights`, `ten::batch::run`) stay valid.
+pub use engine::tensor;
+pub use image::{degrade, imageio, metrics, plane, render};
+pub use io::{batch, stream};
+pub use kernels::op;
+pub use net::{dihedral, flat, model, network, runner, tiling, tune};
+pub use quality::{eval, register};
+pub use util::{atomic, hash};
 
 pub use engine::{AdapterChoice, Engine};
 pub use error::{Error, ErrorKind, Result};

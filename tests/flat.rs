@@ -1,4 +1,4 @@
-//! The flat-input correction (src/flat.rs): the `flat_correct` kernel's refusals (its match with
+//! The flat-input correction (src/net/flat.rs): the `flat_correct` kernel's refusals (its match with
 //! the CPU twin is `flat_correct_matches_cpu_*` in tests/kernels.rs), the exact flat response against the forward pass, the table against the response, and flat
 //! frames coming out flat for models of any weights.
 

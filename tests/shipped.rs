@@ -136,7 +136,7 @@ fn shipped_models_beat_bicubic_on_gpu_and_cpu() {
 /// A flat frame stays flat up to its border: every output pixel equals the frame's interior
 /// value within 0.05 gray levels (the border no longer sees the convolutions' zero padding), for
 /// every shipped model (the one for noisy frames too), for black, mid-gray and white, on the GPU and the CPU, and the interior
-/// within half a level of the input (the flat-input correction, src/flat.rs, removes the
+/// within half a level of the input (the flat-input correction, src/net/flat.rs, removes the
 /// offset of 0.9 to 2.3 levels on black the models have without it).
 #[test]
 fn flat_frames_stay_flat_up_to_the_border() {

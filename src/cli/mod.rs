@@ -9,7 +9,6 @@ mod blend;
 mod devices;
 mod enhance;
 mod eval;
-mod eval_registration;
 mod init_weights;
 mod plot;
 mod train;

@@ -1,6 +1,6 @@
 //! cpu::conv2d and its backward passes: direct loops, zero padding (k-1)/2, f64 accumulation.
 
-use crate::op::{Conv2dShape, Filter};
+use crate::kernels::op::{Conv2dShape, Filter};
 
 /// `y[n][co][y][x] = b[co] + sum_ci,ky,kx x[n][ci][y+ky-p][x+kx-p] w[co][ci][ky][kx]` (ReLU if asked).
 pub fn conv2d(x: &[f32], w: &[f32], b: &[f32], s: Conv2dShape, relu: bool) -> Vec<f32> {

@@ -1,6 +1,6 @@
 //! cpu::mse: the loss of [`LossOp`] (squared or absolute error inside the margin) and its gradient.
 
-use crate::op::LossOp;
+use crate::kernels::op::LossOp;
 
 /// Returns (sum of the counted errors, squared or absolute, in f64; gradient), on plain
 /// planes x h x w arrays.

@@ -1,6 +1,6 @@
 //! cpu::sgd and cpu::adam: the optimizer steps, element by element, as the shaders define them.
 
-use crate::op::{AdamStep, SgdStep};
+use crate::kernels::op::{AdamStep, SgdStep};
 
 /// Caffe's momentum SGD with coupled decay: v = m v + lr (g + wd w); w -= v.
 pub fn sgd(w: &mut [f32], g: &[f32], v: &mut [f32], step: SgdStep) {

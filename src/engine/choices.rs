@@ -1,5 +1,5 @@
 //! The kernel choices an engine was tuned to: for a (kernel, shape) at a size, the variant to
-//! run. The engine only stores and looks them up; `crate::tune` measures them and keeps them in a
+//! run. The engine only stores and looks them up; `crate::net::tune` measures them and keeps them in a
 //! per-adapter cache, and each launcher reads them for its own kernel (falling back to its rules
 //! where none is stored).
 

@@ -7,6 +7,7 @@
 mod choices;
 mod pipeline;
 mod recorder;
+pub mod tensor;
 
 use std::sync::{Arc, Mutex};
 
@@ -48,7 +49,7 @@ pub struct Engine {
     /// Why the subgroup kernels are not used although the adapter offers subgroups (shown by
     /// `describe`).
     fallback_note: Option<String>,
-    /// Tuned kernel choices (`crate::tune`); empty: the launchers' rules.
+    /// Tuned kernel choices (`crate::net::tune`); empty: the launchers' rules.
     choices: Choices,
 }
 
@@ -235,7 +236,7 @@ impl Engine {
         self.submissions.lock().map(|s| Counters { dispatches: s.dispatches, bind_groups: s.groups_created }).unwrap_or_default()
     }
 
-    /// Replaces the tuned choices (`crate::tune` installs them; an empty list restores the
+    /// Replaces the tuned choices (`crate::net::tune` installs them; an empty list restores the
     /// launchers' rules).
     pub fn set_choices(&self, choices: Vec<Choice>) {
         self.choices.set(choices);

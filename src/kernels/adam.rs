@@ -5,7 +5,7 @@ use bytemuck::{Pod, Zeroable};
 use super::{groups, Binding, KernelSpec};
 use crate::engine::Recorder;
 use crate::error::Result;
-pub use crate::op::AdamStep;
+pub use crate::kernels::op::AdamStep;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

@@ -6,8 +6,8 @@ use bytemuck::{Pod, Zeroable};
 use super::{groups, Binding, KernelSpec};
 use crate::engine::Recorder;
 use crate::error::{Error, Result};
-use crate::op::BicubicShape;
-use crate::tensor::{GpuTensor, Rect};
+use crate::kernels::op::BicubicShape;
+use crate::engine::tensor::{GpuTensor, Rect};
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

@@ -5,8 +5,8 @@ use bytemuck::{Pod, Zeroable};
 use super::{Binding, KernelSpec};
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
-use crate::op::Conv2dShape;
-use crate::tensor::GpuTensor;
+use crate::kernels::op::Conv2dShape;
+use crate::engine::tensor::GpuTensor;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

@@ -7,9 +7,9 @@ use bytemuck::{Pod, Zeroable};
 use super::{groups, Binding, KernelSpec};
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
-use crate::model::LayerSlot;
-use crate::op::{Conv2dShape, Filter};
-use crate::tensor::GpuTensor;
+use crate::kernels::op::LayerSlot;
+use crate::kernels::op::{Conv2dShape, Filter};
+use crate::engine::tensor::GpuTensor;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

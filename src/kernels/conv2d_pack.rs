@@ -6,7 +6,7 @@ use bytemuck::{Pod, Zeroable};
 use super::{groups, Binding, KernelSpec};
 use crate::engine::Recorder;
 use crate::error::{Error, Result};
-use crate::model::LayerSlot;
+use crate::kernels::op::LayerSlot;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

@@ -1,12 +1,12 @@
 //! flat_correct launcher: `shaders/flat_correct.wgsl`, `y <- y - h(x)` with h the model's
-//! flat-input offset table ([`crate::flat::FlatTable`], uploaded once per model).
+//! flat-input offset table ([`crate::net::flat::FlatTable`], uploaded once per model).
 
 use bytemuck::{Pod, Zeroable};
 
 use super::{fold, groups, Binding, KernelSpec};
 use crate::engine::Recorder;
 use crate::error::{Error, Result};
-use crate::tensor::GpuTensor;
+use crate::engine::tensor::GpuTensor;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

@@ -1,6 +1,6 @@
 //! GPU kernels: for each shader in `shaders/`, its `#[repr(C)]` params struct (mirroring the
 //! shader's `struct Params` field by field), its binding table and its launcher, which checks the
-//! op's shape (`crate::op`), fills the params and computes the grid. Launchers only record into
+//! op's shape (`crate::kernels::op`), fills the params and computes the grid. Launchers only record into
 //! a [`Recorder`](crate::engine::Recorder). [`ALL`] is the registry `Engine::new` is given.
 
 pub mod adam;
@@ -12,6 +12,7 @@ pub mod conv2d_pack;
 pub mod flat_correct;
 pub mod fma_peak;
 pub mod mse;
+pub mod op;
 pub mod relu_backward;
 pub mod sgd;
 

@@ -6,8 +6,8 @@ use bytemuck::{Pod, Zeroable};
 use super::{fold, groups, Binding, KernelSpec};
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
-use crate::op::LossOp;
-use crate::tensor::GpuTensor;
+use crate::kernels::op::LossOp;
+use crate::engine::tensor::GpuTensor;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

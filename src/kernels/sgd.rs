@@ -5,7 +5,7 @@ use bytemuck::{Pod, Zeroable};
 use super::{groups, Binding, KernelSpec};
 use crate::engine::Recorder;
 use crate::error::Result;
-use crate::op::SgdStep;
+use crate::kernels::op::SgdStep;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

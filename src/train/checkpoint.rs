@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::model::Weights;
+use crate::net::model::Weights;
 
 /// Where the loop stands; saved in checkpoints.
 #[derive(Clone, Copy, Debug, Default)]
@@ -26,8 +26,8 @@ pub fn best_path(out: &Path) -> PathBuf {
 
 /// FNV-1a 64 over the names, sizes and bytes of the files of `dir`, sorted: a manifest hash.
 pub fn manifest_hash(dir: &Path) -> Result<String> {
-    let mut h = crate::hash::Fnv1a::default();
-    for f in crate::imageio::image_files(dir)? {
+    let mut h = crate::util::hash::Fnv1a::default();
+    for f in crate::image::imageio::image_files(dir)? {
         let bytes = std::fs::read(&f).map_err(|e| Error::io(&f, e))?;
         h.eat(f.file_name().unwrap_or_default().as_encoded_bytes());
         h.eat(&(bytes.len() as u64).to_le_bytes());

@@ -10,10 +10,10 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::degrade::{degrade, Degrade};
+use crate::image::degrade::{degrade, Degrade};
 use crate::error::{Error, Result};
-use crate::imageio;
-use crate::plane::Plane;
+use crate::image::imageio;
+use crate::image::plane::Plane;
 
 /// One image: ground truth, its degraded low-resolution copy, and that copy's bicubic upscale
 /// (the network's input, same size as the ground truth).
@@ -66,7 +66,7 @@ pub struct NoiseEstimate {
 pub fn estimate_mix_noise(dir: &Path) -> Result<NoiseEstimate> {
     let mut sigmas = Vec::new();
     for p in imageio::image_files(dir)? {
-        sigmas.push(crate::degrade::noise_sigma(&imageio::load_luma(&p)?));
+        sigmas.push(crate::image::degrade::noise_sigma(&imageio::load_luma(&p)?));
     }
     if sigmas.is_empty() {
         return Err(Error::Usage(format!("{}: no images to measure the noise of", dir.display())));
@@ -80,7 +80,7 @@ pub fn estimate_mix_noise(dir: &Path) -> Result<NoiseEstimate> {
 impl Mix {
     /// The low-resolution copy `j` of ground truth `gt` (already a multiple of s).
     fn degrade(&self, gt: &Plane, s: usize, seed: u64, img: usize, j: usize) -> Plane {
-        use crate::degrade::{add_noise, decimate, downscale_aa, gaussian_blur, sigma};
+        use crate::image::degrade::{add_noise, decimate, downscale_aa, gaussian_blur, sigma};
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((img as u64) << 20) ^ (j as u64).wrapping_mul(0x2545_F491_4F6C_DD1D));
         match j {
             0 if self.noise_min <= 0.0 => downscale_aa(gt, s),

@@ -16,13 +16,13 @@ use std::time::Instant;
 pub use checkpoint::{best_path, last_path, manifest_hash, Checkpoint, Progress};
 pub use preset::Preset;
 
-use crate::degrade::Degrade;
+use crate::image::degrade::Degrade;
 use crate::engine::Engine;
 use crate::error::{Error, Result};
-use crate::metrics::psnr;
-use crate::model::Weights;
-use crate::network::{enhance, GpuNet, Workspace};
-use crate::op::{AdamStep, SgdStep};
+use crate::image::metrics::psnr;
+use crate::net::model::Weights;
+use crate::net::network::{enhance, GpuNet, Workspace};
+use crate::kernels::op::{AdamStep, SgdStep};
 use data::{load_pairs, patches_per_epoch, producer, Mix, Pair, Sampling};
 use step::{Loss, Opt, Trainer};
 
@@ -154,8 +154,8 @@ impl Config {
         if !(1..=1024).contains(&self.batch) {
             return bad("batch", self.batch.to_string(), "1..=1024");
         }
-        if !(crate::model::RECEPTIVE_FIELD..=256).contains(&self.patch) {
-            return bad("patch", self.patch.to_string(), &format!("{}..=256 (the receptive field)", crate::model::RECEPTIVE_FIELD));
+        if !(crate::net::model::RECEPTIVE_FIELD..=256).contains(&self.patch) {
+            return bad("patch", self.patch.to_string(), &format!("{}..=256 (the receptive field)", crate::net::model::RECEPTIVE_FIELD));
         }
         if 2 * self.loss_margin >= self.patch {
             return bad(
@@ -390,8 +390,8 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
     if let (Some(m), Some(v)) = (m, v) {
         trainer.set_opt_state(engine, &m, &v);
     }
-    let vmax = val.iter().map(|p| p.gt.w.max(p.gt.h)).max().unwrap_or(16) + 2 * crate::model::RADIUS;
-    let ws = Workspace::new(engine, vmax.min(crate::tiling::max_region(512 << 20, engine.max_binding())), s)?;
+    let vmax = val.iter().map(|p| p.gt.w.max(p.gt.h)).max().unwrap_or(16) + 2 * crate::net::model::RADIUS;
+    let ws = Workspace::new(engine, vmax.min(crate::net::tiling::max_region(512 << 20, engine.max_binding())), s)?;
     let log_path = cfg.out.join("log.jsonl");
     let log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(|e| Error::io(&log_path, e))?;
     let init = weights.meta.get("init").cloned().unwrap_or_default();

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use super::data::{Mix, Sampling};
 use super::step::Loss;
 use super::{Config, OptKind, Schedule};
-use crate::degrade::Degrade;
+use crate::image::degrade::Degrade;
 
 /// Training recipes; `ten train --preset`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -3,8 +3,8 @@
 
 use super::step::{Loss, Opt};
 use crate::cpu;
-use crate::model::{slots, LAYERS};
-use crate::op::Conv2dShape;
+use crate::net::model::{slots, LAYERS};
+use crate::kernels::op::Conv2dShape;
 
 /// A batch of `n` plain 1 x p x p patches and their ground truth; pixels within `margin` of a
 /// patch's edge carry no loss.
@@ -22,7 +22,7 @@ pub struct Batch<'a> {
 pub fn step(params: &[f32], m: &mut [f32], v: &mut [f32], batch: Batch, loss: Loss, opt: Opt) -> (f64, Vec<f32>, Vec<f32>) {
     let Batch { input, gt, n, p, margin } = batch;
     let ss = slots();
-    let acts = crate::network::forward_cpu(params, input.to_vec(), n, p, p);
+    let acts = crate::net::network::forward_cpu(params, input.to_vec(), n, p, p);
     let op = loss.op(n, p, p, margin);
     let count = op.count().max(1);
     let (sum, mut dy) = cpu::mse(&acts[LAYERS], gt, op);

@@ -10,10 +10,10 @@ use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight, partial_len
 use crate::kernels::mse::{self, mse};
 use crate::kernels::relu_backward::relu_backward;
 use crate::kernels::sgd::sgd;
-use crate::model::{channels, param_count, slots, LAYERS, TEN};
-use crate::network::{activations, forward_layer, pack, packed_buffers};
-use crate::op::{AdamStep, Conv2dShape, LossOp, SgdStep};
-use crate::tensor::{GpuTensor, Layout};
+use crate::net::model::{channels, param_count, slots, LAYERS, TEN};
+use crate::net::network::{activations, forward_layer, pack, packed_buffers};
+use crate::kernels::op::{AdamStep, Conv2dShape, LossOp, SgdStep};
+use crate::engine::tensor::{GpuTensor, Layout};
 
 /// The optimizer of a step.
 #[derive(Clone, Copy, Debug)]

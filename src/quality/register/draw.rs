@@ -6,7 +6,7 @@ use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_hollow_circle_mut, draw_line_segment_mut};
 
 use super::{Method, PairResult};
-use crate::render::{label, Colormap};
+use crate::image::render::{label, Colormap};
 
 const GAP: u32 = 4;
 
@@ -28,7 +28,7 @@ pub fn matches(pair: &PairResult, methods: &[Method]) -> RgbImage {
     out
 }
 
-fn row(views: &(crate::Plane, crate::Plane), o: &super::Outcome) -> RgbImage {
+fn row(views: &(crate::image::plane::Plane, crate::image::plane::Plane), o: &super::Outcome) -> RgbImage {
     let (a, b) = views;
     let (w, h) = (a.w as u32, a.h.max(b.h) as u32);
     let mut img = RgbImage::from_pixel(2 * w + GAP, h, Rgb([40, 40, 40]));

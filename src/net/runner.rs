@@ -4,9 +4,9 @@
 
 use crate::engine::{AdapterChoice, Engine};
 use crate::error::Result;
-use crate::model::Weights;
-use crate::network::{enhance, enhance_cpu, upscale_bicubic, GpuNet, Workspace};
-use crate::plane::Plane;
+use crate::net::model::Weights;
+use crate::net::network::{enhance, enhance_cpu, upscale_bicubic, GpuNet, Workspace};
+use crate::image::plane::Plane;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
@@ -27,7 +27,7 @@ pub enum Method {
     #[default]
     Ten,
     /// The network's geometric self-ensemble: the frame's eight flips and transposes, each
-    /// through bicubic and the network, mapped back and averaged (`crate::dihedral`); eight
+    /// through bicubic and the network, mapped back and averaged (`crate::net::dihedral`); eight
     /// times the work of `ten`.
     TenX8,
     Bicubic,
@@ -60,7 +60,7 @@ pub const NOISY_FROM: f64 = 0.75;
 /// The rule of `--model auto`: whether a low-resolution frame's measured noise sigma
 /// (`degrade::noise_sigma`, 8-bit levels) reaches the threshold `from` (normally [`NOISY_FROM`]).
 pub fn measures_noisy(lr: &Plane, from: f64) -> bool {
-    crate::degrade::noise_sigma(lr) >= from
+    crate::image::degrade::noise_sigma(lr) >= from
 }
 
 pub enum Runner {
@@ -133,11 +133,11 @@ impl Runner {
 
     /// Tunes the GPU kernels for frames of `w` x `h` output pixels (tiles of at most the
     /// workspace's region); nothing on the CPU reference.
-    pub fn tune(&self, mode: crate::tune::Mode, w: usize, h: usize) -> Result<Option<crate::tune::Outcome>> {
+    pub fn tune(&self, mode: crate::net::tune::Mode, w: usize, h: usize) -> Result<Option<crate::net::tune::Outcome>> {
         match self {
             Runner::Gpu { engine, ws, .. } => {
-                let work = crate::tune::Workload { frame: Some((w.clamp(1, ws.region), h.clamp(1, ws.region))), train: None };
-                crate::tune::prepare(engine, work, mode, None).map(Some)
+                let work = crate::net::tune::Workload { frame: Some((w.clamp(1, ws.region), h.clamp(1, ws.region))), train: None };
+                crate::net::tune::prepare(engine, work, mode, None).map(Some)
             }
             Runner::Cpu { .. } => Ok(None),
         }
@@ -159,11 +159,11 @@ impl Runner {
     }
 
     /// Enhances a decoded image: luma through the network, chroma and alpha bicubic, same bit
-    /// depth out (see [`crate::imageio`] for the value mapping).
-    pub fn enhance_image(&self, img: &image::DynamicImage, range: crate::imageio::Range) -> Result<image::DynamicImage> {
-        let f = crate::imageio::from_dynamic(img.clone(), range);
+    /// depth out (see [`crate::image::imageio`] for the value mapping).
+    pub fn enhance_image(&self, img: &image::DynamicImage, range: crate::image::imageio::Range) -> Result<image::DynamicImage> {
+        let f = crate::image::imageio::from_dynamic(img.clone(), range);
         let luma = self.enhance(&f.luma)?;
-        Ok(crate::imageio::to_dynamic(&crate::imageio::assemble(&f, luma, self.scale())))
+        Ok(crate::image::imageio::to_dynamic(&crate::image::imageio::assemble(&f, luma, self.scale())))
     }
 
     /// The model's upscaling factor.
@@ -192,7 +192,7 @@ impl Runner {
         match (method, self) {
             (Method::Ten, _) => self.enhance_by(lr, noisy),
             // One model for all eight views of the frame.
-            (Method::TenX8, _) => crate::dihedral::ensemble(lr, |v| self.enhance_by(v, noisy)),
+            (Method::TenX8, _) => crate::net::dihedral::ensemble(lr, |v| self.enhance_by(v, noisy)),
             (Method::Bicubic, Runner::Gpu { engine, net, ws, .. }) => upscale_bicubic(engine, net, ws, lr),
             (Method::Bicubic, Runner::Cpu { weights, .. }) => Ok(lr.upscale(weights.scale as usize)),
         }

@@ -8,7 +8,7 @@ use ten::register::{self, Method, Options, Pairs};
 use ten::{Error, Result, Runner};
 
 pub fn run(
-    a: &super::eval::Args,
+    a: &super::Args,
     runner: &Runner,
     files: &[PathBuf],
     noise: ten::eval::Noise,
@@ -35,7 +35,7 @@ pub fn run(
     let summary = register::summarise(results);
     let title = format!("x{} on {} ({:?} degradation, {:?} pairs)", a.scale, a.data.display(), a.degrade, a.pairs);
     if let Some(p) = &a.plot {
-        super::plot::plot_registration(results, &title, p, a.overwrite)?;
+        crate::cli::plot::plot_registration(results, &title, p, a.overwrite)?;
     }
     if let Some(d) = &a.draw {
         for (i, r) in results.iter().enumerate() {
@@ -58,10 +58,10 @@ pub fn run(
             "failed": ev.failed.iter().map(|(p, e)| serde_json::json!({"pair": p, "error": e.to_string()})).collect::<Vec<_>>(),
         });
         // A closed stdout ends the report, not the verdict: failed pairs still fail the run.
-        super::out::tolerate_closed(outln!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default()))?;
+        crate::cli::out::tolerate_closed(outln!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default()))?;
         return Ok(finish(&ev));
     }
-    super::out::tolerate_closed(table(&title, results, &summary))?;
+    crate::cli::out::tolerate_closed(table(&title, results, &summary))?;
     Ok(finish(&ev))
 }
 

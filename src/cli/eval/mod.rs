@@ -1,6 +1,8 @@
 //! `ten eval`: PSNR and SSIM of bicubic and TEN against ground truth, per image and mean; with
 //! `--task registration`, keypoints, matches and homography estimates (`ten::register`).
 
+mod registration;
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -122,7 +124,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let noise = ten::eval::Noise { sigma: a.noise, seed: a.noise_seed };
     if a.task == Task::Registration {
         // The bar was made for one step per image; the task sets its own length (pairs).
-        return super::eval_registration::run(&a, &runner, &files, noise, bar);
+        return registration::run(&a, &runner, &files, noise, bar);
     }
     let rows = evaluate(&runner, &files, a.scale as usize, a.degrade, noise, a.method, &|i| {
         if let Some(b) = &bar {

@@ -3,7 +3,7 @@
 //! MATLAB's imresize do), `Gaussian` = the paper's Gaussian blur (sigma = 0.5 s, see `sigma`)
 //! followed by decimation by s. Either way the ground truth is first cropped to a multiple of s.
 
-use crate::plane::Plane;
+use crate::image::plane::Plane;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]

@@ -4,16 +4,16 @@
 
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
-use crate::flat::FlatTable;
+use crate::net::flat::FlatTable;
 use crate::kernels::bicubic::{bicubic, source_crop};
 use crate::kernels::conv2d::conv2d;
 use crate::kernels::conv2d_pack::conv2d_pack;
 use crate::kernels::flat_correct::{flat_correct, TableShape};
-use crate::model::{channels, slots, Weights, LAYERS, TEN};
-use crate::op::{BicubicShape, Conv2dShape};
-use crate::plane::Plane;
-use crate::tensor::{GpuTensor, Layout, Rect};
-use crate::tiling::{max_region, shaped, MIN_REGION};
+use crate::net::model::{channels, slots, Weights, LAYERS, TEN};
+use crate::kernels::op::{BicubicShape, Conv2dShape};
+use crate::image::plane::Plane;
+use crate::engine::tensor::{GpuTensor, Layout, Rect};
+use crate::net::tiling::{max_region, shaped, MIN_REGION};
 
 /// One packed-weights buffer per layer, sized for `conv2d`.
 pub fn packed_buffers(engine: &Engine) -> Result<Vec<wgpu::Buffer>> {
@@ -63,7 +63,7 @@ pub fn forward_cpu(params: &[f32], input: Vec<f32>, n: usize, h: usize, w: usize
 }
 
 /// Model weights resident on the device, packed for conv2d, with the model's flat-input table
-/// (`flat_correct`, see [`crate::flat`]).
+/// (`flat_correct`, see [`crate::net::flat`]).
 pub struct GpuNet {
     pub scale: usize,
     pub params: wgpu::Buffer,
@@ -122,8 +122,8 @@ impl Workspace {
     pub fn for_budget(engine: &Engine, budget: u64, scale: usize) -> Result<Workspace> {
         let r = max_region(budget, engine.max_binding());
         if r < MIN_REGION {
-            let need = (crate::tiling::workspace_floats(MIN_REGION) as u64 * 4).div_ceil(1 << 20);
-            let halo = crate::model::RADIUS;
+            let need = (crate::net::tiling::workspace_floats(MIN_REGION) as u64 * 4).div_ceil(1 << 20);
+            let halo = crate::net::model::RADIUS;
             return Err(Error::Memory(format!(
                 "a memory budget of {} MiB cannot hold a {MIN_REGION}x{MIN_REGION}-pixel tile (the smallest useful one: {} px plus the network's {halo}-px halo each side), which needs {need} MiB; raise --memory-budget",
                 budget >> 20,
@@ -206,7 +206,7 @@ impl Workspace {
 /// continuation at the image border instead of a step to black, and a flat frame stays flat
 /// up to its border.
 pub fn border(s: usize) -> usize {
-    crate::model::RADIUS.div_ceil(s.max(1))
+    crate::net::model::RADIUS.div_ceil(s.max(1))
 }
 
 /// Most low-resolution floats the bicubic source crop of a rw x rh region holds: a region of r
@@ -232,7 +232,7 @@ pub fn upscale_bicubic(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane
 }
 
 /// Runs `keep` (a rectangle of the image upscaled from `lr`) in tiles shaped by
-/// [`crate::tiling::shaped`]; returns that rectangle.
+/// [`crate::net::tiling::shaped`]; returns that rectangle.
 fn tiled(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, keep: Rect, convs: bool) -> Result<Plane> {
     let s = net.scale;
     let (w, h) = (lr.w * s, lr.h * s);

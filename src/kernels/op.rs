@@ -4,7 +4,7 @@
 //! checks on them are written here once; the launchers turn them into their `#[repr(C)]` params.
 
 use crate::error::{Error, Result};
-use crate::tensor::{Layout, Rect};
+use crate::engine::tensor::{Layout, Rect};
 
 /// A conv layer's filters: `cin` -> `cout` channels, `k` x `k` taps (odd, at most 7: the padded
 /// layout's border), stored as `W[cout][cin][k][k]` then `b[cout]`.
@@ -162,4 +162,13 @@ impl LossOp {
     pub fn count(&self) -> usize {
         self.planes * self.h.saturating_sub(2 * self.margin) * self.w.saturating_sub(2 * self.margin)
     }
+}
+
+/// Where one conv layer lives in a flat parameter buffer: `W[cout][cin][k][k]` at `offset`, then
+/// `b[cout]` (the kernels that read or write a layer's parameters take it; `net::model::slots`
+/// lays TEN's layers out).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LayerSlot {
+    pub f: Filter,
+    pub offset: usize,
 }

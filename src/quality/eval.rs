@@ -4,11 +4,11 @@
 
 use std::path::PathBuf;
 
-use crate::degrade::{add_noise, degrade, Degrade};
+use crate::image::degrade::{add_noise, degrade, Degrade};
 use crate::error::Result;
-use crate::imageio;
-use crate::metrics::{psnr, ssim};
-use crate::runner::{Method, Runner};
+use crate::image::imageio;
+use crate::image::metrics::{psnr, ssim};
+use crate::net::runner::{Method, Runner};
 
 #[derive(Clone, Debug)]
 pub struct Row {
@@ -67,7 +67,7 @@ pub fn evaluate(
             psnr_ten: psnr(&ten, &gt, s),
             ssim_bicubic: ssim(&bic, &gt, s),
             ssim_ten: ssim(&ten, &gt, s),
-            input_noise: crate::degrade::noise_sigma(&low),
+            input_noise: crate::image::degrade::noise_sigma(&low),
             noisy_model,
         });
         progress(i + 1);

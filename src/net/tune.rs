@@ -17,12 +17,12 @@ use serde_json::{json, Value};
 
 use crate::engine::{Choice, Engine};
 use crate::error::{Error, Result};
-use crate::hash::Fnv1a;
+use crate::util::hash::Fnv1a;
 use crate::kernels::conv2d::{conv2d_variant, Variant};
 use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
-use crate::model::{LayerSlot, TEN};
-use crate::op::Conv2dShape;
-use crate::tensor::GpuTensor;
+use crate::net::model::{LayerSlot, TEN};
+use crate::kernels::op::Conv2dShape;
+use crate::engine::tensor::GpuTensor;
 
 /// `--tune`: `auto` uses the cache and times what it lacks; `off` uses the launchers' rules;
 /// `force` times everything again and rewrites the cache.
@@ -191,7 +191,7 @@ fn write_cache(path: &Path, key: &Value, entries: &[Entry]) -> Result<()> {
     }
     let doc = json!({"key": key, "entries": entries.iter().map(entry_json).collect::<Vec<_>>()});
     let text = serde_json::to_string_pretty(&doc).map_err(|e| Error::Internal(format!("tuning cache: {e}")))?;
-    crate::atomic::write_bytes(path, true, text.as_bytes())
+    crate::util::atomic::write_bytes(path, true, text.as_bytes())
 }
 
 /// An entry as the cache and `ten tune --json` write it.
@@ -262,7 +262,7 @@ fn fill(n: usize, seed: usize) -> Vec<f32> {
 fn time_job(engine: &Engine, job: &Job) -> Result<Entry> {
     let s = job.conv;
     let f = s.f;
-    let tensor = |l: crate::tensor::Layout, seed: usize| -> Result<GpuTensor> {
+    let tensor = |l: crate::engine::tensor::Layout, seed: usize| -> Result<GpuTensor> {
         Ok(GpuTensor { buffer: engine.upload("tune", &l.pad(&fill(l.count(), seed)))?, layout: l })
     };
     let x = tensor(s.input(), 1)?;

@@ -20,12 +20,12 @@ use glam::{DMat3, DVec2};
 use image::{ImageBuffer, Luma};
 use imageproc::geometric_transformations::{warp, Border, Interpolation, Projection};
 
-use crate::degrade::{add_noise, degrade, Degrade};
+use crate::image::degrade::{add_noise, degrade, Degrade};
 use crate::error::{Error, Result};
-use crate::eval::Noise;
-use crate::imageio;
-use crate::plane::Plane;
-use crate::runner::Runner;
+use crate::quality::eval::Noise;
+use crate::image::imageio;
+use crate::image::plane::Plane;
+use crate::net::runner::Runner;
 use features::{detect, match_features, Detector, Feature};
 
 /// How the pairs are made.
@@ -73,7 +73,7 @@ pub struct Options {
     pub threshold: f64,
     pub iterations: usize,
     /// How the TEN views are made: `Method::Ten` or its self-ensemble `Method::TenX8`.
-    pub ten: crate::runner::Method,
+    pub ten: crate::net::runner::Method,
 }
 
 impl Default for Options {
@@ -87,7 +87,7 @@ impl Default for Options {
             detector: Detector::default(),
             threshold: 3.0,
             iterations: 2000,
-            ten: crate::runner::Method::Ten,
+            ten: crate::net::runner::Method::Ten,
         }
     }
 }

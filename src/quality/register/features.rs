@@ -14,7 +14,7 @@ use imageproc::point::Point;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::plane::Plane;
+use crate::image::plane::Plane;
 
 /// Detector and descriptor settings (`ten eval --task registration` uses the defaults).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,6 +1,6 @@
 //! Image quality metrics on 8-bit gray scale: PSNR and SSIM, with an s-pixel border excluded.
 
-use crate::plane::Plane;
+use crate::image::plane::Plane;
 
 /// Values are clamped to [0, 1] and rounded to 8 bits first (as a saved image would be).
 fn q(v: f32) -> f64 {

@@ -11,7 +11,7 @@
 //! mean is eight additions per output pixel, next to about 64,000 multiply-adds of the network,
 //! so both stay on the host.
 
-use crate::plane::Plane;
+use crate::image::plane::Plane;
 
 /// Number of symmetries.
 pub const COUNT: u8 = 8;

@@ -15,7 +15,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
-use crate::op::Filter;
+use crate::kernels::op::Filter;
 
 pub const FORMAT_VERSION: &str = "1";
 
@@ -64,13 +64,8 @@ pub fn channels() -> [usize; LAYERS + 1] {
     c
 }
 
-/// Where one conv layer lives in a flat parameter buffer: `W[cout][cin][k][k]` at `offset`, then
-/// `b[cout]`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct LayerSlot {
-    pub f: Filter,
-    pub offset: usize,
-}
+/// Where one conv layer lives in a flat parameter buffer (the kernels' description, in `op`).
+pub use crate::kernels::op::LayerSlot;
 
 /// Where each layer sits in the flat parameter vector: [w1, b1, w2, b2, w3, b3, w4, b4].
 pub fn slots() -> [LayerSlot; LAYERS] {
@@ -182,7 +177,7 @@ impl Weights {
     }
 
     pub fn save(&self, path: &Path, overwrite: bool, extra: &Extra) -> Result<()> {
-        crate::atomic::write_bytes(path, overwrite, &self.to_bytes(extra)?)
+        crate::util::atomic::write_bytes(path, overwrite, &self.to_bytes(extra)?)
     }
 
     pub fn load(path: &Path) -> Result<Weights> {

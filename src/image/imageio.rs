@@ -12,7 +12,7 @@ use std::path::Path;
 use image::{DynamicImage, ImageBuffer, ImageFormat, Luma, Rgb, Rgba};
 
 use crate::error::{Error, Result};
-use crate::plane::Plane;
+use crate::image::plane::Plane;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
@@ -286,11 +286,11 @@ pub fn save(path: &Path, f: &Frame, overwrite: bool, png: PngLevel) -> Result<()
     if fmt == ImageFormat::Png {
         return save_png(path, &img, overwrite, png);
     }
-    crate::atomic::write_with(path, overwrite, |w| img.write_to(w, fmt).map_err(|e| Error::image(path, format!("cannot encode: {e}"))))
+    crate::util::atomic::write_with(path, overwrite, |w| img.write_to(w, fmt).map_err(|e| Error::image(path, format!("cannot encode: {e}"))))
 }
 
 /// Writes `img` to `path` as PNG with `level`, atomically (the one PNG file writer: outputs,
 /// side pictures, match pictures and plots).
 pub fn save_png(path: &Path, img: &DynamicImage, overwrite: bool, level: PngLevel) -> Result<()> {
-    crate::atomic::write_with(path, overwrite, |w| write_png(img, w, level).map_err(|e| Error::image(path, format!("cannot encode: {e}"))))
+    crate::util::atomic::write_with(path, overwrite, |w| write_png(img, w, level).map_err(|e| Error::image(path, format!("cannot encode: {e}"))))
 }

@@ -3,7 +3,7 @@
 
 use image::{Rgb, RgbImage};
 
-use crate::plane::Plane;
+use crate::image::plane::Plane;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]

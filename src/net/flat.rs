@@ -1,7 +1,7 @@
 //! The network's response to flat input, and the table that takes it out of every output.
 //!
 //! On a flat image of value c every activation is flat too (the border of edge replication,
-//! [`crate::network::border`], keeps the convolutions' zero padding out of every output pixel's
+//! [`crate::net::network::border`], keeps the convolutions' zero padding out of every output pixel's
 //! receptive field), so the network's output is one number g(c), computed exactly here by
 //! running each layer on per-channel constants (a k x k filter on a flat input is its tap sum).
 //! A trained model has g(c) != c: the shipped x2 model lifts black to about 1 gray level, an
@@ -14,7 +14,7 @@
 //! within 0.01 gray levels next to one (tests/flat.rs; 0.004 on the shipped models). On the
 //! validation sets the correction moves the shipped models' gain by -0.0002 to +0.0075 dB.
 
-use crate::model::{Weights, TEN};
+use crate::net::model::{Weights, TEN};
 
 /// Inputs covered by the table: bicubic overshoot of a [0, 1] image stays well inside.
 pub const TABLE_LO: f32 = -0.5;

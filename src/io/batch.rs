@@ -6,16 +6,16 @@
 //!
 //! Results come back in input order (several loaders and savers, see [`run`]). Every job ends as
 //! done, skipped or failed; a failure never stops the batch and never leaves a partial output
-//! (writes are atomic, see [`crate::atomic`]).
+//! (writes are atomic, see [`crate::util::atomic`]).
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::time::{Duration, Instant};
 
 use crate::error::{Error, Result};
-use crate::imageio::{self, Frame, LoadLimits, Range};
-use crate::plane::Plane;
-use crate::render::{compare, Colormap};
+use crate::image::imageio::{self, Frame, LoadLimits, Range};
+use crate::image::plane::Plane;
+use crate::image::render::{compare, Colormap};
 
 /// Where a job's image comes from and where its result goes.
 #[derive(Clone, Debug)]
@@ -165,7 +165,7 @@ fn precheck(job: &Job, o: &Options) -> std::result::Result<(), Status> {
         return Err(Status::Skipped);
     }
     let fail = |e| Err(Status::Failed(e));
-    crate::atomic::refuse_existing(out, o.overwrite).map_err(Status::Failed)?;
+    crate::util::atomic::refuse_existing(out, o.overwrite).map_err(Status::Failed)?;
     if !job.stdin() && out.canonicalize().ok().is_some_and(|c| job.input.canonicalize().ok() == Some(c)) {
         return fail(Error::Usage(format!("{}: output would overwrite the input", out.display())));
     }

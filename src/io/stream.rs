@@ -2,7 +2,7 @@
 //! back to back on a reader (stdin, e.g. `ffmpeg -f rawvideo -pix_fmt gray16le -`), enhanced
 //! frames of the same format back to back on a writer (stdout), in order.
 //!
-//! Three stages as in [`crate::batch`]: a reader thread reads and maps values, the calling
+//! Three stages as in [`crate::io::batch`]: a reader thread reads and maps values, the calling
 //! thread upscales (it owns the GPU queue), a writer thread quantises and writes; bounded queues
 //! of `depth` frames between them keep memory flat whatever the stream's length. A short last
 //! frame is an error naming it (frames count from 1), raised after every complete frame was
@@ -20,7 +20,7 @@ use std::io::{Read, Write};
 use std::sync::mpsc::sync_channel;
 
 use crate::error::{Error, Result};
-use crate::plane::Plane;
+use crate::image::plane::Plane;
 
 /// Share of the gap between the running range and a frame's own range closed per frame when
 /// the frame's range is narrower: about 60 frames (2 s at 30 frames/s) to follow a scene change.
@@ -176,7 +176,7 @@ fn direct(buf: &[u8], spec: RawSpec) -> Result<Plane> {
             image::ImageBuffer::from_raw(w, h, v).map(image::DynamicImage::ImageLuma16)
         }
     };
-    img.map(|img| crate::imageio::from_dynamic(img, crate::imageio::Range::Full).luma)
+    img.map(|img| crate::image::imageio::from_dynamic(img, crate::image::imageio::Range::Full).luma)
         .ok_or_else(|| Error::Internal(format!("stream: {} bytes for a {spec:?} frame", buf.len())))
 }
 
