@@ -28,7 +28,7 @@
 //!
 //! // A shipped model would be `Weights::shipped(2)`; `Weights::load(path)` reads a file.
 //! let model = Weights::he_init(2, 7);
-//! let runner = Runner::new(Device::Cpu, &AdapterChoice::default(), model, 512 << 20)?;
+//! let runner = Runner::new(Device::Cpu, &AdapterChoice::default(), model, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
 //! let small = image::DynamicImage::ImageLuma8(image::GrayImage::from_fn(12, 9, |x, y| image::Luma([(x * 20 + y) as u8])));
 //! let big = runner.enhance_image(&small, ten::imageio::Range::Auto)?;
 //! assert_eq!((big.width(), big.height()), (24, 18));

@@ -14,6 +14,7 @@ use ten::network::{GpuNet, Workspace};
 use ten::op::{BicubicShape, Conv2dShape, SgdStep};
 use ten::tensor::Rect;
 use ten::tune::Workload;
+use ten::util::timing::median_seconds;
 use ten::{AdapterChoice, Plane, Result, Weights};
 
 #[derive(clap::Args, Debug)]
@@ -121,14 +122,7 @@ fn peak_rss_mib() -> Option<f64> {
 
 fn median(engine: &Engine, runs: usize, mut f: impl FnMut(&mut Recorder) -> Result<()>) -> Result<f64> {
     engine.run("bench warm-up", &mut f)?;
-    let mut t = Vec::with_capacity(runs);
-    for _ in 0..runs.max(1) {
-        let t0 = Instant::now();
-        engine.run("bench", &mut f)?;
-        t.push(t0.elapsed().as_secs_f64());
-    }
-    t.sort_by(f64::total_cmp);
-    Ok(t[t.len() / 2])
+    median_seconds(runs, || engine.run("bench", &mut f))
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
@@ -187,17 +181,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
         }
     }
     let region = Rect { x: 0, y: 0, w, h };
-    let tf = {
-        ws.forward_region(&engine, &net, &lr, region)?;
-        let mut v = Vec::new();
-        for _ in 0..a.runs.max(1) {
-            let t0 = Instant::now();
-            ws.forward_region(&engine, &net, &lr, region)?;
-            v.push(t0.elapsed().as_secs_f64());
-        }
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
+    ws.forward_region(&engine, &net, &lr, region)?;
+    let tf = median_seconds(a.runs, || ws.forward_region(&engine, &net, &lr, region).map(|_| ()))?;
     rep.row("whole forward (+io)", tf, Some(total), Some(ceiling))?;
     rep.finish(
         serde_json::json!({"adapter": engine.describe(), "width": w, "height": h, "scale": s, "runs": a.runs, "ceiling_gflops": ceiling,
@@ -217,20 +202,16 @@ fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {
     let opt = Opt::Sgd(SgdStep { lr: 1e-4, momentum: 0.9, wd: 5e-4 });
     tr.step(engine, &x, &g, Loss::Mean, opt)?;
     let stages = tr.profile(engine, &x, &g, Loss::Mean, opt, a.runs)?;
-    let mut times = Vec::new();
     // Host counters of the last timed step (the first after `profile` may rebuild bind groups
     // that aged out of the cache while the stages ran one by one).
     let (mut dispatches, mut groups) = (0, 0);
-    for _ in 0..a.runs.max(1) {
+    let whole = median_seconds(a.runs, || {
         let before = engine.counters();
-        let t0 = Instant::now();
         tr.step(engine, &x, &g, Loss::Mean, opt)?;
-        times.push(t0.elapsed().as_secs_f64());
         let after = engine.counters();
         (dispatches, groups) = (after.dispatches - before.dispatches, after.bind_groups - before.bind_groups);
-    }
-    times.sort_by(f64::total_cmp);
-    let whole = times[times.len() / 2];
+        Ok::<(), ten::Error>(())
+    })?;
     rep.line(format!("training step: batch {n} x 1 x {p} x {p}, median of {} runs", a.runs))?;
     rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "stage", "ms", "GFLOP", "GFLOP/s", ""))?;
     let mut fl = 0.0;
@@ -260,7 +241,7 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     // As `enhance --model auto` runs: each frame's noise is measured to pick the model.
     let models = super::enhance::Models { main: weights, noisy: Weights::shipped_noisy(a.scale).transpose()? };
     // One runner per adapter of --adapter (`0,1`, `all`; the raw stream uses the first).
-    let runners = super::runners(Device::Gpu, &a.adapter, &models, 512 << 20)?;
+    let runners = super::runners(Device::Gpu, &a.adapter, &models, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
     if a.method.uses_network() {
         for r in &runners {
             super::report_tune(r.tune(a.tune, lw * a.scale as usize, lh * a.scale as usize)?, a.json);

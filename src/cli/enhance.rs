@@ -61,7 +61,7 @@ pub struct Args {
     max_pixels: u64,
     /// Device memory for one tile's activations, MiB, 1..=1048576 (larger images are tiled; a
     /// budget below the smallest tile is refused with the size it needs).
-    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u64).range(1..=1_048_576))]
+    #[arg(long, default_value_t = ten::runner::DEFAULT_BUDGET_MIB, value_parser = clap::value_parser!(u64).range(1..=1_048_576))]
     memory_budget: u64,
     /// Replace existing output files.
     #[arg(long)]

@@ -64,6 +64,43 @@ pub struct Counters {
 /// Storage buffers: shaders read and write them, the host uploads into and copies out of them.
 pub const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE.union(wgpu::BufferUsages::COPY_DST).union(wgpu::BufferUsages::COPY_SRC);
 
+/// What launchers may ask of an engine while a submission is being recorded: its limits, its
+/// subgroups, its tuned choices, which kernels it built. [`Recorder::caps`] hands out this, never
+/// the [`Engine`]: `Engine::run` and `Engine::read` take the submission lock that the recording
+/// holds, so either one called from inside a recording would deadlock, and through `Caps` neither
+/// can be written (a compile-fail doctest on `Recorder` checks it).
+#[derive(Clone, Copy)]
+pub struct Caps<'e>(&'e Engine);
+
+impl<'e> From<&'e Engine> for Caps<'e> {
+    fn from(e: &'e Engine) -> Caps<'e> {
+        Caps(e)
+    }
+}
+
+impl<'e> Caps<'e> {
+    /// The limits the device was created with.
+    pub fn limits(self) -> &'e wgpu::Limits {
+        &self.0.limits
+    }
+    /// See [`Engine::subgroups`].
+    pub fn subgroups(self) -> bool {
+        self.0.subgroups
+    }
+    /// See [`Engine::choice`].
+    pub fn choice(self, kernel: &str, shape: &str, size: u64) -> Option<String> {
+        self.0.choice(kernel, shape, size)
+    }
+    /// See [`Engine::has`].
+    pub fn has(self, spec: &'static KernelSpec) -> bool {
+        self.0.has(spec)
+    }
+    /// See [`Engine::max_binding`].
+    pub fn max_binding(self) -> u64 {
+        self.0.max_binding()
+    }
+}
+
 /// The environment variable of the shader-directory development hook ([`EngineOptions::shader_dir`]).
 pub const SHADER_DIR_ENV: &str = "TEN_SHADER_DIR";
 

@@ -14,7 +14,7 @@ use std::collections::HashMap;
 use std::sync::MutexGuard;
 
 use super::pipeline::KernelSpec;
-use super::{Counters, Engine};
+use super::{Caps, Counters, Engine};
 use crate::error::{Error, Result};
 
 /// Bytes per arena chunk and the slot of one dispatch's params (the largest
@@ -74,6 +74,18 @@ impl Submissions {
 /// # Ok(()) }
 /// ```
 ///
+/// Nor can a recording reach the engine's own submissions (they would wait for the lock this one
+/// holds): [`Recorder::caps`] has no `run` or `read`.
+///
+/// ```compile_fail,E0599
+/// # fn demo(e: &ten::Engine, b: &wgpu::Buffer) -> ten::Result<()> {
+/// e.run("deadlock", |rec| {
+///     rec.caps().read(b, 0, 4)?;
+///     Ok(())
+/// })?;
+/// # Ok(()) }
+/// ```
+///
 /// Keeping it past the closure does not compile:
 ///
 /// ```compile_fail
@@ -101,9 +113,11 @@ impl<'e> Recorder<'e> {
         Recorder { pass: None, enc, engine, state, counted: Counters::default() }
     }
 
-    /// The engine this submission belongs to (buffer sizes, limits, variant choices).
-    pub fn engine(&self) -> &'e Engine {
-        self.engine
+    /// What the launchers may ask of this submission's engine (limits, subgroups, tuned choices):
+    /// [`Caps`], not the engine, whose `run` and `read` would deadlock on the lock this recording
+    /// holds.
+    pub fn caps(&self) -> Caps<'e> {
+        Caps::from(self.engine)
     }
 
     /// Records one dispatch of `spec`: `params` into the arena, a bind group over `buffers`

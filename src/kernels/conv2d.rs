@@ -3,7 +3,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{Binding, KernelSpec};
-use crate::engine::{Engine, Recorder};
+use crate::engine::{Caps, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::op::Conv2dShape;
 use crate::engine::tensor::GpuTensor;
@@ -101,7 +101,8 @@ impl Variant {
     /// The rule (no tuning): Rows for a single output channel (c4 at 640x512 on lavapipe: 10 ms,
     /// SG 37-41 ms, C4 48-54 ms), else Sg where the engine has subgroups, else C8 for at least 8
     /// output channels, else C4.
-    pub fn auto(engine: &Engine, cout: usize) -> Variant {
+    pub fn auto<'a>(engine: impl Into<Caps<'a>>, cout: usize) -> Variant {
+        let engine = engine.into();
         if cout == 1 {
             Variant::Rows
         } else if engine.subgroups() {
@@ -115,7 +116,8 @@ impl Variant {
 
     /// What `conv2d` runs on `shape`: the engine's tuned pick for it where there is one it can
     /// run, else [`Variant::auto`].
-    pub fn choose(engine: &Engine, shape: &Conv2dShape) -> Variant {
+    pub fn choose<'a>(engine: impl Into<Caps<'a>>, shape: &Conv2dShape) -> Variant {
+        let engine = engine.into();
         engine
             .choice("conv2d", &tune_key(shape), (shape.h * shape.w) as u64)
             .and_then(|p| Variant::from_name(&p))
@@ -124,14 +126,15 @@ impl Variant {
     }
 
     /// The variants this engine can run (Sg needs subgroups).
-    pub fn available(engine: &Engine) -> Vec<Variant> {
+    pub fn available<'a>(engine: impl Into<Caps<'a>>) -> Vec<Variant> {
+        let engine = engine.into();
         ALL_VARIANTS.into_iter().filter(|&v| v != Variant::Sg || engine.subgroups()).collect()
     }
 
     /// The available variants worth timing for a layer with `cout` output channels: the Rows
     /// family (one output channel per invocation, the input read once per channel) only where
     /// cout <= 4.
-    pub fn candidates(engine: &Engine, cout: usize) -> Vec<Variant> {
+    pub fn candidates<'a>(engine: impl Into<Caps<'a>>, cout: usize) -> Vec<Variant> {
         Variant::available(engine).into_iter().filter(|&v| v.rows().is_none() || cout <= 4).collect()
     }
 
@@ -241,7 +244,7 @@ pub fn plan(shape: &Conv2dShape, relu: bool, variant: Variant) -> Plan {
 /// variant [`Variant::choose`] picks. Writes only Y's interior; its border must already be zero.
 pub fn conv2d(rec: &mut Recorder, x: &GpuTensor, packed: &wgpu::Buffer, k: usize, relu: bool, y: &GpuTensor) -> Result<()> {
     let shape = Conv2dShape::between("conv2d", x.layout, y.layout, k)?;
-    let v = Variant::choose(rec.engine(), &shape);
+    let v = Variant::choose(rec.caps(), &shape);
     conv2d_variant(rec, x, packed, k, relu, y, v)
 }
 

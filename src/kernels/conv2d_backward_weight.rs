@@ -5,7 +5,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{groups, Binding, KernelSpec};
-use crate::engine::{Engine, Recorder};
+use crate::engine::{Caps, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::op::LayerSlot;
 use crate::kernels::op::{Conv2dShape, Filter};
@@ -127,7 +127,8 @@ impl Mapping {
     /// The default, by the layer's (ci, ky) row count: at most 8 -> SubgroupNarrow (C1's weight
     /// gradient 62-87 -> 19-27 ms per training step on lavapipe), under 32 -> Packed, more ->
     /// Subgroup; without subgroups, Packed under 32 rows and UniformChannels above.
-    pub fn pick(engine: &Engine, f: Filter) -> Mapping {
+    pub fn pick<'a>(engine: impl Into<Caps<'a>>, f: Filter) -> Mapping {
+        let engine = engine.into();
         if f.cin * f.k <= 8 && engine.subgroups() {
             Mapping::SubgroupNarrow
         } else if f.cin * f.k < 32 {
@@ -141,7 +142,8 @@ impl Mapping {
 
     /// What `conv2d_backward_weight` runs for filters `f` on a batch of `n` images of `pixels`
     /// each: the engine's tuned pick where there is one it can run, else [`Mapping::pick`].
-    pub fn choose(engine: &Engine, n: usize, f: Filter, pixels: usize) -> Mapping {
+    pub fn choose<'a>(engine: impl Into<Caps<'a>>, n: usize, f: Filter, pixels: usize) -> Mapping {
+        let engine = engine.into();
         engine
             .choice("conv2d_backward_weight", &tune_key(n, f), pixels as u64)
             .and_then(|p| Mapping::from_name(&p))
@@ -150,7 +152,8 @@ impl Mapping {
     }
 
     /// The mappings this engine can run (the subgroup ones need its subgroups).
-    pub fn available(engine: &Engine) -> Vec<Mapping> {
+    pub fn available<'a>(engine: impl Into<Caps<'a>>) -> Vec<Mapping> {
+        let engine = engine.into();
         ALL_MAPPINGS.into_iter().filter(|m| m.workgroup().is_none() || engine.subgroups()).collect()
     }
 
@@ -234,7 +237,7 @@ pub fn conv2d_backward_weight(
     grad: &wgpu::Buffer,
 ) -> Result<()> {
     let l = x.layout;
-    let m = Mapping::choose(rec.engine(), l.n, slot.f, l.h * l.w);
+    let m = Mapping::choose(rec.caps(), l.n, slot.f, l.h * l.w);
     conv2d_backward_weight_with(rec, x, dy, slot, part, grad, m)
 }
 

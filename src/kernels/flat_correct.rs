@@ -50,7 +50,7 @@ pub fn flat_correct(rec: &mut Recorder, x: &GpuTensor, table: &wgpu::Buffer, sha
         return Err(Error::Shape(format!("flat_correct: x {:?}, y {:?}, table {shape:?} in {} bytes", x.layout, y.layout, table.size())));
     }
     let count = x.layout.len();
-    let grid = fold(rec.engine(), groups(count, 256));
+    let grid = fold(rec.caps(), groups(count, 256));
     let p = FlatCorrectParams {
         count: count as u32,
         row: grid[0] * 256,

@@ -77,8 +77,8 @@ pub(crate) fn groups(n: usize, per: usize) -> u32 {
 
 /// Splits a 1-D grid of `groups` workgroups into x * y with x at most the engine's workgroups
 /// per dimension (65,535 unless `EngineOptions::max_workgroups_per_dimension` lowers it).
-pub(crate) fn fold(engine: &crate::engine::Engine, groups: u32) -> [u32; 3] {
-    let max = engine.limits().max_compute_workgroups_per_dimension.max(1);
+pub(crate) fn fold<'a>(engine: impl Into<crate::engine::Caps<'a>>, groups: u32) -> [u32; 3] {
+    let max = engine.into().limits().max_compute_workgroups_per_dimension.max(1);
     if groups <= max {
         [groups, 1, 1]
     } else {

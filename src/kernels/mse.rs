@@ -4,7 +4,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{fold, groups, Binding, KernelSpec};
-use crate::engine::{Engine, Recorder};
+use crate::engine::{Caps, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::op::LossOp;
 use crate::engine::tensor::GpuTensor;
@@ -38,7 +38,7 @@ pub static SPEC: KernelSpec = KernelSpec {
 
 /// Number of partial sums (f32) `mse` writes on `engine` for a tensor of `count` interior
 /// elements (the folded grid's workgroups: the grid depends on the engine's limits).
-pub fn partial_len(engine: &Engine, count: usize) -> usize {
+pub fn partial_len<'a>(engine: impl Into<Caps<'a>>, count: usize) -> usize {
     let g = fold(engine, groups(count, 256));
     (g[0] * g[1]) as usize
 }
@@ -51,8 +51,8 @@ pub fn mse(rec: &mut Recorder, y: &GpuTensor, g: &GpuTensor, op: LossOp, dy: &Gp
     }
     let l = y.layout;
     let count = l.count();
-    let grid = fold(rec.engine(), groups(count, 256));
-    if (part.size() as usize) < partial_len(rec.engine(), count) * 4 {
+    let grid = fold(rec.caps(), groups(count, 256));
+    if (part.size() as usize) < partial_len(rec.caps(), count) * 4 {
         return Err(Error::Shape("mse: partials buffer too small".into()));
     }
     let p = MseParams {

@@ -132,6 +132,12 @@ pub struct AdamStep {
 }
 
 impl AdamStep {
+    /// Adam's usual moment decays and epsilon (Kingma and Ba; PyTorch's defaults), what training
+    /// uses: beta1 0.9, beta2 0.999, eps 1e-8.
+    pub const BETA1: f32 = 0.9;
+    pub const BETA2: f32 = 0.999;
+    pub const EPS: f32 = 1e-8;
+
     /// The bias corrections 1 - beta1^t and 1 - beta2^t.
     pub fn corrections(&self) -> (f32, f32) {
         ((1.0 - (self.beta1 as f64).powf(self.t as f64)) as f32, (1.0 - (self.beta2 as f64).powf(self.t as f64)) as f32)

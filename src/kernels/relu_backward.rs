@@ -31,7 +31,7 @@ pub fn relu_backward(rec: &mut Recorder, act: &GpuTensor, grad: &GpuTensor) -> R
         return Err(Error::Shape(format!("relu_backward: A {:?} vs dA {:?}", act.layout, grad.layout)));
     }
     let count4 = act.layout.len() / 4;
-    let grid = fold(rec.engine(), groups(count4, 256));
+    let grid = fold(rec.caps(), groups(count4, 256));
     let p = ReluBackwardParams { count4: count4 as u32, row: grid[0] * 256, _pad0: 0, _pad1: 0 };
     rec.dispatch(&SPEC, &p, &[&act.buffer, &grad.buffer], grid)
 }

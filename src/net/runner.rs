@@ -57,6 +57,10 @@ impl Method {
 /// 0.99-1.02; clean photos 0.02-0.29, except those textured all over (1.4-1.9).
 pub const NOISY_FROM: f64 = 0.75;
 
+/// Device memory for one tile's activations, MiB, where the caller names none (`enhance`'s
+/// `--memory-budget` default; `eval`, `bench` and validation during training use it as it is).
+pub const DEFAULT_BUDGET_MIB: u64 = 512;
+
 /// The rule of `--model auto`: whether a low-resolution frame's measured noise sigma
 /// (`degrade::noise_sigma`, 8-bit levels) reaches the threshold `from` (normally [`NOISY_FROM`]).
 pub fn measures_noisy(lr: &Plane, from: f64) -> bool {

@@ -391,7 +391,7 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
         trainer.set_opt_state(engine, &m, &v);
     }
     let vmax = val.iter().map(|p| p.gt.w.max(p.gt.h)).max().unwrap_or(16) + 2 * crate::net::model::RADIUS;
-    let ws = Workspace::new(engine, vmax.min(crate::net::tiling::max_region(512 << 20, engine.max_binding())), s)?;
+    let ws = Workspace::new(engine, vmax.min(crate::net::tiling::max_region(crate::net::runner::DEFAULT_BUDGET_MIB << 20, engine.max_binding())), s)?;
     let log_path = cfg.out.join("log.jsonl");
     let log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(|e| Error::io(&log_path, e))?;
     let init = weights.meta.get("init").cloned().unwrap_or_default();
@@ -415,7 +415,7 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
         let lr = cfg.lr_at(prog.step, prog.epoch, total_steps);
         let opt = match cfg.opt {
             OptKind::Sgd => Opt::Sgd(SgdStep { lr, momentum: cfg.momentum, wd: cfg.wd }),
-            OptKind::Adam => Opt::Adam(AdamStep { lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, wd: cfg.wd, t: prog.step + 1 }),
+            OptKind::Adam => Opt::Adam(AdamStep { lr, beta1: AdamStep::BETA1, beta2: AdamStep::BETA2, eps: AdamStep::EPS, wd: cfg.wd, t: prog.step + 1 }),
         };
         let loss = trainer.step(engine, &b.input, &b.gt, cfg.loss, opt)?;
         if !loss.is_finite() {

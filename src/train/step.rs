@@ -205,15 +205,12 @@ impl Trainer {
         self.upload_batch(engine, input, gt)?;
         let mut out = Vec::new();
         for i in 0..Self::STAGES {
-            let mut ts = Vec::new();
             let mut meta = (String::new(), 0.0);
-            for _ in 0..runs.max(1) {
-                let t0 = std::time::Instant::now();
+            let seconds = crate::util::timing::median_seconds(runs, || {
                 meta = engine.run("profiled stage", |rec| self.stage(rec, i, loss, opt))?;
-                ts.push(t0.elapsed().as_secs_f64());
-            }
-            ts.sort_by(f64::total_cmp);
-            out.push(StageTime { name: meta.0, seconds: ts[ts.len() / 2], flops: meta.1 });
+                Ok::<(), crate::error::Error>(())
+            })?;
+            out.push(StageTime { name: meta.0, seconds, flops: meta.1 });
         }
         Ok(out)
     }

@@ -109,7 +109,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     let weights = super::enhance::load_models(&a.weights, a.scale, a.model)?;
     let files = ten::imageio::image_files(&a.data)?;
-    let runner = super::runner(a.device, &a.adapter, &weights, 512 << 20)?;
+    let runner = super::runner(a.device, &a.adapter, &weights, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
     errln!("ten: {}", runner.describe());
     let (w, h) = files.iter().find_map(|f| image::image_dimensions(f).ok()).map_or((256, 256), |(w, h)| (w as usize, h as usize));
     super::report_tune(runner.tune(a.tune, w, h)?, a.quiet);
