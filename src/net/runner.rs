@@ -51,7 +51,7 @@ impl Method {
 
 /// Frames whose measured noise sigma (`degrade::noise_sigma` of the low-resolution input, 8-bit
 /// levels) is at least this go to the model for noisy frames when a runner has one
-/// ([`Runner::with_noisy`], `--model auto`). Chosen by `scripts/noise-threshold.sh` on `val/`
+/// ([`Runner::with_noisy`], `--model auto`). Chosen by `scripts/experiments/noise-threshold.sh` on `val/`
 /// and `thermal-val/` (docs/training.md): 0.5 and 0.75 levels tie for the best mean gain over
 /// the clean and noisy sets. Clean LWIR frames measure 0.00, with sensor noise of sigma 1 level
 /// 0.99-1.02; clean photos 0.02-0.29, except those textured all over (1.4-1.9).

@@ -4,14 +4,14 @@
 # (LWIR frames), bicubic and Gaussian protocols (`ten eval`, whole images, --model clean). The
 # rule: the largest mean of the two val/ protocols among the T whose val/ bicubic-protocol gain
 # is at most 0.1 dB below A's (the quality issue's bound on trading one protocol for the other).
-#   scripts/blend-sweep.sh A B [SCALE [T ...]]   (default scale 2, T = 0 0.1 0.2 0.3 0.4 0.5 1)
+#   scripts/experiments/blend-sweep.sh A B [SCALE [T ...]]   (default scale 2, T = 0 0.1 0.2 0.3 0.4 0.5 1)
 # DATA (default ../shared/data); TEN (default target/release/ten).
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 data="${DATA:-../shared/data}"
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 ten="${TEN:-target/release/ten}"
-[ $# -ge 2 ] || { echo "usage: scripts/blend-sweep.sh A B [SCALE [T ...]]" >&2; exit 2; }
+[ $# -ge 2 ] || { echo "usage: scripts/experiments/blend-sweep.sh A B [SCALE [T ...]]" >&2; exit 2; }
 a="$1" b="$2" s="${3:-2}"
 shift $(($# < 3 ? $# : 3))
 ts=("$@")

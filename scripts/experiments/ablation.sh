@@ -7,13 +7,13 @@
 # A variant with a first phase (l1-mse: the L1 loss to step 1,200, then the MSE loss for the
 # last 300 steps of the same 1,500) trains its first flags to its switch step, its own after.
 # lr-quad (lr x4) looks past lr-double's win; l1-lr-double combines the L1 loss and lr x2.
-#   scripts/ablation.sh [NAME ...]     run these variants (default: all), then print the table
-#   scripts/ablation.sh --table        print the table only
+#   scripts/experiments/ablation.sh [NAME ...]     run these variants (default: all), then print the table
+#   scripts/experiments/ablation.sh --table        print the table only
 # DATA (default ../shared/data) holds train/ and val/; TEN (default target/release/ten) is the
 # binary, so that a rebuild does not change it under a running ablation. Commit
 # runs/abl-*/last.safetensors and log.jsonl before a machine goes away.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 data="${DATA:-../shared/data}"
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 

@@ -14,12 +14,12 @@
 # so that only the data differ.
 # then `ten eval` of each best model on thermal/ and test-natural/, bicubic and Gaussian
 # protocols. Resumable: a run whose checkpoint exists is continued, a finished one is skipped.
-#   scripts/domain.sh            train what is missing, then print the table
-#   scripts/domain.sh --table    print the table only (the runs' best.safetensors must exist)
+#   scripts/experiments/domain.sh            train what is missing, then print the table
+#   scripts/experiments/domain.sh --table    print the table only (the runs' best.safetensors must exist)
 # DATA (default ../shared/data). The thermal frames are research-use only: nothing trained on
 # them is ever shipped or copied into weights/.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 data="${DATA:-../shared/data}"
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 ten="${TEN:-target/release/ten}"   # TEN: a fixed binary, so that rebuilding does not change a run midway

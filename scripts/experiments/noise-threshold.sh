@@ -7,10 +7,10 @@
 # the mean gain over bicubic, per set, when each image goes to the model its measured noise
 # picks. The rule is the threshold with the best mean over the six sets; where several tie (to
 # 0.005 dB), the middle one of them, the farthest from both sides.
-#   scripts/noise-threshold.sh [NOISY_WEIGHTS]   (default weights/ten_x2_noisy.safetensors)
+#   scripts/experiments/noise-threshold.sh [NOISY_WEIGHTS]   (default weights/ten_x2_noisy.safetensors)
 # DATA (default ../shared/data); TEN (default target/release/ten).
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 data="${DATA:-../shared/data}"
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 ten="${TEN:-target/release/ten}"
