@@ -8,6 +8,7 @@ use ten::batch::{self, Job, Status};
 use ten::imageio::{self, LoadLimits, Range};
 use ten::render::Colormap;
 use ten::runner::Method;
+use ten::io::shard::Shard;
 use ten::stream::{RawSpec, StreamRange};
 use ten::{Device, Error, Result, Weights};
 
@@ -70,10 +71,16 @@ pub struct Args {
     /// interrupted batch does only what is missing.
     #[arg(long, conflicts_with = "overwrite")]
     skip_existing: bool,
-    /// Process only shard INDEX of COUNT (0-based) of the sorted inputs, e.g. `--shard
-    /// $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT`: input i belongs to shard i % COUNT.
-    #[arg(long)]
+    /// Process only shard INDEX of COUNT (0-based), or `auto` (from a Slurm job array's
+    /// SLURM_ARRAY_TASK_* or a Kubernetes Indexed Job's JOB_COMPLETION_INDEX with `auto/COUNT` or
+    /// TEN_SHARD_COUNT). An input belongs to shard fnv1a64(its path relative to its folder) %
+    /// COUNT, so adding inputs never moves the others (docs/cluster.md).
+    #[arg(long, value_name = "INDEX/COUNT|auto|auto/COUNT")]
     shard: Option<String>,
+    /// Append one JSON line per written output to this file: input and output paths and hashes,
+    /// model and its hash, scale, device, milliseconds (docs/cluster.md).
+    #[arg(long, value_name = "FILE.jsonl")]
+    manifest: Option<PathBuf>,
     /// Also write OUT_STEM.compare.png: bicubic | TEN side by side, labelled.
     #[arg(long)]
     compare: bool,
@@ -106,28 +113,28 @@ pub struct Args {
     tune: ten::tune::Mode,
 }
 
-/// Parses INDEX/COUNT.
-pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let bad = || Error::Usage(format!("--shard {s:?}: expected INDEX/COUNT with 0 <= INDEX < COUNT, e.g. 3/8"));
-    let (i, n) = s.split_once('/').ok_or_else(bad)?;
-    let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
-    if n == 0 || i >= n {
-        return Err(bad());
-    }
-    Ok((i, n))
-}
-
-/// Expands directories (sorted, image extensions only) and keeps files as given.
-pub fn collect_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+/// Expands directories (sorted, image extensions only) and keeps files as given; with each
+/// input, the path its shard is decided by (relative to its directory, or as given).
+pub fn collect_inputs(inputs: &[PathBuf]) -> Result<Vec<(PathBuf, PathBuf)>> {
     let mut out = Vec::new();
     for p in inputs {
         if p.is_dir() {
-            out.extend(imageio::image_files(p)?);
+            for f in imageio::image_files(p)? {
+                let rel = f.strip_prefix(p).map(Path::to_path_buf).unwrap_or_else(|_| f.clone());
+                out.push((f, rel));
+            }
         } else {
-            out.push(p.clone());
+            out.push((p.clone(), p.clone()));
         }
     }
     Ok(out)
+}
+
+/// `--shard`: the shard, its share of the inputs and how many there were.
+struct Share {
+    shard: Shard,
+    inputs: usize,
+    of: usize,
 }
 
 /// Which shipped model runs (`--model`).
@@ -203,11 +210,15 @@ pub fn run(a: Args) -> Result<ExitCode> {
         StreamRange::Fixed { .. } => return Err(Error::Usage("--range fixed:LO:HI applies to --raw streams only".into())),
     };
     let stdin = a.inputs.len() == 1 && a.inputs[0].as_os_str() == "-";
-    let mut files = if stdin { a.inputs.clone() } else { collect_inputs(&a.inputs)? };
-    if let Some(sh) = &a.shard {
-        let (i, n) = parse_shard(sh)?;
-        files = files.into_iter().enumerate().filter(|(k, _)| k % n == i).map(|(_, f)| f).collect();
+    let keyed = if stdin { vec![(a.inputs[0].clone(), a.inputs[0].clone())] } else { collect_inputs(&a.inputs)? };
+    let of = keyed.len();
+    let shard = a.shard.as_deref().map(|spec| Shard::parse(spec, |k| std::env::var(k).ok())).transpose().map_err(|e| Error::Usage(format!("--shard: {e}")))?;
+    let files: Vec<PathBuf> = keyed.into_iter().filter(|(_, rel)| shard.is_none_or(|s| s.takes(rel))).map(|(f, _)| f).collect();
+    let share = shard.map(|shard| Share { shard, inputs: files.len(), of });
+    if a.manifest.is_some() && (stdin || a.output.as_os_str() == "-") {
+        return Err(Error::Usage("--manifest records files: not with - (standard input or output)".into()));
     }
+    let manifest = a.manifest.as_deref().map(ten::io::manifest::Manifest::open).transpose()?;
     let to_stdout = a.output.as_os_str() == "-";
     let single = stdin || (files.len() == 1 && a.inputs.len() == 1 && !a.inputs[0].is_dir() && !a.output.is_dir());
     if single && !to_stdout {
@@ -293,6 +304,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
             }
         })
         .collect();
+    // For the manifest: the models' names and hashes, each device's description.
+    let model_names = ModelNames::new(&a.weights, &weights);
+    let describe: Vec<String> = runners.iter().map(|r| r.describe()).collect();
+    let mut manifest_error = None;
     let stats = batch::run_on(scale, compute, &jobs, &opts, |o| {
         let say = |m: String| match &bar {
             Some(b) => b.println(m),
@@ -303,6 +318,13 @@ pub fn run(a: Args) -> Result<ExitCode> {
             Status::Done { width, height, compute_seconds, device, model, measured_noisy } => {
                 noisy_frames += usize::from(*model == Some("noisy"));
                 without_model += usize::from(*measured_noisy);
+                if let Some(m) = &manifest {
+                    let entry = manifest_entry(&o.job, *model, &model_names, *compute_seconds, &describe[*device], scale);
+                    if let Err(e) = entry.and_then(|r| m.append(&r)) {
+                        say(format!("error: {e}"));
+                        manifest_error.get_or_insert(e);
+                    }
+                }
                 if !quiet && !json {
                     let on = if several { format!(", device {device}") } else { String::new() };
                     let by = model.map(|m| format!(", {m} model")).unwrap_or_default();
@@ -338,6 +360,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
                         "compute_seconds": stats.compute.as_secs_f64(), "load_seconds": stats.load.as_secs_f64(),
                         "save_seconds": stats.save.as_secs_f64(),
                         "noisy_model_frames": noisy_frames,
+                        "shard": share.as_ref().map(|s| serde_json::json!({"index": s.shard.index, "count": s.shard.count,
+                                 "source": s.shard.source.name(), "inputs": s.inputs, "of": s.of})),
                         "noisy_frames_without_model": without_model,
                         "device": runners.first().map(|r| r.describe()),
                         "devices": runners.iter().zip(&stats.devices).map(|(r, d)| serde_json::json!({
@@ -382,7 +406,41 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if without_model > 0 && !a.quiet && !a.json {
         errln!("warning: {}", unserved_warning(&format!("{without_model} of {} frames measure", stats.done), scale));
     }
+    if let Some(e) = manifest_error {
+        return Err(e);
+    }
     Ok(if stats.failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+/// The names and hashes of the models a run may use, for its manifest lines.
+struct ModelNames {
+    clean: (String, String),
+    noisy: Option<(String, String)>,
+}
+
+impl ModelNames {
+    fn new(path: &Option<PathBuf>, m: &Models) -> ModelNames {
+        let hash = ten::io::manifest::model_hash;
+        let main_name = path.as_ref().map_or_else(|| format!("shipped x{}", m.main.scale), |p| p.display().to_string());
+        ModelNames {
+            clean: (main_name, hash(&m.main)),
+            noisy: m.noisy.as_ref().map(|n| (format!("shipped x{} for noisy frames", n.scale), hash(n))),
+        }
+    }
+}
+
+/// One manifest line for a written output (docs/cluster.md).
+fn manifest_entry(job: &Job, label: Option<&str>, models: &ModelNames, seconds: f64, device: &str, scale: usize) -> Result<serde_json::Value> {
+    let file_hash = ten::io::manifest::file_hash;
+    let (name, hash) = match (label, &models.noisy) {
+        (Some("noisy"), Some(n)) => n,
+        _ => &models.clean,
+    };
+    Ok(serde_json::json!({
+        "input": job.input.display().to_string(), "input_hash": file_hash(&job.input)?,
+        "output": job.output.display().to_string(), "output_hash": file_hash(&job.output)?,
+        "model": name, "model_hash": hash, "scale": scale, "device": device, "ms": seconds * 1e3,
+    }))
 }
 
 /// The warning for frames that measure noisy at a scale with no model for noisy frames.
@@ -399,8 +457,8 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
     if a.inputs.len() != 1 || a.inputs[0].is_dir() {
         return Err(Error::Usage("--raw takes exactly one input: `-` (standard input) or a raw file".into()));
     }
-    if a.compare || a.colormap.is_some() || a.json || a.shard.is_some() || a.skip_existing {
-        return Err(Error::Usage("--raw streams take none of --compare, --colormap, --json, --shard, --skip-existing".into()));
+    if a.compare || a.colormap.is_some() || a.json || a.shard.is_some() || a.skip_existing || a.manifest.is_some() {
+        return Err(Error::Usage("--raw streams take none of --compare, --colormap, --json, --shard, --skip-existing, --manifest".into()));
     }
     let source = if a.inputs[0].as_os_str() == "-" { "standard input".to_string() } else { a.inputs[0].display().to_string() };
     let input: Box<dyn std::io::Read + Send> = if a.inputs[0].as_os_str() == "-" {

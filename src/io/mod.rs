@@ -1,6 +1,9 @@
-//! The pipelines over many inputs: the load/compute/save batch over files (`batch`) and raw frame
-//! streams (`stream`). They take the enhancer as a closure, so they import `image` and `util`,
-//! not the network.
+//! The pipelines over many inputs: the load/compute/save batch over files (`batch`), raw frame
+//! streams (`stream`), the shards of a job array (`shard`) and the audit manifest (`manifest`).
+//! They take the enhancer as a closure, so they import `image`, `util` and (for a model's hash)
+//! `net::model`, never the runner.
 
 pub mod batch;
+pub mod manifest;
+pub mod shard;
 pub mod stream;
