@@ -68,6 +68,7 @@ fn run(input: &Path, output: &Path, scale: &str) -> ten::Result<bool> {
         match &o.status {
             Status::Done { width, height, .. } => eprintln!("[{done}/{total}] {} -> {} ({width}x{height})", o.job.input.display(), o.job.output.display()),
             Status::Skipped => eprintln!("[{done}/{total}] {} skipped", o.job.input.display()),
+            Status::Interrupted => eprintln!("[{done}/{total}] {} not started (stopped)", o.job.input.display()),
             Status::Failed(e) => eprintln!("[{done}/{total}] failed: {e}"),
         }
     });

@@ -204,6 +204,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if let Some(spec) = a.raw {
         return run_stream(&a, spec, weights, unserved);
     }
+    // A batch stops cleanly on SIGTERM/SIGINT (a raw stream keeps the default: it ends at once).
+    super::signals::install();
     let range = match a.range {
         StreamRange::Full => Range::Full,
         StreamRange::Running => Range::Auto,
@@ -338,6 +340,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 r
             }
             Status::Skipped => serde_json::json!({"input": input, "output": output, "status": "skipped"}),
+            Status::Interrupted => serde_json::json!({"input": input, "output": output, "status": "interrupted"}),
             Status::Failed(e) => {
                 say(format!("error: {e}"));
                 failed.push(o.job.input.clone());
@@ -355,7 +358,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if a.json {
         let doc = serde_json::json!({
             "files": records,
-            "summary": {"done": stats.done, "failed": stats.failed, "skipped": stats.skipped, "seconds": secs,
+            "summary": {"done": stats.done, "failed": stats.failed, "skipped": stats.skipped, "interrupted": stats.interrupted, "seconds": secs,
                         "images_per_second": stats.frames_per_second(), "gpu_idle_share": stats.gpu_idle_share(),
                         "compute_seconds": stats.compute.as_secs_f64(), "load_seconds": stats.load.as_secs_f64(),
                         "save_seconds": stats.save.as_secs_f64(),
@@ -408,6 +411,14 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     if let Some(e) = manifest_error {
         return Err(e);
+    }
+    if let Some(code) = super::signals::stopped() {
+        errln!(
+            "stopped by a signal: {} done, {} not started (rerun with --skip-existing to finish); nothing partial was written",
+            stats.done,
+            stats.interrupted
+        );
+        return Ok(code);
     }
     Ok(if stats.failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }

@@ -5,6 +5,7 @@
 pub(crate) mod out;
 
 mod bench;
+pub(crate) mod signals;
 mod blend;
 mod devices;
 mod enhance;

@@ -175,6 +175,7 @@ pub fn config(a: &Args) -> Config {
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let cfg = config(&a);
+    super::signals::install();
     let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::ALL)?;
     errln!("ten: {}", engine.describe());
     errln!("recipe: {}", cfg.recipe());
@@ -187,6 +188,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
     errln!("train: stopped at step {}, epoch {}; best val gain {:.3} dB", p.step, p.epoch, p.best_gain);
     // The checkpoints are written; a stdout that failed on the way fails the run now.
     reporter.stdout?;
+    if let Some(code) = super::signals::stopped() {
+        errln!("train: stopped by a signal at step {}; checkpointed: rerun with --resume to go on", p.step);
+        return Ok(code);
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -91,6 +91,8 @@ pub enum Status {
     /// `--skip-existing` and the output was there.
     Skipped,
     Failed(Error),
+    /// Not started: a stop was requested (`util::interrupt`, SIGTERM or SIGINT) before its turn.
+    Interrupted,
 }
 
 /// What an enhancer returns: the upscaled luma plane and, where the enhancer chooses between
@@ -123,6 +125,8 @@ pub struct Stats {
     pub done: usize,
     pub skipped: usize,
     pub failed: usize,
+    /// Jobs never started because a stop was requested.
+    pub interrupted: usize,
     pub wall: Duration,
     pub compute: Duration,
     pub load: Duration,
@@ -247,7 +251,12 @@ pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
                 let mut busy = Duration::ZERO;
                 for (index, job) in jobs.iter().enumerate().skip(k).step_by(nl) {
                     let t = Instant::now();
-                    let data = precheck(job, o).and_then(|_| load(job, o).map_err(Status::Failed));
+                    // After a stop request no new input is read: the frames in flight finish.
+                    let data = if crate::util::interrupt::requested().is_some() {
+                        Err(Status::Interrupted)
+                    } else {
+                        precheck(job, o).and_then(|_| load(job, o).map_err(Status::Failed))
+                    };
                     busy += t.elapsed();
                     if tx.send(Item { index, job: job.clone(), data }).is_err() {
                         break;
@@ -299,6 +308,7 @@ pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
                         Status::Done { .. } => st.done += 1,
                         Status::Skipped => st.skipped += 1,
                         Status::Failed(_) => st.failed += 1,
+                        Status::Interrupted => st.interrupted += 1,
                     }
                     report(&out);
                     next += 1;

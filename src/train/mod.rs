@@ -433,7 +433,10 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
             prog.next_batch = 0;
         }
         let ckpt = cfg.checkpoint_every > 0 && prog.step % cfg.checkpoint_every == 0;
-        if epoch_end || ckpt || cfg.max_steps == Some(prog.step) {
+        // A stop request (SIGTERM, SIGINT: util::interrupt) ends the run here, checkpointed, so
+        // that `--resume` goes on exactly where it stopped.
+        let stop = crate::util::interrupt::requested().is_some();
+        if epoch_end || ckpt || stop || cfg.max_steps == Some(prog.step) {
             weights.params = trainer.read_params(engine)?;
             let (m, v) = trainer.read_opt_state(engine)?;
             let extra = vec![("opt.m".to_string(), m), ("opt.v".to_string(), v)];
@@ -449,6 +452,9 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
             }
             out.stamp(&mut weights, &prog, &[]);
             weights.save(&last_path(&cfg.out), true, &extra)?;
+        }
+        if stop {
+            break;
         }
     }
     Ok(prog)

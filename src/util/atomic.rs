@@ -2,9 +2,44 @@
 //! crash or a kill never leaves a partial file under the real name.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use crate::error::{Error, Result};
+
+/// The temporary files of the atomic writes in progress, for `remove_in_flight`.
+static IN_FLIGHT: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// Keeps a temporary path in [`IN_FLIGHT`] while it lives.
+struct InFlight(PathBuf);
+
+impl InFlight {
+    fn new(p: &Path) -> InFlight {
+        if let Ok(mut v) = IN_FLIGHT.lock() {
+            v.push(p.to_path_buf());
+        }
+        InFlight(p.to_path_buf())
+    }
+}
+
+impl Drop for InFlight {
+    fn drop(&mut self) {
+        if let Ok(mut v) = IN_FLIGHT.lock() {
+            v.retain(|p| *p != self.0);
+        }
+    }
+}
+
+/// Removes the temporary file of every atomic write in progress: for a process about to exit at
+/// once (a second SIGTERM, `util::interrupt`), so that it leaves none behind. A write whose file
+/// was removed fails; the destination is never touched.
+pub fn remove_in_flight() {
+    if let Ok(v) = IN_FLIGHT.lock() {
+        for p in v.iter() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
 
 /// Without `overwrite`, an existing `path` is an error (the one message for it); callers check
 /// early to skip work, and `write_with` checks again at write time.
@@ -38,6 +73,7 @@ pub fn write_with(
         let why = e.raw_os_error().map(|c| std::io::Error::from_raw_os_error(c).to_string()).unwrap_or_else(|| e.kind().to_string());
         Error::io(path, std::io::Error::new(e.kind(), format!("cannot create a file in {}: {why}", dir.display())))
     })?;
+    let _in_flight = InFlight::new(tmp.path());
     {
         let mut w = std::io::BufWriter::new(tmp.as_file_mut());
         fill(&mut w)?;
