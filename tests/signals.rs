@@ -57,12 +57,18 @@ fn same_as(reference: &Path, out: &Path) {
     }
 }
 
-#[test]
-fn sigterm_and_sigint_stop_a_batch_cleanly_and_skip_existing_finishes_it() {
+/// 16 frames in a fresh directory, and their uninterrupted enhancement in `ref/`.
+fn batch_with_reference() -> (tempfile::TempDir, PathBuf, PathBuf) {
     let d = tempfile::tempdir().unwrap();
     let input = frames(d.path(), 16);
     let reference = d.path().join("ref");
     assert!(enhance(&input, &reference, &[]).status().unwrap().success());
+    (d, input, reference)
+}
+
+#[test]
+fn sigterm_and_sigint_stop_a_batch_cleanly_and_skip_existing_finishes_it() {
+    let (d, input, reference) = batch_with_reference();
     for (sig, code) in [("TERM", 143), ("INT", 130)] {
         let out = d.path().join(format!("out-{sig}"));
         let child = enhance(&input, &out, &[]).spawn().unwrap();
@@ -86,10 +92,7 @@ fn sigterm_and_sigint_stop_a_batch_cleanly_and_skip_existing_finishes_it() {
 
 #[test]
 fn a_second_signal_stops_at_once_and_kill_9_leaves_whole_outputs() {
-    let d = tempfile::tempdir().unwrap();
-    let input = frames(d.path(), 16);
-    let reference = d.path().join("ref");
-    assert!(enhance(&input, &reference, &[]).status().unwrap().success());
+    let (d, input, reference) = batch_with_reference();
     // Two SIGTERMs: the second ends the run at once, without temporary files.
     let out = d.path().join("twice");
     let child = enhance(&input, &out, &[]).spawn().unwrap();
