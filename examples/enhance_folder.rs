@@ -63,15 +63,23 @@ fn run(input: &Path, output: &Path, scale: &str) -> ten::Result<bool> {
     };
     let total = jobs.len();
     let mut done = 0;
-    let stats = batch::run(scale as usize, |p| runner.upscale(p, Method::Ten), &jobs, &options, |o| {
-        done += 1;
-        match &o.status {
-            Status::Done { width, height, .. } => eprintln!("[{done}/{total}] {} -> {} ({width}x{height})", o.job.input.display(), o.job.output.display()),
-            Status::Skipped => eprintln!("[{done}/{total}] {} skipped", o.job.input.display()),
-            Status::Interrupted => eprintln!("[{done}/{total}] {} not started (stopped)", o.job.input.display()),
-            Status::Failed(e) => eprintln!("[{done}/{total}] failed: {e}"),
-        }
-    });
+    let stats = batch::run(
+        scale as usize,
+        |p| runner.upscale(p, Method::Ten),
+        &jobs,
+        &options,
+        |o| {
+            done += 1;
+            match &o.status {
+                Status::Done { width, height, .. } => {
+                    eprintln!("[{done}/{total}] {} -> {} ({width}x{height})", o.job.input.display(), o.job.output.display())
+                }
+                Status::Skipped => eprintln!("[{done}/{total}] {} skipped", o.job.input.display()),
+                Status::Interrupted => eprintln!("[{done}/{total}] {} not started (stopped)", o.job.input.display()),
+                Status::Failed(e) => eprintln!("[{done}/{total}] failed: {e}"),
+            }
+        },
+    );
     eprintln!("{} done, {} failed in {:.1} s", stats.done, stats.failed, stats.wall.as_secs_f64());
     Ok(stats.failed == 0)
 }

@@ -100,7 +100,11 @@ fn src_root_holds_only_the_crate_files_and_the_layer_folders() {
     let mut extra = Vec::new();
     for e in std::fs::read_dir(src()).unwrap().flatten() {
         let name = e.file_name().to_string_lossy().to_string();
-        let ok = if e.path().is_dir() { LAYERS.contains(&name.as_str()) || name == "cli" } else { ["lib.rs", "main.rs", "error.rs", "build.rs"].contains(&name.as_str()) };
+        let ok = if e.path().is_dir() {
+            LAYERS.contains(&name.as_str()) || name == "cli"
+        } else {
+            ["lib.rs", "main.rs", "error.rs", "build.rs"].contains(&name.as_str())
+        };
         if !ok {
             extra.push(name);
         }

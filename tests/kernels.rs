@@ -15,12 +15,12 @@ use std::collections::HashSet;
 use std::sync::OnceLock;
 
 use ten::cpu;
+use ten::engine::{Engine, EngineOptions, KernelSpec};
 use ten::kernels::bicubic::{bicubic, source_crop};
 use ten::kernels::conv2d::{conv2d_variant, plan, Launch, Variant};
 use ten::kernels::conv2d_backward_input::{conv2d_backward_input, scratch_len};
 use ten::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
 use ten::kernels::conv2d_pack::conv2d_pack;
-use ten::engine::{Engine, EngineOptions, KernelSpec};
 use ten::kernels::flat_correct::{flat_correct, TableShape};
 use ten::kernels::{adam, flat_correct as flat_kernel, fma_peak, mse, relu_backward, sgd};
 use ten::model::LayerSlot;

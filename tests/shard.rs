@@ -124,7 +124,10 @@ fn four_array_tasks_enhance_every_input_once_and_their_manifests_list_it() {
         assert!(o.status.success(), "task {id}: {}", stderr(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         let share = &v["summary"]["shard"];
-        assert_eq!((share["index"].as_u64(), share["count"].as_u64(), share["source"].as_str()), (Some((id as u64 - 1) / 2), Some(4), Some("slurm")));
+        assert_eq!(
+            (share["index"].as_u64(), share["count"].as_u64(), share["source"].as_str()),
+            (Some((id as u64 - 1) / 2), Some(4), Some("slurm"))
+        );
         assert_eq!(share["inputs"].as_u64(), Some(v["files"].as_array().unwrap().len() as u64));
         assert_eq!(share["of"].as_u64(), Some(11));
         for f in v["files"].as_array().unwrap() {
@@ -148,7 +151,12 @@ fn four_array_tasks_enhance_every_input_once_and_their_manifests_list_it() {
     assert_eq!(done, all, "the four tasks must enhance every input exactly once");
     assert_eq!(listed, all, "the four manifests must list every input exactly once");
     // Without a scheduler, --shard auto is a usage error that names both.
-    let o = bin().args(["enhance", s(&indir), "-o", s(&outdir), "--weights", s(&w), "--shard", "auto"]).env_remove("SLURM_ARRAY_TASK_ID").env_remove("JOB_COMPLETION_INDEX").output().unwrap();
+    let o = bin()
+        .args(["enhance", s(&indir), "-o", s(&outdir), "--weights", s(&w), "--shard", "auto"])
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .env_remove("JOB_COMPLETION_INDEX")
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("SLURM_ARRAY_TASK_ID"), "{}", stderr(&o));
 }

@@ -23,7 +23,8 @@ fn frames(dir: &Path, n: usize) -> PathBuf {
 }
 
 fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir).map(|r| r.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect()).unwrap_or_default();
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).map(|r| r.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect()).unwrap_or_default();
     v.sort();
     v
 }
@@ -53,7 +54,11 @@ fn enhance(input: &Path, out: &Path, extra: &[&str]) -> std::process::Command {
 fn same_as(reference: &Path, out: &Path) {
     assert_eq!(names(out), names(reference), "{} and {} hold different files", out.display(), reference.display());
     for f in names(reference) {
-        assert_eq!(std::fs::read(out.join(&f)).unwrap(), std::fs::read(reference.join(&f)).unwrap(), "{f} differs from the uninterrupted run");
+        assert_eq!(
+            std::fs::read(out.join(&f)).unwrap(),
+            std::fs::read(reference.join(&f)).unwrap(),
+            "{f} differs from the uninterrupted run"
+        );
     }
 }
 

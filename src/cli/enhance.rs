@@ -6,9 +6,9 @@ use std::process::ExitCode;
 
 use ten::batch::{self, Job, Status};
 use ten::imageio::{self, LoadLimits, Range};
+use ten::io::shard::Shard;
 use ten::render::Colormap;
 use ten::runner::Method;
-use ten::io::shard::Shard;
 use ten::stream::{RawSpec, StreamRange};
 use ten::{Device, Error, Result, Weights};
 
@@ -214,7 +214,12 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let stdin = a.inputs.len() == 1 && a.inputs[0].as_os_str() == "-";
     let keyed = if stdin { vec![(a.inputs[0].clone(), a.inputs[0].clone())] } else { collect_inputs(&a.inputs)? };
     let of = keyed.len();
-    let shard = a.shard.as_deref().map(|spec| Shard::parse(spec, |k| std::env::var(k).ok())).transpose().map_err(|e| Error::Usage(format!("--shard: {e}")))?;
+    let shard = a
+        .shard
+        .as_deref()
+        .map(|spec| Shard::parse(spec, |k| std::env::var(k).ok()))
+        .transpose()
+        .map_err(|e| Error::Usage(format!("--shard: {e}")))?;
     let files: Vec<PathBuf> = keyed.into_iter().filter(|(_, rel)| shard.is_none_or(|s| s.takes(rel))).map(|(f, _)| f).collect();
     let share = shard.map(|shard| Share { shard, inputs: files.len(), of });
     if a.manifest.is_some() && (stdin || a.output.as_os_str() == "-") {
@@ -441,7 +446,14 @@ impl ModelNames {
 }
 
 /// One manifest line for a written output (docs/cluster.md).
-fn manifest_entry(job: &Job, label: Option<&str>, models: &ModelNames, seconds: f64, device: &str, scale: usize) -> Result<serde_json::Value> {
+fn manifest_entry(
+    job: &Job,
+    label: Option<&str>,
+    models: &ModelNames,
+    seconds: f64,
+    device: &str,
+    scale: usize,
+) -> Result<serde_json::Value> {
     let file_hash = ten::io::manifest::file_hash;
     let (name, hash) = match (label, &models.noisy) {
         (Some("noisy"), Some(n)) => n,

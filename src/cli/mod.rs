@@ -5,13 +5,13 @@
 pub(crate) mod out;
 
 mod bench;
-pub(crate) mod signals;
 mod blend;
 mod devices;
 mod enhance;
 mod eval;
 mod init_weights;
 mod plot;
+pub(crate) mod signals;
 mod train;
 mod tune;
 mod values;

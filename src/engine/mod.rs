@@ -173,7 +173,9 @@ impl Engine {
             ..wgpu::Limits::downlevel_defaults()
         };
         let limits = match options.max_workgroups_per_dimension {
-            Some(m) => wgpu::Limits { max_compute_workgroups_per_dimension: m.clamp(1, limits.max_compute_workgroups_per_dimension), ..limits },
+            Some(m) => {
+                wgpu::Limits { max_compute_workgroups_per_dimension: m.clamp(1, limits.max_compute_workgroups_per_dimension), ..limits }
+            }
             None => limits,
         };
         // Subgroup kernels broadcast from lanes 0..7: only where every subgroup has 8 lanes or more.
@@ -207,7 +209,12 @@ impl Engine {
 
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let built = |sg: bool| -> Vec<Pipeline> {
-            specs.iter().zip(&sources).filter(|(spec, _)| spec.subgroups == sg).map(|(spec, src)| pipeline::build(&device, spec, src)).collect()
+            specs
+                .iter()
+                .zip(&sources)
+                .filter(|(spec, _)| spec.subgroups == sg)
+                .map(|(spec, src)| pipeline::build(&device, spec, src))
+                .collect()
         };
         let mut pipelines = built(false);
         if let Some(e) = pollster::block_on(scope.pop()) {

@@ -286,11 +286,15 @@ pub fn save(path: &Path, f: &Frame, overwrite: bool, png: PngLevel) -> Result<()
     if fmt == ImageFormat::Png {
         return save_png(path, &img, overwrite, png);
     }
-    crate::util::atomic::write_with(path, overwrite, |w| img.write_to(w, fmt).map_err(|e| Error::image(path, format!("cannot encode: {e}"))))
+    crate::util::atomic::write_with(path, overwrite, |w| {
+        img.write_to(w, fmt).map_err(|e| Error::image(path, format!("cannot encode: {e}")))
+    })
 }
 
 /// Writes `img` to `path` as PNG with `level`, atomically (the one PNG file writer: outputs,
 /// side pictures, match pictures and plots).
 pub fn save_png(path: &Path, img: &DynamicImage, overwrite: bool, level: PngLevel) -> Result<()> {
-    crate::util::atomic::write_with(path, overwrite, |w| write_png(img, w, level).map_err(|e| Error::image(path, format!("cannot encode: {e}"))))
+    crate::util::atomic::write_with(path, overwrite, |w| {
+        write_png(img, w, level).map_err(|e| Error::image(path, format!("cannot encode: {e}")))
+    })
 }

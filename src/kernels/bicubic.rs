@@ -4,10 +4,10 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{groups, Binding, KernelSpec};
+use crate::engine::tensor::{GpuTensor, Rect};
 use crate::engine::Recorder;
 use crate::error::{Error, Result};
 use crate::kernels::op::BicubicShape;
-use crate::engine::tensor::{GpuTensor, Rect};
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

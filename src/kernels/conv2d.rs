@@ -3,10 +3,10 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{Binding, KernelSpec};
+use crate::engine::tensor::GpuTensor;
 use crate::engine::{Caps, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::op::Conv2dShape;
-use crate::engine::tensor::GpuTensor;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

@@ -5,10 +5,10 @@
 
 use super::conv2d::conv2d;
 use super::conv2d_pack::conv2d_pack;
+use crate::engine::tensor::GpuTensor;
 use crate::engine::Recorder;
 use crate::error::{Error, Result};
 use crate::kernels::op::LayerSlot;
-use crate::engine::tensor::GpuTensor;
 
 /// vec4s the `scratch` buffer needs for this layer.
 pub fn scratch_len(slot: LayerSlot) -> usize {

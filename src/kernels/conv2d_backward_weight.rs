@@ -5,11 +5,11 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{groups, Binding, KernelSpec};
+use crate::engine::tensor::GpuTensor;
 use crate::engine::{Caps, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::op::LayerSlot;
 use crate::kernels::op::{Conv2dShape, Filter};
-use crate::engine::tensor::GpuTensor;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

@@ -4,10 +4,10 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{fold, groups, Binding, KernelSpec};
+use crate::engine::tensor::GpuTensor;
 use crate::engine::{Caps, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::op::LossOp;
-use crate::engine::tensor::GpuTensor;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

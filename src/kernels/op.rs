@@ -3,8 +3,8 @@
 //! tile ([`BicubicShape`]), the optimizer steps ([`SgdStep`], [`AdamStep`]). Sizes, FLOPs and the
 //! checks on them are written here once; the launchers turn them into their `#[repr(C)]` params.
 
-use crate::error::{Error, Result};
 use crate::engine::tensor::{Layout, Rect};
+use crate::error::{Error, Result};
 
 /// A conv layer's filters: `cin` -> `cout` channels, `k` x `k` taps (odd, at most 7: the padded
 /// layout's border), stored as `W[cout][cin][k][k]` then `b[cout]`.

@@ -3,9 +3,9 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{fold, groups, Binding, KernelSpec};
+use crate::engine::tensor::GpuTensor;
 use crate::engine::Recorder;
 use crate::error::{Error, Result};
-use crate::engine::tensor::GpuTensor;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

@@ -2,17 +2,17 @@
 //! sized once for the largest tile and reused for every tile and frame, and the tiled
 //! `enhance` of a low-resolution plane (bicubic + C1..C4 in one submission per tile).
 
+use crate::engine::tensor::{GpuTensor, Layout, Rect};
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
-use crate::net::flat::FlatTable;
+use crate::image::plane::Plane;
 use crate::kernels::bicubic::{bicubic, source_crop};
 use crate::kernels::conv2d::conv2d;
 use crate::kernels::conv2d_pack::conv2d_pack;
 use crate::kernels::flat_correct::{flat_correct, TableShape};
-use crate::net::model::{channels, slots, Weights, LAYERS, TEN};
 use crate::kernels::op::{BicubicShape, Conv2dShape};
-use crate::image::plane::Plane;
-use crate::engine::tensor::{GpuTensor, Layout, Rect};
+use crate::net::flat::FlatTable;
+use crate::net::model::{channels, slots, Weights, LAYERS, TEN};
 use crate::net::tiling::{max_region, shaped, MIN_REGION};
 
 /// One packed-weights buffer per layer, sized for `conv2d`.

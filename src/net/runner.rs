@@ -4,9 +4,9 @@
 
 use crate::engine::{AdapterChoice, Engine};
 use crate::error::Result;
+use crate::image::plane::Plane;
 use crate::net::model::Weights;
 use crate::net::network::{enhance, enhance_cpu, upscale_bicubic, GpuNet, Workspace};
-use crate::image::plane::Plane;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]

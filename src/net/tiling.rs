@@ -3,8 +3,8 @@
 //! untiled result; image borders keep the zero padding the untiled network sees (network::enhance
 //! adds an edge-replicated border first, so that padding lies outside every output pixel's view).
 
-use crate::net::model::{channels, RADIUS};
 use crate::engine::tensor::{Layout, Rect};
+use crate::net::model::{channels, RADIUS};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Tile {

@@ -15,14 +15,14 @@ use std::time::Instant;
 
 use serde_json::{json, Value};
 
+use crate::engine::tensor::GpuTensor;
 use crate::engine::{Choice, Engine};
 use crate::error::{Error, Result};
-use crate::util::hash::Fnv1a;
 use crate::kernels::conv2d::{conv2d_variant, Variant};
 use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
-use crate::net::model::{LayerSlot, TEN};
 use crate::kernels::op::Conv2dShape;
-use crate::engine::tensor::GpuTensor;
+use crate::net::model::{LayerSlot, TEN};
+use crate::util::hash::Fnv1a;
 
 /// `--tune`: `auto` uses the cache and times what it lacks; `off` uses the launchers' rules;
 /// `force` times everything again and rewrites the cache.

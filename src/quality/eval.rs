@@ -4,8 +4,8 @@
 
 use std::path::PathBuf;
 
-use crate::image::degrade::{add_noise, degrade, Degrade};
 use crate::error::Result;
+use crate::image::degrade::{add_noise, degrade, Degrade};
 use crate::image::imageio;
 use crate::image::metrics::{psnr, ssim};
 use crate::net::runner::{Method, Runner};

@@ -10,8 +10,8 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::image::degrade::{degrade, Degrade};
 use crate::error::{Error, Result};
+use crate::image::degrade::{degrade, Degrade};
 use crate::image::imageio;
 use crate::image::plane::Plane;
 

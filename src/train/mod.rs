@@ -16,13 +16,13 @@ use std::time::Instant;
 pub use checkpoint::{best_path, last_path, manifest_hash, Checkpoint, Progress};
 pub use preset::Preset;
 
-use crate::image::degrade::Degrade;
 use crate::engine::Engine;
 use crate::error::{Error, Result};
+use crate::image::degrade::Degrade;
 use crate::image::metrics::psnr;
+use crate::kernels::op::{AdamStep, SgdStep};
 use crate::net::model::Weights;
 use crate::net::network::{enhance, GpuNet, Workspace};
-use crate::kernels::op::{AdamStep, SgdStep};
 use data::{load_pairs, patches_per_epoch, producer, Mix, Pair, Sampling};
 use step::{Loss, Opt, Trainer};
 
@@ -391,7 +391,11 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
         trainer.set_opt_state(engine, &m, &v);
     }
     let vmax = val.iter().map(|p| p.gt.w.max(p.gt.h)).max().unwrap_or(16) + 2 * crate::net::model::RADIUS;
-    let ws = Workspace::new(engine, vmax.min(crate::net::tiling::max_region(crate::net::runner::DEFAULT_BUDGET_MIB << 20, engine.max_binding())), s)?;
+    let ws = Workspace::new(
+        engine,
+        vmax.min(crate::net::tiling::max_region(crate::net::runner::DEFAULT_BUDGET_MIB << 20, engine.max_binding())),
+        s,
+    )?;
     let log_path = cfg.out.join("log.jsonl");
     let log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(|e| Error::io(&log_path, e))?;
     let init = weights.meta.get("init").cloned().unwrap_or_default();
@@ -415,7 +419,9 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
         let lr = cfg.lr_at(prog.step, prog.epoch, total_steps);
         let opt = match cfg.opt {
             OptKind::Sgd => Opt::Sgd(SgdStep { lr, momentum: cfg.momentum, wd: cfg.wd }),
-            OptKind::Adam => Opt::Adam(AdamStep { lr, beta1: AdamStep::BETA1, beta2: AdamStep::BETA2, eps: AdamStep::EPS, wd: cfg.wd, t: prog.step + 1 }),
+            OptKind::Adam => {
+                Opt::Adam(AdamStep { lr, beta1: AdamStep::BETA1, beta2: AdamStep::BETA2, eps: AdamStep::EPS, wd: cfg.wd, t: prog.step + 1 })
+            }
         };
         let loss = trainer.step(engine, &b.input, &b.gt, cfg.loss, opt)?;
         if !loss.is_finite() {

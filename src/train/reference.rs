@@ -3,8 +3,8 @@
 
 use super::step::{Loss, Opt};
 use crate::cpu;
-use crate::net::model::{slots, LAYERS};
 use crate::kernels::op::Conv2dShape;
+use crate::net::model::{slots, LAYERS};
 
 /// A batch of `n` plain 1 x p x p patches and their ground truth; pixels within `margin` of a
 /// patch's edge carry no loss.

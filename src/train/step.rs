@@ -2,18 +2,18 @@
 //! batch of N x 1 x P x P patches, all activations resident, recorded into one submission. The
 //! same stages can run one submission each, timed (`ten bench --train`).
 
+use crate::engine::tensor::{GpuTensor, Layout};
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::adam::adam;
 use crate::kernels::conv2d_backward_input::{conv2d_backward_input, scratch_len};
 use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight, partial_len};
 use crate::kernels::mse::{self, mse};
+use crate::kernels::op::{AdamStep, Conv2dShape, LossOp, SgdStep};
 use crate::kernels::relu_backward::relu_backward;
 use crate::kernels::sgd::sgd;
 use crate::net::model::{channels, param_count, slots, LAYERS, TEN};
 use crate::net::network::{activations, forward_layer, pack, packed_buffers};
-use crate::kernels::op::{AdamStep, Conv2dShape, LossOp, SgdStep};
-use crate::engine::tensor::{GpuTensor, Layout};
 
 /// The optimizer of a step.
 #[derive(Clone, Copy, Debug)]

@@ -71,7 +71,16 @@ fn table(title: &str, results: &[register::PairResult], summary: &[register::Sum
     let err = |e: Option<f64>| e.map_or("-".to_string(), |v| format!("{v:.2}"));
     outln!(
         "{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>7} {:>8} {:>9} {:>5}",
-        "pair", "method", "keypoints", "matches", "inliers", "ratio", "spread", "resid px", "error px", "reg."
+        "pair",
+        "method",
+        "keypoints",
+        "matches",
+        "inliers",
+        "ratio",
+        "spread",
+        "resid px",
+        "error px",
+        "reg."
     )?;
     for r in results {
         for o in &r.outcomes {
@@ -93,7 +102,16 @@ fn table(title: &str, results: &[register::PairResult], summary: &[register::Sum
     }
     outln!(
         "{:<40} {:<13} {:>11} {:>8} {:>8} {:>7} {:>7} {:>8} {:>9} {:>5}",
-        "mean", "method", "per view", "matches", "inliers", "ratio", "spread", "resid px", "median px", "reg."
+        "mean",
+        "method",
+        "per view",
+        "matches",
+        "inliers",
+        "ratio",
+        "spread",
+        "resid px",
+        "median px",
+        "reg."
     )?;
     for s in summary {
         outln!(

@@ -20,12 +20,12 @@ use glam::{DMat3, DVec2};
 use image::{ImageBuffer, Luma};
 use imageproc::geometric_transformations::{warp, Border, Interpolation, Projection};
 
-use crate::image::degrade::{add_noise, degrade, Degrade};
 use crate::error::{Error, Result};
-use crate::quality::eval::Noise;
+use crate::image::degrade::{add_noise, degrade, Degrade};
 use crate::image::imageio;
 use crate::image::plane::Plane;
 use crate::net::runner::Runner;
+use crate::quality::eval::Noise;
 use features::{detect, match_features, Detector, Feature};
 
 /// How the pairs are made.
