@@ -1,7 +1,8 @@
 //! The tree shows the layers (docs/architecture.md): `src/` holds only lib.rs, main.rs,
 //! error.rs and build.rs beside the layer folders; every `crate::` path in the library names a
 //! folder of its own layer or one below (never a root re-export, which would hide the layer);
-//! and no modules import each other in a circle, inside a folder or across.
+//! and no modules import each other in a circle, inside a folder or across. The README stays a
+//! user's page of at most 200 lines.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -191,4 +192,13 @@ fn imports_run_down_the_layers_and_never_in_a_circle() {
         }
     }
     assert!(modules.len() > 40, "only {} modules found under src/", modules.len());
+}
+
+/// The README is for users (what, the two commands, usage, current results): at most 200 lines;
+/// reference material goes into docs/.
+#[test]
+fn readme_stays_within_200_lines() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let n = text.lines().count();
+    assert!(n <= 200, "README.md has {n} lines (at most 200): move reference material into docs/");
 }
