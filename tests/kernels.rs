@@ -10,7 +10,7 @@
 
 mod common;
 
-use common::{assert_close, dirty, engine, rand_vec, read, read_flat, read_flat_on, read_on, tensor, upload, upload_on, POISON};
+use common::{assert_close, dirty, engine, rand_vec, read, read_flat, read_flat_on, read_on, tensor, tensor_on, upload, upload_on, POISON};
 use std::collections::HashSet;
 use std::sync::OnceLock;
 
@@ -337,10 +337,6 @@ fn folded() -> &'static Engine {
         let o = EngineOptions { max_workgroups_per_dimension: Some(FOLD_AT), ..EngineOptions::from_env() };
         Engine::with_options(&Default::default(), &SPECS, &o).unwrap()
     })
-}
-
-fn tensor_on(e: &Engine, l: Layout, plain: &[f32]) -> GpuTensor {
-    GpuTensor { buffer: upload_on(e, "test", &l.pad(plain)), layout: l }
 }
 
 fn check_relu_backward(e: &Engine, l: Layout, seed: u64) {

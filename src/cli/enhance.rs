@@ -214,12 +214,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let stdin = a.inputs.len() == 1 && a.inputs[0].as_os_str() == "-";
     let keyed = if stdin { vec![(a.inputs[0].clone(), a.inputs[0].clone())] } else { collect_inputs(&a.inputs)? };
     let of = keyed.len();
-    let shard = a
-        .shard
-        .as_deref()
-        .map(|spec| Shard::parse(spec, |k| std::env::var(k).ok()))
-        .transpose()
-        .map_err(|e| Error::Usage(format!("--shard: {e}")))?;
+    let shard = a.shard.as_deref().map(|spec| Shard::parse(spec, |k| std::env::var(k).ok())).transpose()?;
     let files: Vec<PathBuf> = keyed.into_iter().filter(|(_, rel)| shard.is_none_or(|s| s.takes(rel))).map(|(f, _)| f).collect();
     let share = shard.map(|shard| Share { shard, inputs: files.len(), of });
     if a.manifest.is_some() && (stdin || a.output.as_os_str() == "-") {

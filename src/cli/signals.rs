@@ -12,7 +12,7 @@ pub fn install() {
             std::thread::spawn(move || {
                 for sig in signals.forever() {
                     if ten::util::interrupt::requested().is_some() {
-                        ten::util::interrupt::remove_in_flight();
+                        ten::util::atomic::remove_in_flight();
                         crate::cli::out::err_line(format_args!("ten: second signal: stopped at once"));
                         std::process::exit(ten::util::interrupt::exit_code(sig).into());
                     }

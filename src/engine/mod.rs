@@ -65,7 +65,7 @@ pub struct Counters {
 pub const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE.union(wgpu::BufferUsages::COPY_DST).union(wgpu::BufferUsages::COPY_SRC);
 
 /// What launchers may ask of an engine while a submission is being recorded: its limits, its
-/// subgroups, its tuned choices, which kernels it built. [`Recorder::caps`] hands out this, never
+/// subgroups, its tuned choices. [`Recorder::caps`] hands out this, never
 /// the [`Engine`]: `Engine::run` and `Engine::read` take the submission lock that the recording
 /// holds, so either one called from inside a recording would deadlock, and through `Caps` neither
 /// can be written (a compile-fail doctest on `Recorder` checks it).
@@ -90,14 +90,6 @@ impl<'e> Caps<'e> {
     /// See [`Engine::choice`].
     pub fn choice(self, kernel: &str, shape: &str, size: u64) -> Option<String> {
         self.0.choice(kernel, shape, size)
-    }
-    /// See [`Engine::has`].
-    pub fn has(self, spec: &'static KernelSpec) -> bool {
-        self.0.has(spec)
-    }
-    /// See [`Engine::max_binding`].
-    pub fn max_binding(self) -> u64 {
-        self.0.max_binding()
     }
 }
 

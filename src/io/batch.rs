@@ -5,7 +5,8 @@
 //! previous frame is encoded and the next one decoded.
 //!
 //! Results come back in input order (several loaders and savers, see [`run`]). Every job ends as
-//! done, skipped or failed; a failure never stops the batch and never leaves a partial output
+//! done, skipped, failed or (after a stop request, `util::interrupt`) not started; a failure
+//! never stops the batch and never leaves a partial output
 //! (writes are atomic, see [`crate::util::atomic`]).
 
 use std::path::{Path, PathBuf};

@@ -2,8 +2,8 @@
 //! user with Ctrl-C (SIGINT). The command line's signal thread calls [`request`] on the first
 //! signal; the batch pipeline then takes no new input (the rest is reported interrupted) and
 //! the training loop writes its checkpoint and returns, and the command exits with 128 + the
-//! signal (143, 130). A second signal ends the process at once, after [`remove_in_flight`]
-//! took the temporary files of unfinished atomic writes away, so no partial or temporary file is
+//! signal (143, 130). A second signal ends the process at once, after
+//! `util::atomic::remove_in_flight` took the temporary files of unfinished atomic writes away, so no partial or temporary file is
 //! left either way. Process-wide, as signals are.
 
 use std::sync::atomic::{AtomicI32, Ordering};
@@ -27,10 +27,4 @@ pub fn requested() -> Option<i32> {
 /// The exit status of a process stopped by `signal`: 128 + its number, as a shell reports one.
 pub fn exit_code(signal: i32) -> u8 {
     (128 + signal.clamp(1, 127)) as u8
-}
-
-/// Removes the temporary file of every atomic write in progress (see `util::atomic`): for a
-/// process about to exit at once.
-pub fn remove_in_flight() {
-    super::atomic::remove_in_flight();
 }

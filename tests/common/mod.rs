@@ -69,7 +69,12 @@ pub fn read_flat_on(e: &Engine, buf: &wgpu::Buffer, len: usize) -> Vec<f32> {
 
 /// Uploads plain NCHW data as a padded tensor with poisoned slack after it.
 pub fn tensor(l: Layout, plain: &[f32]) -> GpuTensor {
-    GpuTensor { buffer: upload("test", &l.pad(plain)), layout: l }
+    tensor_on(engine(), l, plain)
+}
+
+/// [`tensor`] on another engine than the test binary's.
+pub fn tensor_on(e: &Engine, l: Layout, plain: &[f32]) -> GpuTensor {
+    GpuTensor { buffer: upload_on(e, "test", &l.pad(plain)), layout: l }
 }
 
 /// A tensor of zeros (border and interior) with poisoned slack after it.
