@@ -64,7 +64,6 @@ fn run(input: &Path, output: &Path, scale: &str) -> ten::Result<bool> {
     let total = jobs.len();
     let mut done = 0;
     let stats = batch::run(
-        scale as usize,
         |p| runner.upscale(p, Method::Ten),
         &jobs,
         &options,

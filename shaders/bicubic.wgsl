@@ -1,11 +1,13 @@
-// bicubic: upscale by s with Keys' cubic, a = -0.75, half-pixel centres and replicated edges:
-// the same function as OpenCV's resize(..., INTER_CUBIC) on f32 images.
-// Destination pixel dx samples source fx = (dx + 0.5)/s - 0.5, taps floor(fx)-1 .. floor(fx)+2,
-// each tap index clamped to [0, src_w-1] (likewise y).
+// bicubic: resize with Keys' cubic, a = -0.75, half-pixel centres and replicated edges: the
+// same function as OpenCV's resize(src, (W, H), interpolation=INTER_CUBIC) on f32 images, by
+// any factor. Destination pixel dx samples source fx = (dx + 0.5) * ratio_x - 0.5 (ratio_x =
+// src_w / W, the inverse of the x factor), taps floor(fx)-1 .. floor(fx)+2, each tap index
+// clamped to [0, src_w-1] (likewise y).
 //
 // Tiling: the source is a crop (crop_x0, crop_y0, crop_w x crop_h) of a src_w x src_h image, plain
 // planes (c, y, x) row-major with no border; the destination is the tile whose top-left pixel is
-// (dst_x0, dst_y0) of the full upscaled image, out_w x out_h, written into the padded activation
+// (dst_x0, dst_y0) of the full upscaled image (negative inside the border the network adds
+// around an image: clamped taps continue the edge), out_w x out_h, written into the padded activation
 // layout of conv2d.wgsl (PAD 3, pitch, rows). Clamping uses the full image size, so tiles agree with
 // the whole-image result; the host guarantees every clamped tap lies inside the crop.
 //
@@ -19,16 +21,16 @@ struct Params {
     crop_y0: u32,
     crop_w: u32,
     crop_h: u32,
-    dst_x0: u32,
-    dst_y0: u32,
+    dst_x0: i32,
+    dst_y0: i32,
     out_w: u32,
     out_h: u32,
     pitch: u32,
     rows: u32,
-    inv_scale: f32,
+    ratio_x: f32,
+    ratio_y: f32,
     _pad0: u32,
     _pad1: u32,
-    _pad2: u32,
 }
 
 const PAD: u32 = 3u;
@@ -59,8 +61,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (ox >= P.out_w || oy >= P.out_h) {
         return;
     }
-    let fx = (f32(ox + P.dst_x0) + 0.5) * P.inv_scale - 0.5;
-    let fy = (f32(oy + P.dst_y0) + 0.5) * P.inv_scale - 0.5;
+    let fx = (f32(i32(ox) + P.dst_x0) + 0.5) * P.ratio_x - 0.5;
+    let fy = (f32(i32(oy) + P.dst_y0) + 0.5) * P.ratio_y - 0.5;
     let sx = floor(fx);
     let sy = floor(fy);
     let wx = weights(fx - sx);

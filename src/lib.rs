@@ -62,6 +62,7 @@ pub use util::{atomic, hash};
 
 pub use engine::{AdapterChoice, Engine};
 pub use error::{Error, ErrorKind, Result};
+pub use image::factor::{Factor, FactorRange, Target};
 pub use model::Weights;
 pub use plane::Plane;
 pub use runner::{Device, Runner};

@@ -45,7 +45,7 @@ fn batch_pipeline_equals_one_image_at_a_time_and_keeps_order() {
     let weights = Weights::he_init(2, 11);
     let net = GpuNet::new(e, &weights).unwrap();
     // A small workspace so the 41x29 and 9x70 frames are tiled too.
-    let ws = Workspace::new(e, 32, 2).unwrap();
+    let ws = Workspace::new(e, 32).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let inputs = write_inputs(dir.path());
     // Several loaders and savers (round-robin) must keep the order and the bytes too.
@@ -58,7 +58,6 @@ fn batch_pipeline_equals_one_image_at_a_time_and_keeps_order() {
         let jobs: Vec<Job> = inputs.iter().map(|f| Job { input: f.clone(), output: out.join(f.file_name().unwrap()) }).collect();
         let mut seen = Vec::new();
         let stats = batch::run(
-            2,
             |p| enhance(e, &net, &ws, p),
             &jobs,
             &o_run,
@@ -91,7 +90,6 @@ fn batch_pipeline_equals_one_image_at_a_time_and_keeps_order() {
         // Rerun with skip_existing: every written file is skipped, the bad one fails again.
         let mut statuses = Vec::new();
         let again = batch::run(
-            2,
             |p| enhance(e, &net, &ws, p),
             &jobs,
             &o_skip,
@@ -116,7 +114,6 @@ fn batch_compute_failure_fails_that_image_only() {
     let mut n = 0;
     let mut failed = Vec::new();
     let stats = batch::run(
-        2,
         |p| {
             n += 1;
             if n == 3 {
@@ -172,7 +169,7 @@ fn several_devices_keep_the_order_and_a_failing_one_fails_its_frames_only() {
             Box::new(|p: &ten::Plane| Ok(p.upscale(2))),
             Box::new(move |p: &ten::Plane| if healthy { Ok(p.upscale(2)) } else { Err(fault()) }),
         ];
-        let stats = batch::run_on(2, enhancers, &jobs, &Options { loaders: 2, savers: 2, ..opts(2, false) }, |o| {
+        let stats = batch::run_on(enhancers, &jobs, &Options { loaders: 2, savers: 2, ..opts(2, false) }, |o| {
             order.push((o.index, matches!(o.status, Status::Done { .. })));
             if let Status::Done { device, model, .. } = o.status {
                 assert!(device < 2 && (healthy || device == 0), "frame {} done on device {device} (healthy: {healthy})", o.index);

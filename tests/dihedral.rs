@@ -86,7 +86,7 @@ fn ensemble_gpu_matches_cpu_and_differs_from_one_pass() {
     let lr = seeded(17, 11, 5);
     let expected = ensemble::<()>(&lr, |v| Ok(enhance_cpu(&w, v))).unwrap();
     let net = GpuNet::new(e, &w).unwrap();
-    let ws = Workspace::new(e, 24, 2).unwrap();
+    let ws = Workspace::new(e, 24).unwrap();
     let gpu = ensemble(&lr, |v| ten::network::enhance(e, &net, &ws, v)).unwrap();
     assert_close("GPU vs CPU self-ensemble, 17x11 -> x2, 24-px tiles", &expected.data, &gpu.data, 1e-4, 1e-3);
     let single = enhance_cpu(&w, &lr);

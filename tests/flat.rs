@@ -90,7 +90,7 @@ fn flat_frames_come_out_at_their_own_value_for_any_model() {
     for (name, w) in models() {
         let s = w.scale as usize;
         let net = GpuNet::new(e, &w).unwrap();
-        let ws = Workspace::new(e, 200, s).unwrap();
+        let ws = Workspace::new(e, 200).unwrap();
         for level in [0u8, 1, 37, 128, 254, 255] {
             let v = level as f32 / 255.0;
             let low = Plane::new(19, 11, vec![v; 19 * 11]);
@@ -107,7 +107,7 @@ fn flat_frames_come_out_at_their_own_value_for_any_model() {
             }
         }
     }
-    let raw = enhance_cpu_with(&offset_model(), &FlatTable::zero(), &Plane::new(19, 11, vec![0.0; 19 * 11]));
+    let raw = enhance_cpu_with(&offset_model(), &FlatTable::zero(), &Plane::new(19, 11, vec![0.0; 19 * 11]), (38, 22));
     let centre = raw.data[11 * 38 + 19] * 255.0;
     assert!((centre - 2.55).abs() < 0.05, "uncorrected offset model on black: {centre:.3} levels, not 2.55");
 }

@@ -22,7 +22,7 @@ fn ten_forward_matches_cpu_x2_and_x3() {
         let weights = Weights::he_init(s, seed);
         let lr = lowres(seed + 10, w, h);
         let net = GpuNet::new(e, &weights).unwrap();
-        let ws = Workspace::new(e, 64, s as usize).unwrap();
+        let ws = Workspace::new(e, 64).unwrap();
         let gpu = enhance(e, &net, &ws, &lr).unwrap();
         let cpu = enhance_cpu(&weights, &lr);
         assert_eq!((gpu.w, gpu.h), (w * s as usize, h * s as usize));
@@ -36,8 +36,8 @@ fn tiled_forward_equals_untiled() {
     let weights = Weights::he_init(2, 5);
     let lr = lowres(6, 37, 23);
     let net = GpuNet::new(e, &weights).unwrap();
-    let big = Workspace::new(e, 80, 2).unwrap();
-    let small = Workspace::new(e, 27, 2).unwrap();
+    let big = Workspace::new(e, 80).unwrap();
+    let small = Workspace::new(e, 27).unwrap();
     // The 74x46 output (90x62 with its border) in tiles of at most a 27x27 region's memory:
     // more than a dozen, every kind of edge.
     let keep = ten::tensor::Rect { x: 8, y: 8, w: 74, h: 46 };
@@ -70,7 +70,7 @@ fn upscale_bicubic_matches_cpu_bicubic_through_tiles() {
         let weights = Weights::he_init(s as u32, 3);
         let lr = lowres(40 + s as u64, w, h);
         let net = GpuNet::new(e, &weights).unwrap();
-        let ws = Workspace::new(e, 48, s).unwrap();
+        let ws = Workspace::new(e, 48).unwrap();
         let gpu = ten::network::upscale_bicubic(e, &net, &ws, &lr).unwrap();
         let cpu = lr.upscale(s);
         assert_eq!((gpu.w, gpu.h), (cpu.w, cpu.h));

@@ -101,7 +101,7 @@ fn noisy_model_beats_bicubic_and_the_clean_model_on_noisy_input() {
     let pb = psnr(&noisy_low.upscale(2), &gt, 2);
     let (noisy, clean) = (Weights::shipped_noisy(2).unwrap().unwrap(), Weights::shipped(2).unwrap().unwrap());
     let e = common::engine();
-    let ws = Workspace::new(e, 300, 2).unwrap();
+    let ws = Workspace::new(e, 300).unwrap();
     let pc = psnr(&enhance_cpu(&clean, &noisy_low), &gt, 2);
     let net = GpuNet::new(e, &noisy).unwrap();
     for (dev, out) in [("GPU", enhance(e, &net, &ws, &noisy_low).unwrap()), ("CPU reference", enhance_cpu(&noisy, &noisy_low))] {
@@ -123,7 +123,7 @@ fn shipped_models_beat_bicubic_on_gpu_and_cpu() {
         let w = Weights::shipped(s).unwrap().unwrap();
         let e = common::engine();
         let net = GpuNet::new(e, &w).unwrap();
-        let ws = Workspace::new(e, 300, s as usize).unwrap();
+        let ws = Workspace::new(e, 300).unwrap();
         let outs = [("GPU", enhance(e, &net, &ws, &low).unwrap()), ("CPU reference", enhance_cpu(&w, &low))];
         for (dev, out) in outs {
             let pt = psnr(&out, &gt, s as usize);
@@ -144,7 +144,7 @@ fn flat_frames_stay_flat_up_to_the_border() {
     for (name, w) in all_shipped() {
         let s = w.scale;
         let net = GpuNet::new(e, &w).unwrap();
-        let ws = Workspace::new(e, 300, s as usize).unwrap();
+        let ws = Workspace::new(e, 300).unwrap();
         for (level, max_offset) in [(0u8, 0.5f32), (128, 0.5), (255, 0.5)] {
             let v = level as f32 / 255.0;
             let low = ten::Plane::new(23, 17, vec![v; 23 * 17]);

@@ -120,7 +120,7 @@ fn workspace_holds_the_largest_crop_of_its_region() {
     let lr = Plane::new(9, 8, common::rand_vec(2, 72, 0.0, 1.0));
     let net = GpuNet::new(e, &weights).unwrap();
     for region in 16..40 {
-        let ws = Workspace::new(e, region, 4).unwrap();
+        let ws = Workspace::new(e, region).unwrap();
         enhance(e, &net, &ws, &lr).unwrap_or_else(|err| panic!("region {region}: {err}"));
     }
 }
@@ -134,8 +134,8 @@ proptest! {
         let weights = Weights::he_init(s, seed);
         let lr = Plane::new(w, h, common::rand_vec(seed + 1, w * h, 0.0, 1.0));
         let net = GpuNet::new(e, &weights).unwrap();
-        let big = Workspace::new(e, w.max(h) * s as usize, s as usize).unwrap();
-        let small = Workspace::new(e, region, s as usize).unwrap();
+        let big = Workspace::new(e, w.max(h) * s as usize).unwrap();
+        let small = Workspace::new(e, region).unwrap();
         let a = enhance(e, &net, &big, &lr).unwrap();
         let b = enhance(e, &net, &small, &lr).unwrap();
         prop_assert!(a.data == b.data, "tiled (region {}) differs from untiled for {}x{} x{}", region, w, h, s);

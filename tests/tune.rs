@@ -47,7 +47,7 @@ fn tuned_engine_matches_cpu_and_the_cache_round_trips() {
     // Forward pass and training step on the tuned engine, against the CPU reference.
     let w = Weights::he_init(2, 21);
     let net = GpuNet::new(&e, &w).unwrap();
-    let ws = Workspace::new(&e, 64, 2).unwrap();
+    let ws = Workspace::new(&e, 64).unwrap();
     let lr = lowres(20, 12);
     assert_close("tuned forward", &enhance_cpu(&w, &lr).data, &enhance(&e, &net, &ws, &lr).unwrap().data, 2e-4, 1e-4);
     let (n, p) = (2, 16);

@@ -147,7 +147,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let weights = Weights::he_init(a.scale, 1);
     let net = GpuNet::new(&engine, &weights)?;
     let (w, h) = (lw * s, lh * s);
-    let ws = Workspace::new(&engine, w.max(h), s)?;
+    let ws = Workspace::new(&engine, w.max(h))?;
     let lr = Plane::new(lw, lh, (0..lw * lh).map(|i| ((i * 7919) % 256) as f32 / 255.0).collect());
     engine.write(ws.lowres(), 0, &lr.data);
     let t = ws.tensors(w, h);
@@ -289,11 +289,11 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     // timed batch.
     let method = a.method;
     for r in &runners {
-        batch::run(r.scale(), |p| r.upscale(p, method), &jobs[..1], &opts, |_| {});
+        batch::run(|p| r.upscale(p, method), &jobs[..1], &opts, |_| {});
     }
     let mut failures = Vec::new();
     let st =
-        batch::run_on(runner.scale(), runners.iter().map(|r| move |p: &ten::Plane| r.upscale(p, method)).collect(), &jobs, &opts, |o| {
+        batch::run_on(runners.iter().map(|r| move |p: &ten::Plane| r.upscale(p, method)).collect(), &jobs, &opts, |o| {
             if let batch::Status::Failed(e) = &o.status {
                 failures.push(e.to_string());
             }
@@ -303,7 +303,7 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     }
     let mut rep = Report { json: a.json, rows: Vec::new() };
     let k = jobs.len() as f64;
-    let fl = TEN.iter().map(|l| Conv2dShape::new(1, lh * runner.scale(), lw * runner.scale(), l.f).flops()).sum::<f64>();
+    let fl = TEN.iter().map(|l| Conv2dShape::new(1, runner.out_size(lw, lh).1, runner.out_size(lw, lh).0, l.f).flops()).sum::<f64>();
     // Bicubic alone: no network FLOPs to rate; the self-ensemble runs the network eight times.
     let fl = match a.method {
         ten::runner::Method::Ten => Some(fl),
@@ -388,7 +388,7 @@ fn bench_stream(
             }
         }
     }
-    let o = StreamOptions { spec: RawSpec { w: lw, h: lh, fmt }, range: StreamRange::Running, scale: runner.scale(), depth: 2 };
+    let o = StreamOptions { spec: RawSpec { w: lw, h: lh, fmt }, range: StreamRange::Running, out: runner.out_size(lw, lh), depth: 2 };
     let first = bytes[..lw * lh * fmt.bytes()].to_vec();
     // Warm-up on one frame, then the timed stream.
     ten::stream::run("bench", std::io::Cursor::new(first), std::io::sink(), o, |p| runner.upscale(p, a.method))?;

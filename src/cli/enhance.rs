@@ -236,7 +236,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     // One runner per adapter of --adapter (`0,1`, `all`): frames go to whichever is free.
     let runners = super::runners(a.device, &a.adapter, &weights, a.memory_budget << 20)?;
-    let scale = runners.first().map_or(a.scale as usize, |r| r.scale());
+    let scale = a.scale as usize;
     if a.method.uses_network() {
         // Tuned for the first input's size (the nearest tuned size serves the others).
         let (w, h) = files
@@ -310,7 +310,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let model_names = ModelNames::new(&a.weights, &weights);
     let describe: Vec<String> = runners.iter().map(|r| r.describe()).collect();
     let mut manifest_error = None;
-    let stats = batch::run_on(scale, compute, &jobs, &opts, |o| {
+    let stats = batch::run_on(compute, &jobs, &opts, |o| {
         let say = |m: String| match &bar {
             Some(b) => b.println(m),
             None => errln!("{m}"),
@@ -492,12 +492,12 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
     if !a.quiet {
         errln!("ten: {}", runner.describe());
     }
-    let s = runner.scale();
+    let s = a.scale as usize;
     if a.method.uses_network() {
         super::report_tune(runner.tune(a.tune, spec.w * s, spec.h * s)?, a.quiet);
     }
     let method = a.method;
-    let opts = ten::stream::StreamOptions { spec, range: a.range, scale: s, depth: a.queue as usize };
+    let opts = ten::stream::StreamOptions { spec, range: a.range, out: runner.out_size(spec.w, spec.h), depth: a.queue as usize };
     // One camera, one noise level: with --model auto the first frame's measured noise picks the
     // model for the whole stream, so that the output never switches models between frames.
     let first = std::sync::OnceLock::new();

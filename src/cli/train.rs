@@ -24,9 +24,10 @@ pub struct Args {
     /// Folder of validation photos (PSNR after every epoch; best checkpoint chosen on it).
     #[arg(long)]
     val: PathBuf,
-    /// Upscaling factor of the model, 2..=8.
-    #[arg(long, default_value_t = 2, value_parser = super::values::scale())]
-    scale: u32,
+    /// Upscaling factor of the model: a whole 2..=8, any factor in (1, 8] (2.5, 8/3), or a range
+    /// LO..HI (1.5..4) for one multi-scale model trained on factors drawn from it.
+    #[arg(long, default_value = "2")]
+    scale: ten::FactorRange,
     /// Run directory: last.safetensors (checkpoint), best.safetensors, log.jsonl.
     #[arg(short, long)]
     out: PathBuf,
@@ -125,7 +126,14 @@ pub struct Args {
 }
 
 pub fn config(a: &Args) -> Config {
-    let mut c = Config::preset(a.preset, a.scale, a.data.clone(), a.val.clone(), a.out.clone());
+    // A whole factor trains as before; any other factor or a range trains with `factors`, the
+    // model's nominal scale then the whole factor nearest the range's lower end (at least 2).
+    let whole = a.scale.single().and_then(|f| f.integer()).filter(|s| (2..=8).contains(s));
+    let nominal = whole.unwrap_or_else(|| (a.scale.lo.value().round() as usize).clamp(2, 8));
+    let mut c = Config::preset(a.preset, nominal as u32, a.data.clone(), a.val.clone(), a.out.clone());
+    if whole.is_none() {
+        c.factors = Some(a.scale);
+    }
     let augment = a.preset != Preset::Paper;
     match (a.grid_stride, a.patches_per_epoch) {
         (Some(stride), _) => c.sampling = Sampling::Grid { stride },

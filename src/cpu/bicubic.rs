@@ -1,4 +1,6 @@
-//! cpu::bicubic: OpenCV INTER_CUBIC (Keys a = -0.75, half-pixel centres, clamped taps).
+//! cpu::bicubic: OpenCV INTER_CUBIC (Keys a = -0.75, half-pixel centres, clamped taps), by an
+//! integer factor (`bicubic`) or to any output size with independent x and y factors
+//! (`bicubic_to`, `bicubic_region`: `cv2.resize(src, (out_w, out_h), interpolation=INTER_CUBIC)`).
 
 /// Keys' cubic weights for the 4 taps at fractional offset t (OpenCV's interpolateCubic).
 pub(crate) fn cubic_weights(t: f64) -> [f64; 4] {
@@ -11,10 +13,23 @@ pub(crate) fn cubic_weights(t: f64) -> [f64; 4] {
 
 /// Upscales each of `planes` w x h planes to (w*s) x (h*s). Separable: rows first, then columns.
 pub fn bicubic(src: &[f32], planes: usize, w: usize, h: usize, s: usize) -> Vec<f32> {
+    bicubic_to(src, planes, w, h, w * s, h * s)
+}
+
+/// Resizes each of `planes` w x h planes to ow x oh: destination pixel d samples source
+/// (d + 0.5) w / ow - 0.5 (likewise y), as OpenCV does when given the output size.
+pub fn bicubic_to(src: &[f32], planes: usize, w: usize, h: usize, ow: usize, oh: usize) -> Vec<f32> {
+    bicubic_region(src, planes, (w, h), (ow, oh), (0, 0), (ow, oh))
+}
+
+/// The rw x rh window at output coordinates (x0, y0) of the resize of `planes` w x h planes to
+/// ow x oh. The window may reach outside the output (negative x0, or past ow): taps stay clamped
+/// to the source, so those pixels continue the image as if its edges were replicated (the
+/// network's border, `net::network::border`).
+pub fn bicubic_region(src: &[f32], planes: usize, (w, h): (usize, usize), (ow, oh): (usize, usize), (x0, y0): (i64, i64), (rw, rh): (usize, usize)) -> Vec<f32> {
     assert_eq!(src.len(), planes * w * h);
-    let (ow, oh) = (w * s, h * s);
-    let taps = |d: usize, size: usize| -> ([usize; 4], [f64; 4]) {
-        let f = (d as f64 + 0.5) / s as f64 - 0.5;
+    let taps = |d: i64, size: usize, out: usize| -> ([usize; 4], [f64; 4]) {
+        let f = (d as f64 + 0.5) * size as f64 / out as f64 - 0.5;
         let b = f.floor();
         let wts = cubic_weights(f - b);
         let mut idx = [0usize; 4];
@@ -23,22 +38,22 @@ pub fn bicubic(src: &[f32], planes: usize, w: usize, h: usize, s: usize) -> Vec<
         }
         (idx, wts)
     };
-    let xt: Vec<_> = (0..ow).map(|x| taps(x, w)).collect();
-    let yt: Vec<_> = (0..oh).map(|y| taps(y, h)).collect();
-    let mut out = vec![0.0f32; planes * ow * oh];
+    let xt: Vec<_> = (0..rw as i64).map(|x| taps(x0 + x, w, ow)).collect();
+    let yt: Vec<_> = (0..rh as i64).map(|y| taps(y0 + y, h, oh)).collect();
+    let mut out = vec![0.0f32; planes * rw * rh];
     for p in 0..planes {
         let sp = &src[p * w * h..(p + 1) * w * h];
-        // Horizontal pass: h rows x ow.
-        let mut tmp = vec![0.0f64; h * ow];
+        // Horizontal pass: h rows x rw.
+        let mut tmp = vec![0.0f64; h * rw];
         for y in 0..h {
             for (x, (ix, wx)) in xt.iter().enumerate() {
-                tmp[y * ow + x] = (0..4).map(|j| wx[j] * sp[y * w + ix[j]] as f64).sum();
+                tmp[y * rw + x] = (0..4).map(|j| wx[j] * sp[y * w + ix[j]] as f64).sum();
             }
         }
         for (y, (iy, wy)) in yt.iter().enumerate() {
-            for x in 0..ow {
-                let v: f64 = (0..4).map(|j| wy[j] * tmp[iy[j] * ow + x]).sum();
-                out[p * ow * oh + y * ow + x] = v as f32;
+            for x in 0..rw {
+                let v: f64 = (0..4).map(|j| wy[j] * tmp[iy[j] * rw + x]).sum();
+                out[p * rw * rh + y * rw + x] = v as f32;
             }
         }
     }

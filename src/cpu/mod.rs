@@ -9,7 +9,7 @@ mod fma_peak;
 mod loss;
 mod optim;
 
-pub use bicubic::bicubic;
+pub use bicubic::{bicubic, bicubic_region, bicubic_to};
 pub use conv2d::{conv2d, conv2d_backward_input, conv2d_backward_weight, relu, relu_backward};
 pub use flat::{flat_correct, flat_lookup};
 pub use fma_peak::fma_peak;

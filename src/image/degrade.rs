@@ -2,7 +2,9 @@
 //! `Bicubic` = antialiased bicubic downscale by s (Keys a = -0.5, support scaled by s, as PIL and
 //! MATLAB's imresize do), `Gaussian` = the paper's Gaussian blur (sigma = 0.5 s, see `sigma`)
 //! followed by decimation by s. Either way the ground truth is first cropped to a multiple of s.
+//! Any real factor works the same way ([`degrade_by`]), with the sizes of `image::factor`.
 
+use crate::image::factor::Factor;
 use crate::image::plane::Plane;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -20,11 +22,19 @@ pub fn sigma(s: usize) -> f64 {
 
 /// Crops `hr` to a multiple of s and returns (ground truth, low-resolution input).
 pub fn degrade(hr: &Plane, s: usize, how: Degrade) -> (Plane, Plane) {
-    let (w, h) = (hr.w / s * s, hr.h / s * s);
+    degrade_by(hr, Factor::int(s), how)
+}
+
+/// [`degrade`] by any factor f: the low-resolution side is floor(side / f) ([`Factor::low_len`]),
+/// the ground truth is cropped to round(that x f) ([`Factor::out_len`]), and the Gaussian
+/// protocol blurs by 0.5 f. At an integer f this is the integer protocol exactly.
+pub fn degrade_by(hr: &Plane, f: Factor, how: Degrade) -> (Plane, Plane) {
+    let (lw, lh) = (f.low_len(hr.w).max(1), f.low_len(hr.h).max(1));
+    let (w, h) = (f.out_len(lw).min(hr.w), f.out_len(lh).min(hr.h));
     let gt = hr.crop(0, 0, w, h);
     let lr = match how {
-        Degrade::Bicubic => downscale_aa(&gt, s),
-        Degrade::Gaussian => decimate(&gaussian_blur(&gt, sigma(s)), s),
+        Degrade::Bicubic => downscale_to(&gt, lw, lh),
+        Degrade::Gaussian => decimate_to(&gaussian_blur(&gt, 0.5 * f.value()), lw, lh),
     };
     (gt, lr)
 }
@@ -41,11 +51,10 @@ fn keys_half(x: f64) -> f64 {
     }
 }
 
-/// 1-D antialiased downscale of `n` samples by s: each output averages the input under the cubic
-/// stretched by s, weights normalised, taps clamped at the edges.
-fn down_1d(src: &[f64], s: usize) -> Vec<f64> {
-    let n = src.len() / s;
-    let sf = s as f64;
+/// 1-D antialiased downscale of `src` to `n` samples, by sf = len / n: each output averages the
+/// input under the cubic stretched by sf, weights normalised, taps clamped at the edges.
+fn down_1d(src: &[f64], n: usize) -> Vec<f64> {
+    let sf = src.len() as f64 / n as f64;
     (0..n)
         .map(|o| {
             let c = (o as f64 + 0.5) * sf;
@@ -63,17 +72,22 @@ fn down_1d(src: &[f64], s: usize) -> Vec<f64> {
         .collect()
 }
 
+/// The antialiased bicubic downscale by s of a plane whose sides are multiples of s.
 pub fn downscale_aa(p: &Plane, s: usize) -> Plane {
-    let (ow, oh) = (p.w / s, p.h / s);
+    downscale_to(p, p.w / s, p.h / s)
+}
+
+/// The antialiased bicubic downscale of `p` to ow x oh (factors p.w / ow and p.h / oh).
+pub fn downscale_to(p: &Plane, ow: usize, oh: usize) -> Plane {
     let mut rows = vec![0.0f64; ow * p.h];
     for y in 0..p.h {
         let r: Vec<f64> = p.data[y * p.w..(y + 1) * p.w].iter().map(|&v| v as f64).collect();
-        rows[y * ow..(y + 1) * ow].copy_from_slice(&down_1d(&r, s));
+        rows[y * ow..(y + 1) * ow].copy_from_slice(&down_1d(&r, ow));
     }
     let mut out = vec![0.0f32; ow * oh];
     for x in 0..ow {
         let col: Vec<f64> = (0..p.h).map(|y| rows[y * ow + x]).collect();
-        for (y, v) in down_1d(&col, s).into_iter().enumerate() {
+        for (y, v) in down_1d(&col, oh).into_iter().enumerate() {
             out[y * ow + x] = v as f32;
         }
     }
@@ -125,6 +139,37 @@ pub fn decimate(p: &Plane, s: usize) -> Plane {
         for x in 0..ow {
             let sum: f32 = taps.iter().flat_map(|&dy| taps.iter().map(move |&dx| p.at(x * s + dx, y * s + dy))).sum();
             d.push(sum / n);
+        }
+    }
+    Plane::new(ow, oh, d)
+}
+
+/// Decimation of `p` to ow x oh: [`decimate`] when both factors are one integer; otherwise each
+/// low-resolution pixel o is the bilinear sample of `p` at the centre of its footprint,
+/// (o + 0.5) w / ow - 0.5 (likewise y; edges clamped), which at integer factors is the same
+/// centre [`decimate`] takes (the pixel at odd s, the mean of the middle two at even s).
+pub fn decimate_to(p: &Plane, ow: usize, oh: usize) -> Plane {
+    if p.w % ow == 0 && p.h % oh == 0 && p.w / ow == p.h / oh {
+        return decimate(p, p.w / ow);
+    }
+    // (index, weight) pairs of the two bilinear taps of each output sample along one axis.
+    let taps = |n: usize, len: usize| -> Vec<(usize, usize, f64)> {
+        (0..n)
+            .map(|o| {
+                let c = ((o as f64 + 0.5) * len as f64 / n as f64 - 0.5).clamp(0.0, (len - 1) as f64);
+                let i = c.floor() as usize;
+                (i, (i + 1).min(len - 1), c - i as f64)
+            })
+            .collect()
+    };
+    let (tx, ty) = (taps(ow, p.w), taps(oh, p.h));
+    let mut d = Vec::with_capacity(ow * oh);
+    for &(y0, y1, fy) in &ty {
+        for &(x0, x1, fx) in &tx {
+            let at = |x: usize, y: usize| p.at(x, y) as f64;
+            let top = at(x0, y0) * (1.0 - fx) + at(x1, y0) * fx;
+            let bottom = at(x0, y1) * (1.0 - fx) + at(x1, y1) * fx;
+            d.push((top * (1.0 - fy) + bottom * fy) as f32);
         }
     }
     Plane::new(ow, oh, d)

@@ -179,12 +179,13 @@ pub fn from_dynamic(img: DynamicImage, range: Range) -> Frame {
 }
 
 /// Builds the output frame: the enhanced luma, and the other planes upscaled by s.
-pub fn assemble(input: &Frame, luma: Plane, s: usize) -> Frame {
+pub fn assemble(input: &Frame, luma: Plane) -> Frame {
+    let (w, h) = (luma.w, luma.h);
     Frame {
         depth: input.depth,
+        chroma: input.chroma.as_ref().map(|(b, r)| (b.resize(w, h), r.resize(w, h))),
+        alpha: input.alpha.as_ref().map(|a| a.resize(w, h)),
         luma,
-        chroma: input.chroma.as_ref().map(|(b, r)| (b.upscale(s), r.upscale(s))),
-        alpha: input.alpha.as_ref().map(|a| a.upscale(s)),
         lo: input.lo,
         hi: input.hi,
     }

@@ -4,6 +4,7 @@
 //! plane) and `util`; nothing of the network.
 
 pub mod degrade;
+pub mod factor;
 pub mod imageio;
 pub mod metrics;
 pub mod plane;

@@ -43,4 +43,8 @@ impl Plane {
     pub fn upscale(&self, s: usize) -> Plane {
         Plane::new(self.w * s, self.h * s, crate::cpu::bicubic(&self.data, 1, self.w, self.h, s))
     }
+    /// Bicubic resize to ow x oh on the CPU (OpenCV INTER_CUBIC given the output size).
+    pub fn resize(&self, ow: usize, oh: usize) -> Plane {
+        Plane::new(ow, oh, crate::cpu::bicubic_to(&self.data, 1, self.w, self.h, ow, oh))
+    }
 }

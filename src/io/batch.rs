@@ -187,21 +187,21 @@ fn load(job: &Job, o: &Options) -> Result<Frame> {
     }
 }
 
-fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane, s: usize) -> Result<()> {
+fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane) -> Result<()> {
     let out = &job.output;
     if !job.stdout() {
         let side = |suffix: &str| out.with_extension(format!("{suffix}.png"));
         let write =
             |path: PathBuf, img: image::RgbImage| imageio::save_png(&path, &image::DynamicImage::ImageRgb8(img), o.overwrite, o.png);
         if o.compare {
-            let bic = frame.luma.upscale(s);
+            let bic = frame.luma.resize(luma.w, luma.h);
             write(side("compare"), compare(&[("BICUBIC", &bic), ("TEN", &luma)], o.colormap.unwrap_or(Colormap::Gray)))?;
         }
         if let Some(m) = o.colormap {
             write(side(m.name()), m.render(&luma))?;
         }
     }
-    let result = imageio::assemble(frame, luma, s);
+    let result = imageio::assemble(frame, luma);
     if job.stdout() {
         let png = imageio::encode_png(&result, o.png)?;
         let mut so = std::io::stdout().lock();
@@ -211,17 +211,16 @@ fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane, s: usize) -> Result<
     }
 }
 
-/// Runs every job through load -> `enhance` (an s-times upscaler of the luma plane, e.g.
+/// Runs every job through load -> `enhance` (an upscaler of the luma plane, e.g.
 /// [`crate::Runner::enhance`]) -> save; `report` sees each outcome in input order, as soon as it
 /// and every earlier one are final. One device: [`run_on`] with one enhancer.
 pub fn run(
-    s: usize,
     enhance: impl FnMut(&Plane) -> Result<Plane> + Send,
     jobs: &[Job],
     o: &Options,
     report: impl FnMut(&Outcome) + Send,
 ) -> Stats {
-    run_on(s, vec![enhance], jobs, o, report)
+    run_on(vec![enhance], jobs, o, report)
 }
 
 /// [`run`] with one compute thread per enhancer (one per device): each takes the next loaded
@@ -232,7 +231,6 @@ pub fn run(
 /// loaded by loader i % L and saved by saver i % S; compute threads take frames in input order
 /// (one at a time, under a lock), so every queue stays bounded by `depth`.
 pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
-    s: usize,
     enhancers: Vec<E>,
     jobs: &[Job],
     o: &Options,
@@ -279,7 +277,7 @@ pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
                     let status = match it.data {
                         Ok((frame, luma, secs, device, model, measured_noisy)) => {
                             let (width, height) = (luma.w, luma.h);
-                            match save(&it.job, o, &frame, luma, s) {
+                            match save(&it.job, o, &frame, luma) {
                                 Ok(()) => Status::Done { width, height, compute_seconds: secs, device, model, measured_noisy },
                                 Err(e) => Status::Failed(e),
                             }

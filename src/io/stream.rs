@@ -180,13 +180,13 @@ fn direct(buf: &[u8], spec: RawSpec) -> Result<Plane> {
         .ok_or_else(|| Error::Internal(format!("stream: {} bytes for a {spec:?} frame", buf.len())))
 }
 
-/// A stream's settings: the frame shape, the value mapping, the upscaler's scale, and the
+/// A stream's settings: the frame shape, the value mapping, the upscaled frame's size, and the
 /// frames each queue between two stages may hold.
 #[derive(Clone, Copy, Debug)]
 pub struct StreamOptions {
     pub spec: RawSpec,
     pub range: StreamRange,
-    pub scale: usize,
+    pub out: (usize, usize),
     pub depth: usize,
 }
 
@@ -203,7 +203,7 @@ where
     R: Read + Send + 'static,
     W: Write + Send + 'static,
 {
-    let StreamOptions { spec, range, scale: s, depth } = o;
+    let StreamOptions { spec, range, out, depth } = o;
     let depth = depth.max(1);
     let (to_compute, from_reader) = sync_channel::<Result<Item>>(depth);
     let (to_writer, from_compute) = sync_channel::<Item>(depth);
@@ -277,7 +277,7 @@ where
             }
         };
         let up = upscale(&item.plane)?;
-        if up.w != spec.w * s || up.h != spec.h * s {
+        if (up.w, up.h) != out {
             return Err(Error::Internal(format!("stream: frame {} came out {}x{}", item.n + 1, up.w, up.h)));
         }
         if to_writer.send(Item { plane: up, ..item }).is_err() {

@@ -95,20 +95,31 @@ impl Conv2dShape {
 }
 
 /// A bicubic tile: the full source is `src_w` x `src_h`; the buffer holds `crop` of it; the
-/// output tile's top-left pixel is `dst` = (x, y) of the image upscaled by `scale`.
+/// output tile's top-left pixel is `dst` = (x, y) of the source resized to `out_w` x `out_h`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BicubicShape {
+    /// The full source.
     pub src_w: usize,
     pub src_h: usize,
+    /// The part of the source the buffer holds.
     pub crop: Rect,
-    pub scale: usize,
-    pub dst: (usize, usize),
+    /// The full output: the factors are out_w / src_w and out_h / src_h.
+    pub out_w: usize,
+    pub out_h: usize,
+    /// Output coordinates of the tile's top-left pixel; negative inside the border the network
+    /// adds around an image (`net::network::border`).
+    pub dst: (i64, i64),
 }
 
 impl BicubicShape {
-    /// The whole source upscaled into a tile at the origin.
+    /// The whole source upscaled by the integer `scale` into a tile at the origin.
     pub fn whole(src_w: usize, src_h: usize, scale: usize) -> BicubicShape {
-        BicubicShape { src_w, src_h, crop: Rect { x: 0, y: 0, w: src_w, h: src_h }, scale, dst: (0, 0) }
+        Self::to_size(src_w, src_h, src_w * scale, src_h * scale)
+    }
+
+    /// The whole source resized to out_w x out_h into a tile at the origin.
+    pub fn to_size(src_w: usize, src_h: usize, out_w: usize, out_h: usize) -> BicubicShape {
+        BicubicShape { src_w, src_h, crop: Rect { x: 0, y: 0, w: src_w, h: src_h }, out_w, out_h, dst: (0, 0) }
     }
 }
 

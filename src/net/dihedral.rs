@@ -65,9 +65,15 @@ fn mirror_y(p: &Plane) -> Plane {
 /// The self-ensemble of `f` (an upscaler) on `lr`: the mean over the eight symmetries k of
 /// inverse(f(apply(lr, k)), k), summed in the order k = 0..8. Fails with `f`'s first error.
 pub fn ensemble<E>(lr: &Plane, mut f: impl FnMut(&Plane) -> Result<Plane, E>) -> Result<Plane, E> {
+    ensemble_views(lr, |v, _| f(v))
+}
+
+/// [`ensemble`] with `f` told which symmetry each view is (an upscaler to a fixed size gives a
+/// transposed view, k & 4, the transposed size).
+pub fn ensemble_views<E>(lr: &Plane, mut f: impl FnMut(&Plane, u8) -> Result<Plane, E>) -> Result<Plane, E> {
     let mut sum: Option<Plane> = None;
     for k in 0..COUNT {
-        let out = inverse(&f(&apply(lr, k))?, k);
+        let out = inverse(&f(&apply(lr, k), k)?, k);
         match &mut sum {
             None => sum = Some(out),
             Some(s) => s.data.iter_mut().zip(&out.data).for_each(|(a, b)| *a += b),

@@ -6,7 +6,7 @@ use crate::engine::tensor::{GpuTensor, Layout, Rect};
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
 use crate::image::plane::Plane;
-use crate::kernels::bicubic::{bicubic, source_crop};
+use crate::kernels::bicubic::{bicubic, source_crop_of};
 use crate::kernels::conv2d::conv2d;
 use crate::kernels::conv2d_pack::conv2d_pack;
 use crate::kernels::flat_correct::{flat_correct, TableShape};
@@ -90,36 +90,34 @@ impl GpuNet {
 }
 
 /// Device buffers for one tile of up to `region` x `region` output pixels, or any other
-/// shape that needs no more memory ([`Workspace::fits`]: a wide strip of a wide image).
+/// shape that needs no more memory ([`Workspace::fits`]: a wide strip of a wide image), at any
+/// factor.
 pub struct Workspace {
     pub region: usize,
-    scale: usize,
     lr: wgpu::Buffer,
     acts: Vec<wgpu::Buffer>,
 }
 
 impl Workspace {
-    /// `region`: side of the largest tile region; `scale`: the model's scale.
-    pub fn new(engine: &Engine, region: usize, scale: usize) -> Result<Workspace> {
+    /// `region`: side of the largest tile region.
+    pub fn new(engine: &Engine, region: usize) -> Result<Workspace> {
         let acts = activations(engine, |c| Layout::new(1, c, region, region))?.into_iter().map(|t| t.buffer).collect();
-        // A region of r output pixels reads source taps floor((d+0.5)/s-0.5)-1 ..= +2 over its
-        // span: at most ceil(r/s) + 4 per side (found by tests/tiling.rs; r/s + 4 was short).
         // Twice the square's crop, so that strip-shaped regions of the same area fit too.
-        let lr = engine.storage("lowres", (2 * lr_floats(region, region, scale) * 4) as u64)?;
-        Ok(Workspace { region, scale, lr, acts })
+        let lr = engine.storage("lowres", (2 * lr_floats(region, region) * 4) as u64)?;
+        Ok(Workspace { region, lr, acts })
     }
 
     /// Whether a tile region of rw x rh output pixels fits: every activation plane no larger
     /// than the square region's, and its low-resolution crop within the crop buffer.
     pub fn fits(&self, rw: usize, rh: usize) -> bool {
         let plane = |w: usize, h: usize| Layout::new(1, 1, h, w).plane();
-        plane(rw, rh) <= plane(self.region, self.region) && (lr_floats(rw, rh, self.scale) * 4) as u64 <= self.lr.size()
+        plane(rw, rh) <= plane(self.region, self.region) && (lr_floats(rw, rh) * 4) as u64 <= self.lr.size()
     }
 
     /// The largest workspace within `budget` bytes and the adapter's binding limit; an error
     /// (not a crawl through thousands of halo-dominated tiles) when not even a
     /// [`MIN_REGION`]-pixel tile fits.
-    pub fn for_budget(engine: &Engine, budget: u64, scale: usize) -> Result<Workspace> {
+    pub fn for_budget(engine: &Engine, budget: u64) -> Result<Workspace> {
         let r = max_region(budget, engine.max_binding());
         if r < MIN_REGION {
             let need = (crate::net::tiling::workspace_floats(MIN_REGION) as u64 * 4).div_ceil(1 << 20);
@@ -130,7 +128,7 @@ impl Workspace {
                 MIN_REGION - 2 * halo
             )));
         }
-        Self::new(engine, r, scale)
+        Self::new(engine, r)
     }
 
     /// The activation tensors (input, each layer's output) viewing the shared buffers with the
@@ -144,28 +142,33 @@ impl Workspace {
     }
 
     /// Runs bicubic + the network on `region` (output coordinates) of the image upscaled from
-    /// `lr`; returns the region's output, row-major.
+    /// `lr` by the model's scale; returns the region's output, row-major.
     pub fn forward_region(&self, engine: &Engine, net: &GpuNet, lr: &Plane, region: Rect) -> Result<Vec<f32>> {
         let lay = Layout::new(1, 1, region.h, region.w);
-        self.run_region(engine, net, lr, region, true, |v| lay.unpad(v))
+        let out = (lr.w * net.scale, lr.h * net.scale);
+        self.run_region(engine, net, lr, out, (region, (region.x as i64, region.y as i64)), true, |v| lay.unpad(v))
     }
 
-    /// `forward_region`, or with `convs` false the bicubic kernel alone; lends the output (one
-    /// plane, padded [`Layout`]) to `take` while it is mapped.
+    /// `forward_region` of the resize of `lr` to `out`, the region `at` = (its rectangle in the
+    /// caller's coordinates, the output coordinates of its top-left pixel), or with `convs`
+    /// false the bicubic kernel alone; lends the output (one plane, padded [`Layout`]) to `take`
+    /// while it is mapped.
+    #[allow(clippy::too_many_arguments)]
     fn run_region<T>(
         &self,
         engine: &Engine,
         net: &GpuNet,
         lr: &Plane,
-        region: Rect,
+        out: (usize, usize),
+        (region, dst): (Rect, (i64, i64)),
         convs: bool,
         take: impl FnOnce(&[f32]) -> T,
     ) -> Result<T> {
-        let s = net.scale;
         if !self.fits(region.w, region.h) {
             return Err(Error::Shape(format!("tile {region:?} larger than the workspace ({0}x{0})", self.region)));
         }
-        let crop = source_crop(region, s, lr.w, lr.h);
+        let whole = BicubicShape::to_size(lr.w, lr.h, out.0, out.1);
+        let crop = source_crop_of(&whole, dst, (region.w, region.h));
         if (crop.w * crop.h * 4) as u64 > self.lr.size() {
             return Err(Error::Shape(format!("crop {crop:?} larger than the workspace")));
         }
@@ -187,8 +190,7 @@ impl Workspace {
             for (b, &c) in self.acts.iter().zip(&channels()).take(inputs) {
                 rec.clear(b, lay(c).bytes());
             }
-            let shape = BicubicShape { src_w: lr.w, src_h: lr.h, crop, scale: s, dst: (region.x, region.y) };
-            bicubic(rec, &self.lr, &shape, &t[0])?;
+            bicubic(rec, &self.lr, &BicubicShape { crop, dst, ..whole }, &t[0])?;
             if convs {
                 forward(rec, &net.packed, &t)?;
                 flat_correct(rec, &t[0], &net.flat, net.flat_shape, &t[LAYERS])?;
@@ -199,73 +201,82 @@ impl Workspace {
     }
 }
 
-/// Low-resolution pixels of edge replication added around an image before the network runs
-/// (and the s-times-larger band cropped from its output): ceil(RADIUS / s), so that no output
-/// pixel's receptive field reaches the zero padding of the convolutions. Bicubic already
-/// replicates edges, so the upscaled interior is unchanged; the network then sees a flat
-/// continuation at the image border instead of a step to black, and a flat frame stays flat
-/// up to its border.
-pub fn border(s: usize) -> usize {
-    crate::net::model::RADIUS.div_ceil(s.max(1))
+/// Output pixels of edge continuation the network runs on around an image (and that are cropped
+/// from its output): its receptive radius, so that no output pixel's receptive field reaches the
+/// zero padding of the convolutions. The bicubic front samples them with clamped taps, which
+/// continues the edge as replicating the low-resolution image's edge pixels would, so the
+/// upscaled interior is unchanged; the network then sees a flat continuation at the image border
+/// instead of a step to black, and a flat frame stays flat up to its border.
+pub const BORDER: usize = crate::net::model::RADIUS;
+
+/// Most low-resolution floats the bicubic source crop of a rw x rh region holds at any factor
+/// of at least 1: r output pixels read at most r + 1 source samples plus [`source_span`]'s 3
+/// taps and 1 slack each side.
+fn lr_floats(rw: usize, rh: usize) -> usize {
+    (rw + 9) * (rh + 9)
 }
 
-/// Most low-resolution floats the bicubic source crop of a rw x rh region holds: a region of r
-/// output pixels reads source taps floor((d+0.5)/s-0.5)-1 ..= +2 over its span, at most
-/// ceil(r/s) + 4 per side (found by tests/tiling.rs; r/s + 4 was short).
-fn lr_floats(rw: usize, rh: usize, s: usize) -> usize {
-    (rw.div_ceil(s) + 5) * (rh.div_ceil(s) + 5)
-}
-
-/// Enhances `lr` by the model's scale on the GPU, tile by tile (see [`border`]). The tiles
-/// cover only the image itself: the border is what their halos read, never an output.
+/// Enhances `lr` by the model's scale on the GPU, tile by tile (see [`BORDER`]).
 pub fn enhance(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Result<Plane> {
-    let (p, s) = (border(net.scale), net.scale);
-    let keep = Rect { x: p * s, y: p * s, w: lr.w * s, h: lr.h * s };
-    tiled(engine, net, ws, &lr.pad_edges(p), keep, true)
+    enhance_to(engine, net, ws, lr, (lr.w * net.scale, lr.h * net.scale))
+}
+
+/// Enhances `lr` to an output of `out` = (w, h) pixels (any factors) on the GPU, tile by tile.
+/// The tiles cover only the image itself: the [`BORDER`] is what their halos read, never an
+/// output.
+pub fn enhance_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: (usize, usize)) -> Result<Plane> {
+    tiled(engine, net, ws, lr, out, BORDER, true)
 }
 
 /// The bicubic upscale alone on the GPU (`--method bicubic`), through the same tiles and
 /// kernel as [`enhance`]; bicubic replicates edges itself, so no border is added.
 pub fn upscale_bicubic(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Result<Plane> {
-    let s = net.scale;
-    tiled(engine, net, ws, lr, Rect { x: 0, y: 0, w: lr.w * s, h: lr.h * s }, false)
+    upscale_bicubic_to(engine, net, ws, lr, (lr.w * net.scale, lr.h * net.scale))
 }
 
-/// Runs `keep` (a rectangle of the image upscaled from `lr`) in tiles shaped by
-/// [`crate::net::tiling::shaped`]; returns that rectangle.
-fn tiled(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, keep: Rect, convs: bool) -> Result<Plane> {
-    let s = net.scale;
-    let (w, h) = (lr.w * s, lr.h * s);
-    let mut out = Plane::zeros(keep.w, keep.h);
-    for t in shaped(w, h, keep, |rw, rh| ws.fits(rw, rh)) {
+/// [`upscale_bicubic`] to an output of `out` pixels.
+pub fn upscale_bicubic_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: (usize, usize)) -> Result<Plane> {
+    tiled(engine, net, ws, lr, out, 0, false)
+}
+
+/// Runs the `out`-sized resize of `lr` with a border of `q` pixels each side in tiles shaped by
+/// [`crate::net::tiling::shaped`]; returns the image without the border.
+fn tiled(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: (usize, usize), q: usize, convs: bool) -> Result<Plane> {
+    let keep = Rect { x: q, y: q, w: out.0, h: out.1 };
+    let mut img = Plane::zeros(keep.w, keep.h);
+    for t in shaped(out.0 + 2 * q, out.1 + 2 * q, keep, |rw, rh| ws.fits(rw, rh)) {
         let (r, c) = (t.region, t.core);
         let lay = Layout::new(1, 1, r.h, r.w);
+        let dst = (r.x as i64 - q as i64, r.y as i64 - q as i64);
         // The core's rows go straight from the mapped read-back into the output.
-        ws.run_region(engine, net, lr, r, convs, |v| {
+        ws.run_region(engine, net, lr, out, (r, dst), convs, |v| {
             for y in 0..c.h {
                 let src = lay.index(0, c.y - r.y + y, c.x - r.x);
-                let dst = (c.y - keep.y + y) * keep.w + c.x - keep.x;
-                out.data[dst..dst + c.w].copy_from_slice(&v[src..src + c.w]);
+                let at = (c.y - keep.y + y) * keep.w + c.x - keep.x;
+                img.data[at..at + c.w].copy_from_slice(&v[src..src + c.w]);
             }
         })?;
     }
-    Ok(out)
+    Ok(img)
 }
 
-/// The same network on the CPU reference (whole image, no tiling, the same [`border`], the
+/// The same network on the CPU reference (whole image, no tiling, the same [`BORDER`], the
 /// same flat-input correction).
 pub fn enhance_cpu(w: &Weights, lr: &Plane) -> Plane {
-    enhance_cpu_with(w, &FlatTable::of(w), lr)
+    enhance_cpu_to(w, lr, (lr.w * w.scale as usize, lr.h * w.scale as usize))
 }
 
-/// [`enhance_cpu`] with `table` as the flat-input correction.
-pub fn enhance_cpu_with(w: &Weights, table: &FlatTable, lr: &Plane) -> Plane {
-    let s = w.scale as usize;
-    let p = border(s);
-    let up = lr.pad_edges(p).upscale(s);
-    let (uw, uh) = (up.w, up.h);
-    let mut out = forward_cpu(&w.params, up.data.clone(), 1, uh, uw).pop().unwrap_or_default();
-    crate::cpu::flat_correct(&up.data, &table.values, table.lo, table.step, &mut out);
-    let q = p * s;
-    Plane::new(uw, uh, out).crop(q, q, uw - 2 * q, uh - 2 * q)
+/// [`enhance_cpu`] to an output of `out` pixels.
+pub fn enhance_cpu_to(w: &Weights, lr: &Plane, out: (usize, usize)) -> Plane {
+    enhance_cpu_with(w, &FlatTable::of(w), lr, out)
+}
+
+/// [`enhance_cpu_to`] with `table` as the flat-input correction.
+pub fn enhance_cpu_with(w: &Weights, table: &FlatTable, lr: &Plane, out: (usize, usize)) -> Plane {
+    let q = BORDER;
+    let (uw, uh) = (out.0 + 2 * q, out.1 + 2 * q);
+    let up = crate::cpu::bicubic_region(&lr.data, 1, (lr.w, lr.h), out, (-(q as i64), -(q as i64)), (uw, uh));
+    let mut y = forward_cpu(&w.params, up.clone(), 1, uh, uw).pop().unwrap_or_default();
+    crate::cpu::flat_correct(&up, &table.values, table.lo, table.step, &mut y);
+    Plane::new(uw, uh, y).crop(q, q, out.0, out.1)
 }

@@ -6,7 +6,8 @@ use crate::engine::{AdapterChoice, Engine};
 use crate::error::Result;
 use crate::image::plane::Plane;
 use crate::net::model::Weights;
-use crate::net::network::{enhance, enhance_cpu, upscale_bicubic, GpuNet, Workspace};
+use crate::image::factor::{Factor, Target};
+use crate::net::network::{enhance_cpu_to, enhance_to, upscale_bicubic_to, GpuNet, Workspace};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
@@ -67,7 +68,14 @@ pub fn measures_noisy(lr: &Plane, from: f64) -> bool {
     crate::image::degrade::noise_sigma(lr) >= from
 }
 
-pub enum Runner {
+/// One model (and optionally a second for noisy frames) on one backend, enhancing every plane
+/// to the runner's target (the model's own scale unless [`Runner::with_target`] sets another).
+pub struct Runner {
+    backend: Backend,
+    target: Target,
+}
+
+enum Backend {
     Gpu {
         engine: Box<Engine>,
         net: GpuNet,
@@ -83,82 +91,87 @@ impl Runner {
     /// `budget`: device memory for one tile's activations, bytes.
     pub fn new(device: Device, choice: &AdapterChoice, weights: Weights, budget: u64) -> Result<Runner> {
         if device == Device::Cpu {
-            return Ok(Runner::Cpu { weights, fallback: None, noisy: None });
+            return Ok(Self::cpu(weights, None));
         }
         match Engine::new(choice, crate::kernels::ALL) {
             Ok(engine) => Self::on(Box::new(engine), weights, budget),
-            Err(e) if device == Device::Auto => Ok(Runner::Cpu { weights, fallback: Some(e.to_string()), noisy: None }),
+            Err(e) if device == Device::Auto => Ok(Self::cpu(weights, Some(e.to_string()))),
             Err(e) => Err(e),
         }
     }
 
+    /// The CPU reference; `fallback` says why a GPU was not used, when that was not asked for.
+    pub fn cpu(weights: Weights, fallback: Option<String>) -> Runner {
+        let target = Target::Factor(Factor::int(weights.scale as usize));
+        Runner { backend: Backend::Cpu { weights, fallback, noisy: None }, target }
+    }
+
     pub fn on(engine: Box<Engine>, weights: Weights, budget: u64) -> Result<Runner> {
         let net = GpuNet::new(&engine, &weights)?;
-        let ws = Workspace::for_budget(&engine, budget, net.scale)?;
-        Ok(Runner::Gpu { engine, net, ws, noisy: None })
+        let ws = Workspace::for_budget(&engine, budget)?;
+        Ok(Runner { backend: Backend::Gpu { engine, net, ws, noisy: None }, target: Target::Factor(Factor::int(weights.scale as usize)) })
+    }
+
+    /// The runner enhancing to `target` instead of by its model's scale.
+    pub fn with_target(self, target: Target) -> Runner {
+        Runner { target, ..self }
     }
 
     /// Adds a second model, for noisy frames: [`Runner::enhance`] then measures each frame's
-    /// noise sigma and gives the frames at or above `from` levels to it. Both models must have
-    /// the same scale.
+    /// noise sigma and gives the frames at or above `from` levels to it. It serves the
+    /// runner's factor as the main model does.
     pub fn with_noisy(self, weights: Weights, from: f64) -> Result<Runner> {
-        if weights.scale as usize != self.scale() {
-            return Err(crate::error::Error::Usage(format!(
-                "the model for noisy frames is for x{}, the runner's for x{}",
-                weights.scale,
-                self.scale()
-            )));
-        }
-        Ok(match self {
-            Runner::Gpu { engine, net, ws, .. } => {
+        let backend = match self.backend {
+            Backend::Gpu { engine, net, ws, .. } => {
                 let n = GpuNet::new(&engine, &weights)?;
-                Runner::Gpu { engine, net, ws, noisy: Some((n, from)) }
+                Backend::Gpu { engine, net, ws, noisy: Some((n, from)) }
             }
-            Runner::Cpu { weights: w, fallback, .. } => Runner::Cpu { weights: w, fallback, noisy: Some((weights, from)) },
-        })
+            Backend::Cpu { weights: w, fallback, .. } => Backend::Cpu { weights: w, fallback, noisy: Some((weights, from)) },
+        };
+        Ok(Runner { backend, ..self })
     }
 
     /// Whether [`Runner::enhance`] gives `lr` to the model for noisy frames.
     pub fn picks_noisy(&self, lr: &Plane) -> bool {
-        let from = match self {
-            Runner::Gpu { noisy, .. } => noisy.as_ref().map(|n| n.1),
-            Runner::Cpu { noisy, .. } => noisy.as_ref().map(|n| n.1),
+        let from = match &self.backend {
+            Backend::Gpu { noisy, .. } => noisy.as_ref().map(|n| n.1),
+            Backend::Cpu { noisy, .. } => noisy.as_ref().map(|n| n.1),
         };
         from.is_some_and(|f| measures_noisy(lr, f))
     }
 
     /// The engine of a GPU runner.
     pub fn engine(&self) -> Option<&Engine> {
-        match self {
-            Runner::Gpu { engine, .. } => Some(engine),
-            Runner::Cpu { .. } => None,
+        match &self.backend {
+            Backend::Gpu { engine, .. } => Some(engine),
+            Backend::Cpu { .. } => None,
         }
     }
 
     /// Tunes the GPU kernels for frames of `w` x `h` output pixels (tiles of at most the
     /// workspace's region); nothing on the CPU reference.
     pub fn tune(&self, mode: crate::net::tune::Mode, w: usize, h: usize) -> Result<Option<crate::net::tune::Outcome>> {
-        match self {
-            Runner::Gpu { engine, ws, .. } => {
+        match &self.backend {
+            Backend::Gpu { engine, ws, .. } => {
                 let work = crate::net::tune::Workload { frame: Some((w.clamp(1, ws.region), h.clamp(1, ws.region))), train: None };
                 crate::net::tune::prepare(engine, work, mode, None).map(Some)
             }
-            Runner::Cpu { .. } => Ok(None),
+            Backend::Cpu { .. } => Ok(None),
         }
     }
 
     /// Why a `Device::Auto` runner fell back to the CPU reference, if it did (the CLI warns).
     pub fn fallback(&self) -> Option<&str> {
-        match self {
-            Runner::Cpu { fallback, .. } => fallback.as_deref(),
-            Runner::Gpu { .. } => None,
+        match &self.backend {
+            Backend::Cpu { fallback, .. } => fallback.as_deref(),
+            Backend::Gpu { .. } => None,
         }
     }
 
     pub fn describe(&self) -> String {
-        match self {
-            Runner::Gpu { engine, ws, .. } => format!("{} (tiles up to {}x{})", engine.describe(), ws.region, ws.region),
-            Runner::Cpu { .. } => "CPU reference".into(),
+        match &self.backend {
+            Backend::Gpu { engine, ws, .. } => format!("{} (tiles up to {}x{})", engine.describe(), ws.region, ws.region),
+            Backend::Cpu { .. } => "CPU reference".into(),
         }
     }
 
@@ -167,18 +180,20 @@ impl Runner {
     pub fn enhance_image(&self, img: &image::DynamicImage, range: crate::image::imageio::Range) -> Result<image::DynamicImage> {
         let f = crate::image::imageio::from_dynamic(img.clone(), range);
         let luma = self.enhance(&f.luma)?;
-        Ok(crate::image::imageio::to_dynamic(&crate::image::imageio::assemble(&f, luma, self.scale())))
+        Ok(crate::image::imageio::to_dynamic(&crate::image::imageio::assemble(&f, luma)))
     }
 
-    /// The model's upscaling factor.
-    pub fn scale(&self) -> usize {
-        match self {
-            Runner::Gpu { net, .. } => net.scale,
-            Runner::Cpu { weights, .. } => weights.scale as usize,
-        }
+    /// What every plane is enhanced to.
+    pub fn target(&self) -> Target {
+        self.target
     }
 
-    /// Upscales one plane (values in [0, 1]) by the model's scale with `method`, the model
+    /// The output size of a w x h input.
+    pub fn out_size(&self, w: usize, h: usize) -> (usize, usize) {
+        self.target.out_size(w, h)
+    }
+
+    /// Upscales one plane (values in [0, 1]) by the runner's factor with `method`, the model
     /// chosen by the plane's measured noise ([`Runner::picks_noisy`]).
     pub fn upscale(&self, lr: &Plane, method: Method) -> Result<Plane> {
         self.upscale_by(lr, method, self.chooses_noisy(lr, method))
@@ -193,36 +208,42 @@ impl Runner {
     /// [`Runner::upscale`] with the model chosen by the caller: the one for noisy frames when
     /// `noisy` and the runner has one (a stream decides once, on its first frame).
     pub fn upscale_by(&self, lr: &Plane, method: Method, noisy: bool) -> Result<Plane> {
-        match (method, self) {
-            (Method::Ten, _) => self.enhance_by(lr, noisy),
-            // One model for all eight views of the frame.
-            (Method::TenX8, _) => crate::net::dihedral::ensemble(lr, |v| self.enhance_by(v, noisy)),
-            (Method::Bicubic, Runner::Gpu { engine, net, ws, .. }) => upscale_bicubic(engine, net, ws, lr),
-            (Method::Bicubic, Runner::Cpu { weights, .. }) => Ok(lr.upscale(weights.scale as usize)),
+        let out = self.out_size(lr.w, lr.h);
+        match (method, &self.backend) {
+            (Method::Ten, _) => self.enhance_by(lr, out, noisy),
+            // One model for all eight views of the frame; each view's output is that view of
+            // the output size (a transpose swaps the sides).
+            (Method::TenX8, _) => crate::net::dihedral::ensemble_views(lr, |v, k| {
+                let o = if k & 4 != 0 { (out.1, out.0) } else { out };
+                self.enhance_by(v, o, noisy)
+            }),
+            (Method::Bicubic, Backend::Gpu { engine, net, ws, .. }) => upscale_bicubic_to(engine, net, ws, lr, out),
+            (Method::Bicubic, Backend::Cpu { .. }) => Ok(lr.resize(out.0, out.1)),
         }
     }
 
     /// Whether the runner holds a model for noisy frames.
     pub fn has_noisy(&self) -> bool {
-        match self {
-            Runner::Gpu { noisy, .. } => noisy.is_some(),
-            Runner::Cpu { noisy, .. } => noisy.is_some(),
+        match &self.backend {
+            Backend::Gpu { noisy, .. } => noisy.is_some(),
+            Backend::Cpu { noisy, .. } => noisy.is_some(),
         }
     }
 
-    /// Enhances one plane (values in [0, 1]) by the model's scale: with the model for noisy
+    /// Enhances one plane (values in [0, 1]) by the runner's factor: with the model for noisy
     /// frames when there is one and the plane measures noisy ([`Runner::picks_noisy`]).
     pub fn enhance(&self, lr: &Plane) -> Result<Plane> {
-        self.enhance_by(lr, self.picks_noisy(lr))
+        self.enhance_by(lr, self.out_size(lr.w, lr.h), self.picks_noisy(lr))
     }
 
-    /// Enhances with the model for noisy frames (when `noisy` and there is one) or the main one.
-    fn enhance_by(&self, lr: &Plane, noisy: bool) -> Result<Plane> {
-        match self {
-            Runner::Gpu { engine, noisy: Some((n, _)), ws, .. } if noisy => enhance(engine, n, ws, lr),
-            Runner::Gpu { engine, net, ws, .. } => enhance(engine, net, ws, lr),
-            Runner::Cpu { noisy: Some((n, _)), .. } if noisy => Ok(enhance_cpu(n, lr)),
-            Runner::Cpu { weights, .. } => Ok(enhance_cpu(weights, lr)),
+    /// Enhances to `out` with the model for noisy frames (when `noisy` and there is one) or the
+    /// main one.
+    fn enhance_by(&self, lr: &Plane, out: (usize, usize), noisy: bool) -> Result<Plane> {
+        match &self.backend {
+            Backend::Gpu { engine, noisy: Some((n, _)), ws, .. } if noisy => enhance_to(engine, n, ws, lr, out),
+            Backend::Gpu { engine, net, ws, .. } => enhance_to(engine, net, ws, lr, out),
+            Backend::Cpu { noisy: Some((n, _)), .. } if noisy => Ok(enhance_cpu_to(n, lr, out)),
+            Backend::Cpu { weights, .. } => Ok(enhance_cpu_to(weights, lr, out)),
         }
     }
 }

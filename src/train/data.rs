@@ -11,7 +11,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
-use crate::image::degrade::{degrade, Degrade};
+use crate::image::degrade::{degrade_by, Degrade};
+use crate::image::factor::{Factor, FactorRange};
 use crate::image::imageio;
 use crate::image::plane::Plane;
 
@@ -19,6 +20,8 @@ use crate::image::plane::Plane;
 /// (the network's input, same size as the ground truth).
 pub struct Pair {
     pub name: String,
+    /// The factor the low-resolution copy was made with.
+    pub factor: Factor,
     pub gt: Plane,
     pub low: Plane,
     pub input: Plane,
@@ -78,19 +81,20 @@ pub fn estimate_mix_noise(dir: &Path) -> Result<NoiseEstimate> {
 }
 
 impl Mix {
-    /// The low-resolution copy `j` of ground truth `gt` (already a multiple of s).
-    fn degrade(&self, gt: &Plane, s: usize, seed: u64, img: usize, j: usize) -> Plane {
-        use crate::image::degrade::{add_noise, decimate, downscale_aa, gaussian_blur, sigma};
+    /// The low-resolution copy `j` (of size `low`) of ground truth `gt`, by factor `f`.
+    fn degrade(&self, gt: &Plane, f: Factor, low: (usize, usize), seed: u64, img: usize, j: usize) -> Plane {
+        use crate::image::degrade::{add_noise, decimate_to, downscale_to, gaussian_blur};
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((img as u64) << 20) ^ (j as u64).wrapping_mul(0x2545_F491_4F6C_DD1D));
+        let (lw, lh) = low;
         match j {
-            0 if self.noise_min <= 0.0 => downscale_aa(gt, s),
-            1 if self.noise_min <= 0.0 => decimate(&gaussian_blur(gt, sigma(s)), s),
+            0 if self.noise_min <= 0.0 => downscale_to(gt, lw, lh),
+            1 if self.noise_min <= 0.0 => decimate_to(&gaussian_blur(gt, 0.5 * f.value()), lw, lh),
             _ => {
                 let low = if rng.random_bool(0.5) {
-                    downscale_aa(gt, s)
+                    downscale_to(gt, lw, lh)
                 } else {
-                    let sg = rng.random_range(self.blur.0..=self.blur.1) * s as f64;
-                    decimate(&gaussian_blur(gt, sg), s)
+                    let sg = rng.random_range(self.blur.0..=self.blur.1) * f.value();
+                    decimate_to(&gaussian_blur(gt, sg), lw, lh)
                 };
                 let lo = self.noise_min.max(0.0);
                 let n = rng.random_range(lo..=self.noise.max(lo));
@@ -100,36 +104,88 @@ impl Mix {
     }
 }
 
+/// The factors each image is degraded by: one, a fixed list (a copy per factor: validation of a
+/// multi-scale model), or `copies` draws from a range per image, stratified (copy j draws from
+/// the j-th of `copies` equal parts of the range) and seeded by (seed, image, copy).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Scales {
+    One(Factor),
+    List(Vec<Factor>),
+    Range { range: FactorRange, copies: usize, seed: u64 },
+}
+
+impl Scales {
+    /// The factors of image `img`.
+    pub fn of(&self, img: usize) -> Vec<Factor> {
+        match self {
+            Scales::One(f) => vec![*f],
+            Scales::List(v) => v.clone(),
+            Scales::Range { range, copies, seed } => {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5CA1_E5 ^ ((img as u64) << 24));
+                let n = (*copies).max(1);
+                (0..n).map(|j| range.at((j as f64 + rng.random::<f64>()) / n as f64)).collect()
+            }
+        }
+    }
+
+    /// The largest factor (images must hold 4 low-resolution pixels a side at it).
+    pub fn max(&self) -> Factor {
+        match self {
+            Scales::One(f) => *f,
+            Scales::List(v) => v.iter().copied().fold(Factor::int(2), |a, b| if b > a { b } else { a }),
+            Scales::Range { range, .. } => range.hi,
+        }
+    }
+
+    /// Copies each image gives (before a mixture's).
+    pub fn copies(&self) -> usize {
+        match self {
+            Scales::One(_) => 1,
+            Scales::List(v) => v.len(),
+            Scales::Range { copies, .. } => (*copies).max(1),
+        }
+    }
+}
+
 /// Loads every image of `dir`, optionally centre-cropped to at most `crop` x `crop` (0 = whole).
-/// Images whose (cropped, multiple-of-s) ground truth is smaller than `min_side` or than 4 s
-/// on a side are left out; they come back as `skipped`, one "name: why" line each. With `mix`,
-/// each image gives `mix.variants` pairs (see [`Mix`]) instead of one degraded by `how`.
-pub fn load_pairs(dir: &Path, s: usize, how: Degrade, crop: usize, min_side: usize, mix: Option<(Mix, u64)>) -> Result<Loaded> {
+/// Images whose (cropped) ground truth is smaller than `min_side` or than 4 low-resolution
+/// pixels at the largest factor on a side are left out; they come back as `skipped`, one
+/// "name: why" line each. Each image gives a pair per factor of `scales`, and with `mix`,
+/// `mix.variants` pairs per factor (see [`Mix`]) instead of one degraded by `how`.
+pub fn load_pairs(dir: &Path, scales: &Scales, how: Degrade, crop: usize, min_side: usize, mix: Option<(Mix, u64)>) -> Result<Loaded> {
     let mut out = Loaded { pairs: Vec::new(), skipped: Vec::new() };
+    let fmax = scales.max();
     for (img, p) in imageio::image_files(dir)?.into_iter().enumerate() {
         let mut hr = imageio::load_luma(&p)?;
         if crop > 0 && (hr.w > crop || hr.h > crop) {
             let (cw, ch) = (hr.w.min(crop), hr.h.min(crop));
             hr = hr.crop((hr.w - cw) / 2, (hr.h - ch) / 2, cw, ch);
         }
-        let need = min_side.max(4 * s);
-        if hr.w / s * s < need || hr.h / s * s < need {
+        let need = min_side.max(fmax.out_len(4));
+        let side = |n: usize| fmax.out_len(fmax.low_len(n));
+        if side(hr.w) < need || side(hr.h) < need {
             out.skipped.push(format!("{}: {}x{} is smaller than {need}x{need} (patch or 4 x scale)", p.display(), hr.w, hr.h));
             continue;
         }
         let name: String = p.file_name().unwrap_or_default().to_string_lossy().into();
-        match mix {
-            None => {
-                let (gt, lr) = degrade(&hr, s, how);
-                let input = lr.upscale(s);
-                out.pairs.push(Pair { name, gt, low: lr, input });
-            }
-            Some((m, seed)) => {
-                let gt = hr.crop(0, 0, hr.w / s * s, hr.h / s * s);
-                for j in 0..m.variants.max(1) {
-                    let low = m.degrade(&gt, s, seed, img, j);
-                    let input = low.upscale(s);
-                    out.pairs.push(Pair { name: format!("{name}#{j}"), gt: gt.clone(), low, input });
+        let many = scales.copies() > 1;
+        for (k, f) in scales.of(img).into_iter().enumerate() {
+            let tag = if many { format!("@{f}") } else { String::new() };
+            match mix {
+                None => {
+                    let (gt, lr) = degrade_by(&hr, f, how);
+                    let input = lr.resize(gt.w, gt.h);
+                    out.pairs.push(Pair { name: format!("{name}{tag}"), factor: f, gt, low: lr, input });
+                }
+                Some((m, seed)) => {
+                    let (lw, lh) = (f.low_len(hr.w), f.low_len(hr.h));
+                    let gt = hr.crop(0, 0, f.out_len(lw), f.out_len(lh));
+                    for j in 0..m.variants.max(1) {
+                        // Copy k of a multi-scale set draws its mixture from its own stream.
+                        let low = m.degrade(&gt, f, (lw, lh), seed ^ (k as u64).wrapping_mul(0x9E37_79B9), img, j);
+                        let input = low.resize(gt.w, gt.h);
+                        out.pairs.push(Pair { name: format!("{name}{tag}#{j}"), factor: f, gt: gt.clone(), low, input });
+                    }
                 }
             }
         }

@@ -22,8 +22,9 @@ use crate::image::degrade::Degrade;
 use crate::image::metrics::psnr;
 use crate::kernels::op::{AdamStep, SgdStep};
 use crate::net::model::Weights;
-use crate::net::network::{enhance, GpuNet, Workspace};
-use data::{load_pairs, patches_per_epoch, producer, Mix, Pair, Sampling};
+use crate::image::factor::{Factor, FactorRange};
+use crate::net::network::{enhance_to, GpuNet, Workspace};
+use data::{load_pairs, patches_per_epoch, producer, Mix, Pair, Sampling, Scales};
 use step::{Loss, Opt, Trainer};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -44,7 +45,12 @@ pub enum Schedule {
 
 #[derive(Clone, Debug)]
 pub struct Config {
+    /// The model's scale: the factor it trains for, or the nominal one of a multi-scale model.
     pub scale: u32,
+    /// Train one model for every factor of this range instead of `scale` alone (`--scale
+    /// 1.5..4`): each image gives [`MULTI_COPIES`] copies at factors drawn from it, and
+    /// validation averages the whole factors of the range (see [`val_factors`]).
+    pub factors: Option<FactorRange>,
     pub data: PathBuf,
     pub val: PathBuf,
     pub out: PathBuf,
@@ -133,7 +139,7 @@ impl Config {
             // Only when set, so that the recipe lines of runs without it read as before.
             if self.loss_margin > 0 { format!(" margin {}", self.loss_margin) } else { String::new() },
             self.seed
-        )
+        ) + &self.factors.map_or(String::new(), |f| format!(" factors {f}"))
     }
 }
 
@@ -184,17 +190,54 @@ impl Config {
     }
 }
 
-/// Validation: mean PSNR of bicubic and of the model over `val` (border s excluded).
-pub fn validate(engine: &Engine, w: &Weights, val: &[Pair], ws: &Workspace) -> Result<(f64, f64)> {
-    let net = GpuNet::new(engine, w)?;
-    let s = w.scale as usize;
-    let (mut pb, mut pm) = (0.0, 0.0);
-    for p in val {
-        let out = enhance(engine, &net, ws, &p.low)?;
-        pb += psnr(&p.input, &p.gt, s);
-        pm += psnr(&out, &p.gt, s);
+/// Low-resolution copies per image of a multi-scale run.
+pub const MULTI_COPIES: usize = 8;
+
+/// The factors a multi-scale run over `range` validates on: its whole factors, or its ends and
+/// middle where it holds fewer than two.
+pub fn val_factors(range: FactorRange) -> Vec<Factor> {
+    let whole: Vec<Factor> = (2..=8).map(Factor::int).filter(|f| *f >= range.lo && *f <= range.hi).collect();
+    if whole.len() >= 2 {
+        whole
+    } else {
+        vec![range.lo, range.at(0.5), range.hi]
     }
-    Ok((pb / val.len() as f64, pm / val.len() as f64))
+}
+
+/// The factors a run trains on and validates on.
+fn scales(cfg: &Config) -> (Scales, Scales) {
+    match cfg.factors {
+        None => (Scales::One(Factor::int(cfg.scale as usize)), Scales::One(Factor::int(cfg.scale as usize))),
+        Some(r) => match r.single() {
+            Some(f) => (Scales::One(f), Scales::One(f)),
+            None => (Scales::Range { range: r, copies: MULTI_COPIES, seed: cfg.seed }, Scales::List(val_factors(r))),
+        },
+    }
+}
+
+/// Validation: mean PSNR of bicubic and of the model over `val` (border of ceil(factor) px
+/// excluded), each pair at its own factor.
+pub fn validate(engine: &Engine, w: &Weights, val: &[Pair], ws: &Workspace) -> Result<(f64, f64)> {
+    let per = validate_by_factor(engine, w, val, ws)?;
+    let n = per.iter().map(|p| p.3).sum::<usize>().max(1) as f64;
+    Ok((per.iter().map(|p| p.1).sum::<f64>() / n, per.iter().map(|p| p.2).sum::<f64>() / n))
+}
+
+/// [`validate`] per factor: (factor, sum of bicubic PSNRs, sum of model PSNRs, pairs), in the
+/// order the factors first appear.
+fn validate_by_factor(engine: &Engine, w: &Weights, val: &[Pair], ws: &Workspace) -> Result<Vec<(Factor, f64, f64, usize)>> {
+    let net = GpuNet::new(engine, w)?;
+    let mut per: Vec<(Factor, f64, f64, usize)> = Vec::new();
+    for p in val {
+        let out = enhance_to(engine, &net, ws, &p.low, (p.gt.w, p.gt.h))?;
+        let border = p.factor.value().ceil() as usize;
+        let (b, m) = (psnr(&p.input, &p.gt, border), psnr(&out, &p.gt, border));
+        match per.iter_mut().find(|e| e.0 == p.factor) {
+            Some(e) => (e.1, e.2, e.3) = (e.1 + b, e.2 + m, e.3 + 1),
+            None => per.push((p.factor, b, m, 1)),
+        }
+    }
+    Ok(per)
 }
 
 /// What the training loop reports while it runs.
@@ -306,6 +349,9 @@ impl Outputs<'_> {
         w.meta.insert("data_manifest".into(), self.manifest.clone());
         w.meta.insert("commit".into(), self.commit.clone());
         w.meta.insert("init".into(), self.init.clone());
+        if let Some(f) = self.cfg.factors {
+            w.meta.insert("scales".into(), f.to_string());
+        }
         for (k, v) in extra_meta {
             w.meta.insert((*k).into(), v.clone());
         }
@@ -321,11 +367,18 @@ impl Outputs<'_> {
         fields: serde_json::Value,
         on: &mut dyn FnMut(Event),
     ) -> Result<()> {
-        let (pb, pm) = validate(v.engine, w, v.pairs, v.ws)?;
+        let per = validate_by_factor(v.engine, w, v.pairs, v.ws)?;
+        let n = per.iter().map(|p| p.3).sum::<usize>().max(1) as f64;
+        let (pb, pm) = (per.iter().map(|p| p.1).sum::<f64>() / n, per.iter().map(|p| p.2).sum::<f64>() / n);
         let mut line = fields;
         line["val_psnr_bicubic"] = pb.into();
         line["val_psnr_model"] = pm.into();
         line["val_gain_db"] = (pm - pb).into();
+        if per.len() > 1 {
+            let by: serde_json::Map<String, serde_json::Value> =
+                per.iter().map(|(f, b, m, k)| (f.to_string(), ((m - b) / *k as f64).into())).collect();
+            line["val_gain_db_by_factor"] = by.into();
+        }
         self.log(&line)?;
         on(Event::Validated(line));
         if pm - pb > prog.best_gain {
@@ -346,7 +399,7 @@ struct Validation<'a> {
 /// Trains by `cfg`, reporting to `on`; returns where the loop stopped.
 pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<Progress> {
     cfg.validate()?;
-    let s = cfg.scale as usize;
+    let (train_scales, val_scales) = scales(cfg);
     let t_load = Instant::now();
     let resolved;
     let cfg = match cfg.mix {
@@ -358,9 +411,9 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
         }
         _ => cfg,
     };
-    let train = load_pairs(&cfg.data, s, cfg.degrade, 0, cfg.patch, cfg.mix.map(|m| (m, cfg.seed)))?;
+    let train = load_pairs(&cfg.data, &train_scales, cfg.degrade, 0, cfg.patch, cfg.mix.map(|m| (m, cfg.seed)))?;
     let val_mix = cfg.mix.map(|m| (Mix { variants: 2, ..m }, cfg.seed));
-    let val = load_pairs(&cfg.val, s, cfg.degrade, cfg.val_crop, 0, val_mix)?;
+    let val = load_pairs(&cfg.val, &val_scales, cfg.degrade, cfg.val_crop, 0, val_mix)?;
     for w in train.skipped.iter().chain(&val.skipped) {
         on(Event::Skipped(w.clone()));
     }
@@ -374,7 +427,7 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
     let total_steps = steps_per_epoch * cfg.epochs;
     let manifest = manifest_hash(&cfg.data)?;
     on(Event::Loaded {
-        images: pairs.len() / cfg.mix.map_or(1, |m| m.variants.max(1)),
+        images: pairs.len() / cfg.mix.map_or(1, |m| m.variants.max(1)) / train_scales.copies(),
         copies: cfg.mix.map(|m| m.variants),
         manifest: manifest.clone(),
         val_pairs: val.len(),
@@ -391,11 +444,7 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
         trainer.set_opt_state(engine, &m, &v);
     }
     let vmax = val.iter().map(|p| p.gt.w.max(p.gt.h)).max().unwrap_or(16) + 2 * crate::net::model::RADIUS;
-    let ws = Workspace::new(
-        engine,
-        vmax.min(crate::net::tiling::max_region(crate::net::runner::DEFAULT_BUDGET_MIB << 20, engine.max_binding())),
-        s,
-    )?;
+    let ws = Workspace::new(engine, vmax.min(crate::net::tiling::max_region(crate::net::runner::DEFAULT_BUDGET_MIB << 20, engine.max_binding())))?;
     let log_path = cfg.out.join("log.jsonl");
     let log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(|e| Error::io(&log_path, e))?;
     let init = weights.meta.get("init").cloned().unwrap_or_default();

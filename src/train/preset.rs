@@ -37,6 +37,7 @@ impl Config {
         let adapt = p == Preset::Adapt;
         Config {
             scale,
+            factors: None,
             data,
             val,
             out,
