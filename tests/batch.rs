@@ -83,7 +83,7 @@ fn batch_pipeline_equals_one_image_at_a_time_and_keeps_order() {
             let frame = imageio::load(f, LoadLimits::default(), Range::Auto).unwrap();
             let luma = enhance(e, &net, &ws, &frame.luma).unwrap();
             let alone = dir.path().join(format!("alone{}_{}", depth.replace([' ', ':'], "_"), f.file_name().unwrap().to_string_lossy()));
-            imageio::save(&alone, &imageio::assemble(&frame, luma, 2), false, Default::default()).unwrap();
+            imageio::save(&alone, &imageio::assemble(&frame, luma), false, Default::default()).unwrap();
             let (a, b) = (std::fs::read(&alone).unwrap(), std::fs::read(&jobs[i].output).unwrap());
             assert!(a == b, "depth {depth}: {} differs from the one-image result", jobs[i].output.display());
         }

@@ -98,7 +98,7 @@ fn ensemble_gpu_matches_cpu_and_differs_from_one_pass() {
 fn ensemble_keeps_flat_frames_flat_with_the_shipped_models() {
     for s in Weights::shipped_scales() {
         let w = Weights::shipped(s).unwrap().unwrap();
-        let runner = Runner::Cpu { weights: w, fallback: None, noisy: None };
+        let runner = Runner::cpu(w, None);
         for level in [0.0f32, 128.0, 255.0] {
             let lr = Plane::new(9, 6, vec![level / 255.0; 54]);
             let out = runner.upscale(&lr, Method::TenX8).unwrap();

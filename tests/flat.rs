@@ -88,7 +88,6 @@ fn flat_table_follows_the_response() {
 fn flat_frames_come_out_at_their_own_value_for_any_model() {
     let e = engine();
     for (name, w) in models() {
-        let s = w.scale as usize;
         let net = GpuNet::new(e, &w).unwrap();
         let ws = Workspace::new(e, 200).unwrap();
         for level in [0u8, 1, 37, 128, 254, 255] {

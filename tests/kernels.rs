@@ -229,7 +229,7 @@ fn bicubic_matches_cpu_on_a_tile_of_a_crop() {
     }
     let buf = upload("src", &cd);
     let out = dirty(Layout::new(1, 1, tile.h, tile.w));
-    let shape = BicubicShape { crop, dst: (tile.x, tile.y), ..BicubicShape::whole(w, h, s) };
+    let shape = BicubicShape { crop, dst: (tile.x as i64, tile.y as i64), ..BicubicShape::whole(w, h, s) };
     e.run("test", |rec| bicubic(rec, &buf, &shape, &out)).unwrap();
     let mut expected = Vec::new();
     for y in tile.y..tile.y + tile.h {
@@ -255,6 +255,50 @@ fn bicubic_matches_opencv_golden_values() {
         let out = dirty(Layout::new(1, 1, h * s, w * s));
         e.run("test", |rec| bicubic(rec, &buf, &BicubicShape::whole(w, h, s), &out)).unwrap();
         assert_close(&format!("bicubic GPU vs OpenCV {w}x{h} x{s}"), &dst, &read(&out), 2e-6, 0.0);
+    }
+}
+
+#[test]
+fn bicubic_matches_opencv_golden_values_at_any_size() {
+    let v: serde_json::Value = serde_json::from_str(include_str!("data/bicubic_golden.json")).unwrap();
+    let e = engine();
+    let cases = v["sizes"].as_array().unwrap();
+    assert_eq!(cases.len(), 6);
+    for c in cases {
+        let n = |k: &str| c[k].as_u64().unwrap() as usize;
+        let (w, h, ow, oh) = (n("w"), n("h"), n("out_w"), n("out_h"));
+        let f = |k: &str| c[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<f32>>();
+        let (src, dst) = (f("src"), f("dst"));
+        // OpenCV computes the source position and the weights in f32: 2e-6 on [0, 1] data.
+        assert_close(&format!("cpu::bicubic_to vs OpenCV {w}x{h} -> {ow}x{oh}"), &dst, &cpu::bicubic_to(&src, 1, w, h, ow, oh), 2e-6, 0.0);
+        let buf = upload("src", &src);
+        let out = dirty(Layout::new(1, 1, oh, ow));
+        e.run("test", |rec| bicubic(rec, &buf, &BicubicShape::to_size(w, h, ow, oh), &out)).unwrap();
+        assert_close(&format!("bicubic GPU vs OpenCV {w}x{h} -> {ow}x{oh}"), &dst, &read(&out), 2e-6, 0.0);
+    }
+}
+
+/// A tile of a non-integer, non-square resize that reaches past the image on the top left (the
+/// network's border: negative output coordinates, clamped taps), from the crop it needs.
+#[test]
+fn bicubic_matches_cpu_on_a_border_tile_at_any_factor() {
+    let e = engine();
+    for (w, h, ow, oh, x0, y0, tw, th) in [(17usize, 9usize, 43usize, 15usize, -7i64, -7i64, 30usize, 12usize), (11, 13, 29, 35, 12, -3, 24, 20)] {
+        let src = rand_vec(31 + w as u64, 2 * w * h, 0.0, 1.0);
+        let expected = cpu::bicubic_region(&src, 2, (w, h), (ow, oh), (x0, y0), (tw, th));
+        let whole = BicubicShape::to_size(w, h, ow, oh);
+        let crop = ten::kernels::bicubic::source_crop_of(&whole, (x0, y0), (tw, th));
+        let mut cd = Vec::new();
+        for p in 0..2 {
+            for y in crop.y..crop.y + crop.h {
+                cd.extend_from_slice(&src[p * w * h + y * w + crop.x..p * w * h + y * w + crop.x + crop.w]);
+            }
+        }
+        let buf = upload("src", &cd);
+        let out = dirty(Layout::new(1, 2, th, tw));
+        let shape = BicubicShape { crop, dst: (x0, y0), ..whole };
+        e.run("test", |rec| bicubic(rec, &buf, &shape, &out)).unwrap();
+        assert_close(&format!("bicubic tile at ({x0}, {y0}) of {w}x{h} -> {ow}x{oh}"), &expected, &read(&out), 1e-5, 0.0);
     }
 }
 

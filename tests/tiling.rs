@@ -85,9 +85,9 @@ proptest! {
 /// Pixels the network computes per output pixel, and tiles, for a `lw` x `lh` image at x2 in a
 /// workspace of lavapipe's 711-px tiles (the default memory budget there).
 fn work(lw: usize, lh: usize) -> (f64, usize) {
-    let (s, p) = (2, ten::network::border(2));
-    let (w, h) = ((lw + 2 * p) * s, (lh + 2 * p) * s);
-    let keep = Rect { x: p * s, y: p * s, w: lw * s, h: lh * s };
+    let (s, q) = (2, ten::network::BORDER);
+    let (w, h) = (lw * s + 2 * q, lh * s + 2 * q);
+    let keep = Rect { x: q, y: q, w: lw * s, h: lh * s };
     let plane = |w: usize, h: usize| ten::tensor::Layout::new(1, 1, h, w).plane();
     let tiles = shaped(w, h, keep, |rw, rh| plane(rw, rh) <= plane(711, 711));
     let px: usize = tiles.iter().map(|t| t.region.w * t.region.h).sum();

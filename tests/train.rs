@@ -85,6 +85,7 @@ fn write_images(dir: &Path, count: usize, seed: u64, size: usize) {
 fn config(root: &Path, out: &str, epochs: u64, max_steps: Option<u64>, resume: bool) -> Config {
     Config {
         scale: 2,
+        factors: None,
         data: root.join("train"),
         val: root.join("val"),
         out: root.join(out),
@@ -268,7 +269,7 @@ fn energy_sampling_prefers_detail_and_is_seeded() {
     use ten::Plane;
     let (w, h, patch) = (120usize, 60usize, 20usize);
     let gt = Plane::new(w, h, (0..w * h).map(|i| if i % w < w / 2 { 0.5 } else { ((i * 7919) % 97) as f32 / 97.0 }).collect());
-    let pair = |gt: Plane| Pair { name: "p".into(), low: gt.clone(), input: gt.clone(), gt };
+    let pair = |gt: Plane| Pair { name: "p".into(), factor: ten::Factor::int(2), low: gt.clone(), input: gt.clone(), gt };
     let pairs = [pair(gt)];
     let textured = |pos: &[(usize, usize, usize)]| pos.iter().filter(|(_, x, _)| x + patch > w / 2 + 2).count() as f64 / pos.len() as f64;
     let energy = Sampling::Energy { per_epoch: 400, augment: false };

@@ -239,7 +239,13 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         None => Weights::he_init(a.scale, 1),
     };
     // As `enhance --model auto` runs: each frame's noise is measured to pick the model.
-    let models = super::enhance::Models { main: weights, noisy: Weights::shipped_noisy(a.scale).transpose()? };
+    let noisy = Weights::shipped_noisy(a.scale).transpose()?;
+    let models = ten::net::select::Models {
+        main: weights,
+        noisy_name: noisy.as_ref().map(|_| format!("shipped x{}-noisy", a.scale)),
+        noisy,
+        main_name: format!("shipped x{}", a.scale),
+    };
     // One runner per adapter of --adapter (`0,1`, `all`; the raw stream uses the first).
     let runners = super::runners(Device::Gpu, &a.adapter, &models, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
     if a.method.uses_network() {

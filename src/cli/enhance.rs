@@ -8,6 +8,7 @@ use ten::batch::{self, Job, Status};
 use ten::imageio::{self, LoadLimits, Range};
 use ten::io::shard::Shard;
 use ten::render::Colormap;
+use ten::net::select::{select, ModelChoice, Models, Need};
 use ten::runner::Method;
 use ten::stream::{RawSpec, StreamRange};
 use ten::{Device, Error, Result, Weights};
@@ -20,17 +21,18 @@ pub struct Args {
     /// Output file (one input) or directory (several inputs or a directory; created if missing).
     #[arg(short, long)]
     output: PathBuf,
-    /// Upscaling factor, 2..=8; must match the weights (shipped: 2, 3, 4).
-    #[arg(short, long, default_value_t = 2, value_parser = super::values::scale())]
-    scale: u32,
-    /// Weights file (.safetensors) from `ten train` or `ten init-weights` (default: the model
-    /// shipped for --scale, built into the binary).
+    #[command(flatten)]
+    geometry: super::geometry::Geometry,
+    /// Weights file (.safetensors) from `ten train`, `ten init-weights` or `ten convert`
+    /// (default: the model shipped for the factor, built into the binary); a per-scale model
+    /// serves its own factor, a multi-scale one its range.
     #[arg(short, long)]
     weights: Option<PathBuf>,
     /// Which shipped model: auto (per frame, the model for noisy frames where the frame measures
-    /// noisy and one is shipped for the scale, else the photo-trained one), clean (the
-    /// photo-trained model) or noisy (trained with sensor noise; shipped for x2).
-    #[arg(long, value_enum, default_value_t = ModelChoice::Auto)]
+    /// noisy and one is shipped for the factor, else the photo-trained one), clean (the
+    /// photo-trained model for the factor), noisy (trained with sensor noise), or one shipped
+    /// model by name: x2, x3, x4, x2-noisy, multi, multi-noisy (`ten devices` lists them).
+    #[arg(long, default_value = "auto", value_parser = |s: &str| s.parse::<ModelChoice>())]
     model: ModelChoice,
     /// What upscales: ten (bicubic, then the network), ten-x8 (the network's self-ensemble over
     /// the eight flips and transposes of each frame, averaged: +0.06 to +0.10 dB on the validation
@@ -137,64 +139,27 @@ struct Share {
     of: usize,
 }
 
-/// Which shipped model runs (`--model`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum ModelChoice {
-    /// Per frame: the model for noisy frames where one is shipped for the scale and the
-    /// frame's measured noise sigma is at least `ten::runner::NOISY_FROM` levels, else the
-    /// photo-trained model. With --weights, the file alone.
-    Auto,
-    /// The photo-trained model (sharpest on clean frames; sharpens sensor noise too).
-    Clean,
-    /// The model trained with sensor noise on its low-resolution input (shipped for x2).
-    Noisy,
-}
-
-/// The model that runs and, with `--model auto`, the one for noisy frames beside it.
-pub struct Models {
-    pub main: Weights,
-    pub noisy: Option<Weights>,
-}
-
-/// The weights of `--weights`, else the shipped model(s) for the scale and `--model`; the
-/// scales must agree.
-pub fn load_models(path: &Option<PathBuf>, scale: u32, model: ModelChoice) -> Result<Models> {
-    let shipped_noisy = || {
-        Weights::shipped_noisy(scale).ok_or_else(|| {
-            Error::Usage(format!(
-                "--model noisy: no model for noisy frames is shipped for x{scale} (shipped for: {:?}); use --model clean, or adapt one to the camera with `ten train --preset adapt`",
-                Weights::shipped_noisy_scales()
-            ))
-        })
-    };
-    let (main, noisy) = match (path, model) {
-        (Some(_), ModelChoice::Noisy) => {
-            return Err(Error::Usage(
-                "--model noisy runs the shipped model for noisy frames, --weights another model: give one of them".into(),
-            ))
-        }
-        (Some(p), _) => (Weights::load(p)?, None),
-        (None, ModelChoice::Noisy) => (shipped_noisy()??, None),
-        (None, choice) => {
-            let main = Weights::shipped(scale).ok_or_else(|| {
-                Error::Usage(format!(
-                    "no --weights given and no model for x{scale} is shipped (shipped: {:?}); write one with `ten train` or `ten init-weights`",
-                    Weights::shipped_scales()
-                ))
-            })??;
-            let noisy = if choice == ModelChoice::Auto { Weights::shipped_noisy(scale).transpose()? } else { None };
-            (main, noisy)
-        }
-    };
-    if main.scale != scale {
-        let p = path.clone().unwrap_or_default();
-        return Err(Error::weights(p, format!("model is for x{}, but --scale is {scale}", main.scale)));
+/// The models of `--weights` or `--model` for `need` (`ten::net::select`), its errors in the
+/// flags' terms.
+pub fn load_models(path: &Option<PathBuf>, need: Need, model: &ModelChoice) -> Result<Models> {
+    if path.is_some() && *model == ModelChoice::Noisy {
+        return Err(Error::Usage("--model noisy runs the shipped model for noisy frames, --weights another model: give one of them".into()));
     }
-    Ok(Models { main, noisy })
+    select(path.as_deref(), need, model).map_err(|e| match e {
+        Error::Usage(m) if *model == ModelChoice::Noisy => {
+            Error::Usage(format!("--model noisy: {m}; use --model clean, or adapt one to the camera with `ten train --preset adapt`"))
+        }
+        Error::Usage(m) if path.is_none() && matches!(model, ModelChoice::Auto | ModelChoice::Clean) => {
+            Error::Usage(format!("no --weights given and {m}; write one with `ten train` or `ten init-weights`, or name one with --model"))
+        }
+        Error::Weights { path, reason } => Error::Weights { path, reason: reason.replace("not x", "but --scale is ") },
+        e => e,
+    })
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let weights = load_models(&a.weights, a.scale, a.model)?;
+    let target = a.geometry.target();
+    let weights = load_models(&a.weights, a.geometry.need(), &a.model)?;
     // --model auto at a scale with no model for noisy frames: frames that measure noisy get
     // the photo-trained model, which sharpens their noise; the run says so.
     let unserved = a.weights.is_none() && a.model == ModelChoice::Auto && weights.noisy.is_none() && a.method.uses_network();
@@ -235,14 +200,13 @@ pub fn run(a: Args) -> Result<ExitCode> {
         std::fs::create_dir_all(&a.output).map_err(|e| Error::io(&a.output, e))?;
     }
     // One runner per adapter of --adapter (`0,1`, `all`): frames go to whichever is free.
-    let runners = super::runners(a.device, &a.adapter, &weights, a.memory_budget << 20)?;
-    let scale = a.scale as usize;
+    let runners: Vec<_> = super::runners(a.device, &a.adapter, &weights, a.memory_budget << 20)?.into_iter().map(|r| r.with_target(target)).collect();
     if a.method.uses_network() {
         // Tuned for the first input's size (the nearest tuned size serves the others).
         let (w, h) = files
             .iter()
             .find_map(|f| image::image_dimensions(f).ok())
-            .map_or((640, 512), |(w, h)| (w as usize * scale, h as usize * scale));
+            .map_or((640, 512), |(w, h)| target.out_size(w as usize, h as usize));
         for r in &runners {
             super::report_tune(r.tune(a.tune, w, h)?, a.quiet);
         }
@@ -307,7 +271,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         })
         .collect();
     // For the manifest: the models' names and hashes, each device's description.
-    let model_names = ModelNames::new(&a.weights, &weights);
+    let model_names = ModelNames::new(&weights);
     let describe: Vec<String> = runners.iter().map(|r| r.describe()).collect();
     let mut manifest_error = None;
     let stats = batch::run_on(compute, &jobs, &opts, |o| {
@@ -321,7 +285,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 noisy_frames += usize::from(*model == Some("noisy"));
                 without_model += usize::from(*measured_noisy);
                 if let Some(m) = &manifest {
-                    let entry = manifest_entry(&o.job, *model, &model_names, *compute_seconds, &describe[*device], scale);
+                    let entry = manifest_entry(&o.job, *model, &model_names, *compute_seconds, &describe[*device], target);
                     if let Err(e) = entry.and_then(|r| m.append(&r)) {
                         say(format!("error: {e}"));
                         manifest_error.get_or_insert(e);
@@ -407,7 +371,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         );
     }
     if without_model > 0 && !a.quiet && !a.json {
-        errln!("warning: {}", unserved_warning(&format!("{without_model} of {} frames measure", stats.done), scale));
+        errln!("warning: {}", unserved_warning(&format!("{without_model} of {} frames measure", stats.done), a.geometry.need()));
     }
     if let Some(e) = manifest_error {
         return Err(e);
@@ -430,12 +394,11 @@ struct ModelNames {
 }
 
 impl ModelNames {
-    fn new(path: &Option<PathBuf>, m: &Models) -> ModelNames {
+    fn new(m: &Models) -> ModelNames {
         let hash = ten::io::manifest::model_hash;
-        let main_name = path.as_ref().map_or_else(|| format!("shipped x{}", m.main.scale), |p| p.display().to_string());
         ModelNames {
-            clean: (main_name, hash(&m.main)),
-            noisy: m.noisy.as_ref().map(|n| (format!("shipped x{} for noisy frames", n.scale), hash(n))),
+            clean: (m.main_name.clone(), hash(&m.main)),
+            noisy: m.noisy.as_ref().zip(m.noisy_name.as_ref()).map(|(n, name)| (format!("{name} for noisy frames"), hash(n))),
         }
     }
 }
@@ -447,7 +410,7 @@ fn manifest_entry(
     models: &ModelNames,
     seconds: f64,
     device: &str,
-    scale: usize,
+    target: ten::Target,
 ) -> Result<serde_json::Value> {
     let file_hash = ten::io::manifest::file_hash;
     let (name, hash) = match (label, &models.noisy) {
@@ -457,16 +420,25 @@ fn manifest_entry(
     Ok(serde_json::json!({
         "input": job.input.display().to_string(), "input_hash": file_hash(&job.input)?,
         "output": job.output.display().to_string(), "output_hash": file_hash(&job.output)?,
-        "model": name, "model_hash": hash, "scale": scale, "device": device, "ms": seconds * 1e3,
+        "model": name, "model_hash": hash, "scale": target_json(target), "device": device, "ms": seconds * 1e3,
     }))
 }
 
-/// The warning for frames that measure noisy at a scale with no model for noisy frames.
-fn unserved_warning(which: &str, scale: usize) -> String {
+/// The target as the manifest records it: a whole factor as a number (as it always was), any
+/// other factor as a float, an output size as text.
+fn target_json(t: ten::Target) -> serde_json::Value {
+    match t {
+        ten::Target::Factor(f) => f.integer().map_or_else(|| f.value().into(), |s| s.into()),
+        other => other.to_string().into(),
+    }
+}
+
+/// The warning for frames that measure noisy at a factor with no model for noisy frames.
+fn unserved_warning(which: &str, need: Need) -> String {
     format!(
-        "{which} noisy (noise sigma >= {} levels) and no model for noisy frames is shipped for x{scale} (shipped for: {:?}): the photo-trained model sharpens their noise (photos textured all over also measure so); --method bicubic does not, `ten train --preset adapt` fits a model to the camera",
+        "{which} noisy (noise sigma >= {} levels) and no model for noisy frames is shipped for {need} (shipped: {}): the photo-trained model sharpens their noise (photos textured all over also measure so); --method bicubic does not, `ten train --preset adapt` fits a model to the camera",
         ten::runner::NOISY_FROM,
-        Weights::shipped_noisy_scales()
+        Weights::shipped_names().join(", ")
     )
 }
 
@@ -488,13 +460,13 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
     if !to_stdout {
         ten::atomic::refuse_existing(&a.output, a.overwrite)?;
     }
-    let runner = super::runner(a.device, &a.adapter, &weights, a.memory_budget << 20)?;
+    let runner = super::runner(a.device, &a.adapter, &weights, a.memory_budget << 20)?.with_target(a.geometry.target());
     if !a.quiet {
         errln!("ten: {}", runner.describe());
     }
-    let s = a.scale as usize;
+    let (ow, oh) = runner.target().checked_out_size(spec.w, spec.h).map_err(|e| Error::Usage(format!("--raw {}x{}: {e}", spec.w, spec.h)))?;
     if a.method.uses_network() {
-        super::report_tune(runner.tune(a.tune, spec.w * s, spec.h * s)?, a.quiet);
+        super::report_tune(runner.tune(a.tune, ow, oh)?, a.quiet);
     }
     let method = a.method;
     let opts = ten::stream::StreamOptions { spec, range: a.range, out: runner.out_size(spec.w, spec.h), depth: a.queue as usize };
@@ -505,7 +477,7 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
     let up = |p: &ten::Plane| {
         let noisy = *first.get_or_init(|| {
             if unserved && !quiet && ten::runner::measures_noisy(p, ten::runner::NOISY_FROM) {
-                errln!("warning: {}", unserved_warning("the first frame measures", s));
+                errln!("warning: {}", unserved_warning("the first frame measures", a.geometry.need()));
             }
             runner.chooses_noisy(p, method)
         });
@@ -536,8 +508,8 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
             stats.frames,
             spec.w,
             spec.h,
-            spec.w * s,
-            spec.h * s,
+            ow,
+            oh,
             stats.frames as f64 / secs.max(1e-9)
         );
     }

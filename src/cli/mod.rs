@@ -9,6 +9,7 @@ mod blend;
 mod devices;
 mod enhance;
 mod eval;
+mod geometry;
 mod init_weights;
 mod plot;
 pub(crate) mod signals;
@@ -64,7 +65,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
 
 /// The runner of `enhance` and `eval`, with the model for noisy frames beside the main one when
 /// `--model auto` found one: warns on stderr when `--device auto` fell back to the CPU.
-fn runner(device: ten::Device, adapter: &Option<String>, models: &enhance::Models, budget: u64) -> ten::Result<ten::Runner> {
+fn runner(device: ten::Device, adapter: &Option<String>, models: &ten::net::select::Models, budget: u64) -> ten::Result<ten::Runner> {
     let mut r = ten::Runner::new(device, &ten::AdapterChoice { name: adapter.clone() }, models.main.clone(), budget)?;
     if let Some(n) = &models.noisy {
         r = r.with_noisy(n.clone(), ten::runner::NOISY_FROM)?;
@@ -106,7 +107,7 @@ fn adapters(spec: &Option<String>) -> Vec<Option<String>> {
 }
 
 /// One runner per adapter of `--adapter` (see [`adapters`]), each announced on stderr.
-fn runners(device: ten::Device, adapter: &Option<String>, models: &enhance::Models, budget: u64) -> ten::Result<Vec<ten::Runner>> {
+fn runners(device: ten::Device, adapter: &Option<String>, models: &ten::net::select::Models, budget: u64) -> ten::Result<Vec<ten::Runner>> {
     adapters(adapter)
         .iter()
         .map(|name| {

@@ -9,5 +9,6 @@ pub mod flat;
 pub mod model;
 pub mod network;
 pub mod runner;
+pub mod select;
 pub mod tiling;
 pub mod tune;

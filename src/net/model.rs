@@ -289,31 +289,51 @@ mod embedded {
 impl Weights {
     /// The shipped model for scale `s`, compiled into the binary, if there is one.
     pub fn shipped(s: u32) -> Option<Result<Weights>> {
-        Self::embedded(s, false)
+        Self::shipped_named(&format!("x{s}"))
     }
 
     /// The shipped model for noisy frames of scale `s` (trained with sensor noise on its
     /// low-resolution input; see weights/README.md), if there is one.
     pub fn shipped_noisy(s: u32) -> Option<Result<Weights>> {
-        Self::embedded(s, true)
+        Self::shipped_named(&format!("x{s}_noisy"))
     }
 
-    fn embedded(s: u32, noisy: bool) -> Option<Result<Weights>> {
-        let name = format!("<shipped ten_x{s}{}>", if noisy { "_noisy" } else { "" });
+    /// The shipped model `name` (`x2`, `x2_noisy`, `multi`, `multi_noisy`...; a `-` reads as
+    /// `_`), if there is one.
+    pub fn shipped_named(name: &str) -> Option<Result<Weights>> {
+        let name = name.replace('-', "_");
         embedded::EMBEDDED
             .iter()
-            .find(|(k, n, _)| *k == s && *n == noisy)
-            .map(|(_, _, bytes)| Weights::from_bytes(bytes, Path::new(&name)).map(|(w, _)| w))
+            .find(|(n, _)| *n == name)
+            .map(|(n, bytes)| Weights::from_bytes(bytes, Path::new(&format!("<shipped ten_{n}>"))).map(|(w, _)| w))
+    }
+
+    /// The names of the shipped models, as the command line writes them (`x2`, `x2-noisy`,
+    /// `multi`...).
+    pub fn shipped_names() -> Vec<String> {
+        embedded::EMBEDDED.iter().map(|(n, _)| n.replace('_', "-")).collect()
     }
 
     /// Scales with a shipped model.
     pub fn shipped_scales() -> Vec<u32> {
-        embedded::EMBEDDED.iter().filter(|(_, n, _)| !n).map(|(k, _, _)| *k).collect()
+        Self::whole_scales(false)
     }
 
     /// Scales with a shipped model for noisy frames.
     pub fn shipped_noisy_scales() -> Vec<u32> {
-        embedded::EMBEDDED.iter().filter(|(_, n, _)| *n).map(|(k, _, _)| *k).collect()
+        Self::whole_scales(true)
+    }
+
+    fn whole_scales(noisy: bool) -> Vec<u32> {
+        let parse = |n: &str| n.strip_prefix('x').and_then(|r| if noisy { r.strip_suffix("_noisy") } else { Some(r) }).and_then(|r| r.parse().ok());
+        embedded::EMBEDDED.iter().filter_map(|(n, _)| parse(n)).collect()
+    }
+
+    /// The factors the model was trained for: its `scales` metadata (a multi-scale model,
+    /// `1.5..4`), else its scale.
+    pub fn factors(&self) -> crate::image::factor::FactorRange {
+        use crate::image::factor::{Factor, FactorRange};
+        self.meta.get("scales").and_then(|s| s.parse().ok()).unwrap_or_else(|| FactorRange::one(Factor::int(self.scale as usize)))
     }
 }
 

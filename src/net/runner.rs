@@ -208,7 +208,7 @@ impl Runner {
     /// [`Runner::upscale`] with the model chosen by the caller: the one for noisy frames when
     /// `noisy` and the runner has one (a stream decides once, on its first frame).
     pub fn upscale_by(&self, lr: &Plane, method: Method, noisy: bool) -> Result<Plane> {
-        let out = self.out_size(lr.w, lr.h);
+        let out = self.target.checked_out_size(lr.w, lr.h).map_err(crate::error::Error::Usage)?;
         match (method, &self.backend) {
             (Method::Ten, _) => self.enhance_by(lr, out, noisy),
             // One model for all eight views of the frame; each view's output is that view of
@@ -233,7 +233,8 @@ impl Runner {
     /// Enhances one plane (values in [0, 1]) by the runner's factor: with the model for noisy
     /// frames when there is one and the plane measures noisy ([`Runner::picks_noisy`]).
     pub fn enhance(&self, lr: &Plane) -> Result<Plane> {
-        self.enhance_by(lr, self.out_size(lr.w, lr.h), self.picks_noisy(lr))
+        let out = self.target.checked_out_size(lr.w, lr.h).map_err(crate::error::Error::Usage)?;
+        self.enhance_by(lr, out, self.picks_noisy(lr))
     }
 
     /// Enhances to `out` with the model for noisy frames (when `noisy` and there is one) or the

@@ -5,7 +5,8 @@
 use std::path::PathBuf;
 
 use crate::error::Result;
-use crate::image::degrade::{add_noise, degrade, Degrade};
+use crate::image::degrade::{add_noise, degrade_by, Degrade};
+use crate::image::factor::Factor;
 use crate::image::imageio;
 use crate::image::metrics::{psnr, ssim};
 use crate::net::runner::{Method, Runner};
@@ -42,27 +43,33 @@ pub struct Noise {
     pub seed: u64,
 }
 
-/// Evaluates every file; the runner's model decides the scale, `method` how TEN runs (the
+/// The border excluded from the metrics at factor f: ceil(f) pixels (s at a whole s).
+pub fn border(f: Factor) -> usize {
+    f.value().ceil() as usize
+}
+
+/// Evaluates every file at factor `f` (the runner must enhance by it), `method` how TEN runs (the
 /// network, or its self-ensemble; `Method::Bicubic` scores bicubic against itself).
 /// `progress` is told after each image.
 pub fn evaluate(
     runner: &Runner,
     files: &[PathBuf],
-    s: usize,
+    f: Factor,
     how: Degrade,
     noise: Noise,
     method: Method,
     progress: &dyn Fn(usize),
 ) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
-    for (i, f) in files.iter().enumerate() {
-        let (gt, low) = degrade(&imageio::load_luma(f)?, s, how);
+    for (i, file) in files.iter().enumerate() {
+        let (gt, low) = degrade_by(&imageio::load_luma(file)?, f, how);
         let low = add_noise(&low, noise.sigma, noise.seed.wrapping_add(i as u64));
-        let bic = low.upscale(s);
+        let bic = low.resize(gt.w, gt.h);
+        let s = border(f);
         let noisy_model = runner.chooses_noisy(&low, method);
         let ten = runner.upscale_by(&low, method, noisy_model)?;
         rows.push(Row {
-            name: f.file_name().unwrap_or_default().to_string_lossy().into(),
+            name: file.file_name().unwrap_or_default().to_string_lossy().into(),
             psnr_bicubic: psnr(&bic, &gt, s),
             psnr_ten: psnr(&ten, &gt, s),
             ssim_bicubic: ssim(&bic, &gt, s),

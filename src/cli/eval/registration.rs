@@ -9,6 +9,7 @@ use ten::{Error, Result, Runner};
 
 pub fn run(
     a: &super::Args,
+    f: ten::Factor,
     runner: &Runner,
     files: &[PathBuf],
     noise: ten::eval::Noise,
@@ -22,7 +23,7 @@ pub fn run(
     if let Some(d) = &a.draw {
         std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
     }
-    let ev = register::evaluate(runner, files, a.scale as usize, &o, &|i, n| {
+    let ev = register::evaluate(runner, files, f, &o, &|i, n| {
         if let Some(b) = &bar {
             b.set_length(n as u64);
             b.set_position(i as u64);
@@ -33,7 +34,7 @@ pub fn run(
         b.finish_and_clear();
     }
     let summary = register::summarise(results);
-    let title = format!("x{} on {} ({:?} degradation, {:?} pairs)", a.scale, a.data.display(), a.degrade, a.pairs);
+    let title = format!("x{f} on {} ({:?} degradation, {:?} pairs)", a.data.display(), a.degrade, a.pairs);
     if let Some(p) = &a.plot {
         crate::cli::plot::plot_registration(results, &title, p, a.overwrite)?;
     }
@@ -50,7 +51,7 @@ pub fn run(
             .map(|r| serde_json::json!({"pair": r.name, "methods": r.outcomes.iter().map(|o| o.json()).collect::<Vec<_>>()}))
             .collect();
         let doc = serde_json::json!({
-            "task": "registration", "data": a.data.display().to_string(), "scale": a.scale,
+            "task": "registration", "data": a.data.display().to_string(), "scale": super::factor_json(f),
             "degrade": format!("{:?}", a.degrade).to_lowercase(), "pairs_kind": format!("{:?}", a.pairs).to_lowercase(),
             "pair_seed": a.pair_seed, "pair_range": a.pair_range, "noise_sigma_levels": a.noise, "noise_seed": a.noise_seed,
             "ransac_threshold_px": o.threshold, "registered_within_px": register::REGISTERED_PX,

@@ -21,7 +21,8 @@ use image::{ImageBuffer, Luma};
 use imageproc::geometric_transformations::{warp, Border, Interpolation, Projection};
 
 use crate::error::{Error, Result};
-use crate::image::degrade::{add_noise, degrade, Degrade};
+use crate::image::degrade::{add_noise, degrade_by, Degrade};
+use crate::image::factor::Factor;
 use crate::image::imageio;
 use crate::image::plane::Plane;
 use crate::net::runner::Runner;
@@ -206,12 +207,12 @@ pub fn homography_views(g: &Plane, range: f64, seed: u64) -> Result<(Plane, Plan
 }
 
 /// Both views degraded by s, then each method's upscale (or the truth), cropped alike.
-fn methods(runner: &Runner, a: &Plane, b: &Plane, s: usize, o: &Options, noise_seed: u64) -> Result<Vec<(Plane, Plane)>> {
-    let (ga, la) = degrade(a, s, o.degrade);
-    let (gb, lb) = degrade(b, s, o.degrade);
+fn methods(runner: &Runner, a: &Plane, b: &Plane, f: Factor, o: &Options, noise_seed: u64) -> Result<Vec<(Plane, Plane)>> {
+    let (ga, la) = degrade_by(a, f, o.degrade);
+    let (gb, lb) = degrade_by(b, f, o.degrade);
     let la = add_noise(&la, o.noise.sigma, noise_seed);
     let lb = add_noise(&lb, o.noise.sigma, noise_seed.wrapping_add(1 << 32));
-    Ok(vec![(la.upscale(s), lb.upscale(s)), (runner.upscale(&la, o.ten)?, runner.upscale(&lb, o.ten)?), (ga, gb)])
+    Ok(vec![(la.resize(ga.w, ga.h), lb.resize(gb.w, gb.h)), (runner.upscale(&la, o.ten)?, runner.upscale(&lb, o.ten)?), (ga, gb)])
 }
 
 /// What [`evaluate`] measured: the pairs that ran, and those that could not (a file that does not
@@ -223,7 +224,7 @@ pub struct Evaluation {
 
 /// Evaluates registration over `files` (sorted) at scale `s`, going on past a pair that fails;
 /// `progress` is told after each pair.
-pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, o: &Options, progress: &dyn Fn(usize, usize)) -> Evaluation {
+pub fn evaluate(runner: &Runner, files: &[PathBuf], f: Factor, o: &Options, progress: &dyn Fn(usize, usize)) -> Evaluation {
     let load = |f: &PathBuf| imageio::load_luma(f);
     let name = |f: &PathBuf| f.file_name().unwrap_or_default().to_string_lossy().to_string();
     let total = match o.pairs {
@@ -249,7 +250,7 @@ pub fn evaluate(runner: &Runner, files: &[PathBuf], s: usize, o: &Options, progr
                 (format!("{} -> {}", name(&files[i]), name(&files[i + 1])), a, b, None)
             }
         };
-        let views = methods(runner, &a, &b, s, o, o.noise.seed.wrapping_add(i as u64))?;
+        let views = methods(runner, &a, &b, f, o, o.noise.seed.wrapping_add(i as u64))?;
         let outcomes = METHODS.iter().zip(&views).map(|(&m, (va, vb))| register(va, vb, truth.as_ref(), m, o)).collect();
         Ok(PairResult { name: label, views, outcomes })
     };

@@ -1,0 +1,147 @@
+//! Which model serves a run: the policy behind `--model` (auto, clean, noisy, or a shipped model
+//! by name), shared by `enhance`, `eval` and `bench`. The library states what is missing in its
+//! own terms; the CLI adds the flag names.
+//!
+//! The clean model for a factor f: the per-scale model `x<s>` where f is a whole s listed in
+//! [`PER_SCALE_DEFAULT`] and one is shipped; else the multi-scale model `multi` where f lies in
+//! its trained range; else the per-scale model of f if there is one. The model for noisy frames:
+//! `x<s>-noisy` at a whole s that has one, else `multi-noisy` within its range. Output sizes
+//! (`--size`, `--width`, `--height`) have no one factor: the multi-scale models serve them.
+
+use std::path::Path;
+use std::str::FromStr;
+
+use crate::error::{Error, Result};
+use crate::image::factor::Factor;
+use crate::net::model::Weights;
+
+/// Whole factors whose per-scale model stays the clean default beside the multi-scale one,
+/// because it is better there on `val/` (weights/README.md, the table of the multi-scale model).
+pub const PER_SCALE_DEFAULT: &[usize] = &[2, 3, 4];
+
+/// `--model`: a policy or one shipped model by name.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ModelChoice {
+    /// Per frame: the model for noisy frames where one serves the factor and the frame's
+    /// measured noise sigma is at least `runner::NOISY_FROM` levels, else the clean model.
+    Auto,
+    /// The photo-trained model (sharpest on clean frames; sharpens sensor noise too).
+    Clean,
+    /// The model trained with sensor noise on its low-resolution input.
+    Noisy,
+    /// One shipped model by name (`x2`, `x3`, `x2-noisy`, `multi`, `multi-noisy`...), whatever
+    /// the factor.
+    Named(String),
+}
+
+impl FromStr for ModelChoice {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<ModelChoice, String> {
+        match s.trim() {
+            "auto" => Ok(ModelChoice::Auto),
+            "clean" => Ok(ModelChoice::Clean),
+            "noisy" => Ok(ModelChoice::Noisy),
+            n if Weights::shipped_names().iter().any(|k| k == n) => Ok(ModelChoice::Named(n.to_string())),
+            n => Err(format!("{n:?} is neither auto, clean, noisy nor a shipped model ({})", Weights::shipped_names().join(", "))),
+        }
+    }
+}
+
+/// The model that runs, and with [`ModelChoice::Auto`] the one for noisy frames beside it, each
+/// with the name runs report (`shipped x2`, a file's path).
+pub struct Models {
+    pub main: Weights,
+    pub noisy: Option<Weights>,
+    pub main_name: String,
+    pub noisy_name: Option<String>,
+}
+
+/// What a run asks a model for: one factor, or output sizes whose factors vary.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Need {
+    Factor(Factor),
+    Sizes,
+}
+
+impl Need {
+    fn whole(self) -> Option<usize> {
+        match self {
+            Need::Factor(f) => f.integer(),
+            Need::Sizes => None,
+        }
+    }
+
+    /// Whether `w`, trained for its factors, serves this need.
+    fn served_by(self, w: &Weights) -> bool {
+        let r = w.factors();
+        match self {
+            Need::Factor(f) => f >= r.lo && f <= r.hi,
+            Need::Sizes => r.single().is_none(),
+        }
+    }
+}
+
+impl std::fmt::Display for Need {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Need::Factor(x) => write!(f, "x{x}"),
+            Need::Sizes => f.write_str("output sizes (any factor)"),
+        }
+    }
+}
+
+fn shipped(name: &str) -> Option<Result<(String, Weights)>> {
+    Weights::shipped_named(name).map(|w| w.map(|w| (format!("shipped {}", name.replace('_', "-")), w)))
+}
+
+/// The name of the shipped clean model for `need`, if one serves it.
+pub fn clean_name(need: Need) -> Option<String> {
+    let per_scale = need.whole().map(|s| format!("x{s}"));
+    let multi = || Weights::shipped_named("multi").and_then(|w| w.ok()).filter(|w| need.served_by(w)).map(|_| "multi".to_string());
+    let has = |n: &String| Weights::shipped_named(n).is_some();
+    match (&per_scale, need.whole()) {
+        (Some(p), Some(s)) if PER_SCALE_DEFAULT.contains(&s) && has(p) => Some(p.clone()),
+        _ => multi().or(per_scale.filter(has)),
+    }
+}
+
+/// The name of the shipped model for noisy frames for `need`, if one serves it.
+pub fn noisy_name(need: Need) -> Option<String> {
+    let per_scale = need.whole().map(|s| format!("x{s}_noisy")).filter(|n| Weights::shipped_named(n).is_some());
+    per_scale.or_else(|| {
+        Weights::shipped_named("multi_noisy").and_then(|w| w.ok()).filter(|w| need.served_by(w)).map(|_| "multi_noisy".to_string())
+    })
+}
+
+/// The models for `need` by `choice`, or the file at `path` alone (which must serve the need:
+/// a per-scale model its own factor, a multi-scale one its range).
+pub fn select(path: Option<&Path>, need: Need, choice: &ModelChoice) -> Result<Models> {
+    if let Some(p) = path {
+        let w = Weights::load(p)?;
+        if !need.served_by(&w) {
+            return Err(Error::weights(p, format!("model is for x{}, not {need}", w.factors())));
+        }
+        return Ok(Models { main: w, noisy: None, main_name: p.display().to_string(), noisy_name: None });
+    }
+    let missing = |what: &str| {
+        Error::Usage(format!("no {what} is shipped for {need} (shipped: {})", Weights::shipped_names().join(", ")))
+    };
+    let (main, noisy) = match choice {
+        ModelChoice::Named(n) => (shipped(n).ok_or_else(|| missing(n))??, None),
+        ModelChoice::Noisy => (noisy_name(need).and_then(|n| shipped(&n)).ok_or_else(|| missing("model for noisy frames"))??, None),
+        ModelChoice::Clean | ModelChoice::Auto => {
+            let main = clean_name(need).and_then(|n| shipped(&n)).ok_or_else(|| missing("model"))??;
+            let noisy = match choice {
+                ModelChoice::Auto => noisy_name(need).and_then(|n| shipped(&n)).transpose()?,
+                _ => None,
+            };
+            (main, noisy)
+        }
+    };
+    let (noisy_name, noisy) = match noisy {
+        Some((n, w)) => (Some(n), Some(w)),
+        None => (None, None),
+    };
+    Ok(Models { main: main.1, noisy, main_name: main.0, noisy_name })
+}
