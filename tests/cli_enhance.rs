@@ -481,3 +481,64 @@ fn method_ten_x8_writes_the_self_ensemble() {
     let single = image::open(&one).unwrap().into_luma8();
     assert_ne!(got.as_raw(), single.as_raw(), "ten-x8 wrote the single pass's image");
 }
+
+/// Any factor or output size: `--scale 2.5` and `8/3` round each side, `--size` is exact (its own
+/// x and y factors), `--width` and `--height` keep the aspect; a multi-scale model serves them
+/// all, a per-scale model only its own factor (a clear error, nothing written).
+#[test]
+fn any_factor_or_output_size_gives_the_size_asked_for() {
+    let d = tempfile::tempdir().unwrap();
+    let multi = d.path().join("multi.safetensors");
+    let o = ten(&["init-weights", "--scale", "1.5..4", "--seed", "3", "-o", s(&multi)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let input = d.path().join("in.png");
+    gray_png(&input, 30, 20);
+    for (i, (flags, want)) in [
+        (&["--scale", "2.5"][..], (75u32, 50u32)),
+        (&["--scale", "8/3"][..], (80, 53)),
+        (&["--size", "97x41"][..], (97, 41)),
+        (&["--width", "64"][..], (64, 43)),
+        (&["--height", "70"][..], (105, 70)),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let out = d.path().join(format!("out{i}.png"));
+        let o = ten(&[&["enhance", s(&input), "-o", s(&out), "--weights", s(&multi), "--device", "cpu"][..], flags].concat());
+        assert!(o.status.success(), "{flags:?}: {}", stderr(&o));
+        let img = image::open(&out).unwrap();
+        assert_eq!((img.width(), img.height()), want, "{flags:?}");
+    }
+    // A per-scale model at another factor, a size past x8, two geometry flags: refused.
+    let w2 = weights(d.path(), 2);
+    let out = d.path().join("refused.png");
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w2), "--scale", "2.5"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("model is for x2, but --scale is 2.5"), "{}", stderr(&o));
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&multi), "--size", "300x20", "--device", "cpu"]);
+    assert!(!o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("30x20 to 300x20"), "{}", stderr(&o));
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--scale", "3", "--width", "90"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!out.exists(), "a refused run writes nothing");
+}
+
+/// `eval --scale 2,2.5` scores each factor and sums them up; `--json` gives one document per
+/// factor.
+#[test]
+fn eval_reports_a_list_of_factors() {
+    let d = tempfile::tempdir().unwrap();
+    let data = d.path().join("data");
+    std::fs::create_dir_all(&data).unwrap();
+    gray_png(&data.join("a.png"), 40, 30);
+    let multi = d.path().join("multi.safetensors");
+    assert!(ten(&["init-weights", "--scale", "1.5..4", "-o", s(&multi)]).status.success());
+    let o = ten(&["eval", "--data", s(&data), "--scale", "2,2.5", "--weights", s(&multi), "--device", "cpu", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("x2 on") && text.contains("x2.5 on") && text.contains("summary on"), "{text}");
+    let o = ten(&["eval", "--data", s(&data), "--scale", "2,2.5", "--weights", s(&multi), "--device", "cpu", "--quiet", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let f = v["factors"].as_array().unwrap();
+    assert_eq!((f[0]["scale"].as_u64(), f[1]["scale"].as_f64()), (Some(2), Some(2.5)), "{v}");
+}

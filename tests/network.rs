@@ -77,3 +77,45 @@ fn upscale_bicubic_matches_cpu_bicubic_through_tiles() {
         assert_close(&format!("bicubic method x{s} {w}x{h}"), &cpu.data, &gpu.data, 1e-5, 1e-5);
     }
 }
+
+/// Any output size: x2.5, 8/3 and a non-square resize (independent x and y factors) on the GPU
+/// against the CPU reference, each the size asked for.
+#[test]
+fn ten_forward_matches_cpu_at_any_factor() {
+    use ten::network::{enhance_cpu_to, enhance_to};
+    let e = engine();
+    for (w, h, ow, oh, seed) in [(13usize, 7usize, 33usize, 18usize, 3u64), (9, 6, 24, 16, 4), (10, 8, 27, 13, 5), (11, 9, 17, 14, 6)] {
+        let weights = Weights::he_init(2, seed);
+        let lr = lowres(seed + 20, w, h);
+        let net = GpuNet::new(e, &weights).unwrap();
+        let ws = Workspace::new(e, 64).unwrap();
+        let gpu = enhance_to(e, &net, &ws, &lr, (ow, oh)).unwrap();
+        let cpu = enhance_cpu_to(&weights, &lr, (ow, oh));
+        assert_eq!((gpu.w, gpu.h, cpu.w, cpu.h), (ow, oh, ow, oh));
+        assert_close(&format!("TEN forward {w}x{h} -> {ow}x{oh}"), &cpu.data, &gpu.data, NET_TOL, 1e-4);
+    }
+}
+
+/// The runner's targets: a factor rounds each side, a size is exact, a width or a height keeps
+/// the aspect; a target past x8 (or below x1) is refused with the sizes named.
+#[test]
+fn runner_targets_give_the_sizes_asked_for() {
+    use ten::{Factor, Target};
+    let lr = lowres(30, 10, 7);
+    let r = ten::Runner::cpu(Weights::he_init(2, 1), None);
+    for (t, want) in [
+        (Target::Factor("2.5".parse::<Factor>().unwrap()), (25, 18)),
+        (Target::Factor("8/3".parse::<Factor>().unwrap()), (27, 19)),
+        (Target::Size(31, 12), (31, 12)),
+        (Target::Width(15), (15, 11)),
+        (Target::Height(21), (30, 21)),
+    ] {
+        let r = ten::Runner::cpu(Weights::he_init(2, 1), None).with_target(t);
+        let out = r.upscale(&lr, ten::runner::Method::Ten).unwrap();
+        assert_eq!((out.w, out.h), want, "{t}");
+        let bic = r.upscale(&lr, ten::runner::Method::Bicubic).unwrap();
+        assert_eq!((bic.w, bic.h), want, "{t} bicubic");
+    }
+    let err = r.with_target(Target::Size(90, 14)).upscale(&lr, ten::runner::Method::Ten).unwrap_err().to_string();
+    assert!(err.contains("10x7 to 90x14"), "{err}");
+}

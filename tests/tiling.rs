@@ -140,4 +140,18 @@ proptest! {
         let b = enhance(e, &net, &small, &lr).unwrap();
         prop_assert!(a.data == b.data, "tiled (region {}) differs from untiled for {}x{} x{}", region, w, h, s);
     }
+
+    #[test]
+    fn tiled_equals_untiled_at_any_factor(w in 3usize..30, h in 3usize..24, fx in 1.2f64..4.0, fy in 1.2f64..4.0, region in 16usize..40, seed in 0u64..1000) {
+        let e = common::engine();
+        let weights = Weights::he_init(2, seed);
+        let lr = Plane::new(w, h, common::rand_vec(seed + 1, w * h, 0.0, 1.0));
+        let out = (((w as f64) * fx).round() as usize, ((h as f64) * fy).round() as usize);
+        let net = GpuNet::new(e, &weights).unwrap();
+        let big = Workspace::new(e, out.0.max(out.1) + 16).unwrap();
+        let small = Workspace::new(e, region).unwrap();
+        let a = ten::network::enhance_to(e, &net, &big, &lr, out).unwrap();
+        let b = ten::network::enhance_to(e, &net, &small, &lr, out).unwrap();
+        prop_assert!(a.data == b.data, "tiled (region {}) differs from untiled for {}x{} -> {:?}", region, w, h, out);
+    }
 }

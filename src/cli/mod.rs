@@ -6,6 +6,7 @@ pub(crate) mod out;
 
 mod bench;
 mod blend;
+mod convert;
 mod devices;
 mod enhance;
 mod eval;
@@ -32,12 +33,14 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Cmd {
-    /// Upscale images by s: bicubic, then the network.
+    /// Upscale images by any factor or to a size: bicubic, then the network.
     Enhance(enhance::Args),
     /// PSNR/SSIM of bicubic and TEN against ground truth.
     Eval(eval::Args),
     /// Write a He-initialised (untrained) weights file.
     InitWeights(init_weights::Args),
+    /// Convert weights between ten's format and a PyTorch (or Keras) port's safetensors.
+    Convert(convert::Args),
     /// Interpolate two models of one scale in weight space: (1 - t) A + t B.
     Blend(blend::Args),
     /// Time each kernel and the whole forward pass; print a table.
@@ -56,6 +59,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::Eval(a) => eval::run(a),
         Cmd::InitWeights(a) => init_weights::run(a),
         Cmd::Blend(a) => blend::run(a),
+        Cmd::Convert(a) => convert::run(a),
         Cmd::Bench(a) => bench::run(a),
         Cmd::Train(a) => train::run(a),
         Cmd::Tune(a) => tune::run(a),

@@ -6,6 +6,7 @@
 
 pub mod dihedral;
 pub mod flat;
+pub mod foreign;
 pub mod model;
 pub mod network;
 pub mod runner;

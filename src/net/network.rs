@@ -66,6 +66,8 @@ pub fn forward_cpu(params: &[f32], input: Vec<f32>, n: usize, h: usize, w: usize
 /// (`flat_correct`, see [`crate::net::flat`]).
 pub struct GpuNet {
     pub scale: usize,
+    /// The factors the model was trained for ([`Weights::factors`]).
+    pub factors: crate::image::factor::FactorRange,
     pub params: wgpu::Buffer,
     pub packed: Vec<wgpu::Buffer>,
     flat: wgpu::Buffer,
@@ -85,7 +87,7 @@ impl GpuNet {
         engine.run("packing weights", |rec| pack(rec, &params, &packed))?;
         let flat = engine.upload("flat table", &table.values)?;
         let flat_shape = TableShape { len: table.values.len(), lo: table.lo, step: table.step };
-        Ok(GpuNet { scale: w.scale as usize, params, packed, flat, flat_shape })
+        Ok(GpuNet { scale: w.scale as usize, factors: w.factors(), params, packed, flat, flat_shape })
     }
 }
 

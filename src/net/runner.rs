@@ -118,9 +118,13 @@ impl Runner {
     }
 
     /// Adds a second model, for noisy frames: [`Runner::enhance`] then measures each frame's
-    /// noise sigma and gives the frames at or above `from` levels to it. It serves the
-    /// runner's factor as the main model does.
+    /// noise sigma and gives the frames at or above `from` levels to it. It must serve every
+    /// factor the main model serves (its own scale, or a range holding the main model's).
     pub fn with_noisy(self, weights: Weights, from: f64) -> Result<Runner> {
+        let (main, other) = (self.main_weights_factors(), weights.factors());
+        if main.lo < other.lo || main.hi > other.hi {
+            return Err(crate::error::Error::Usage(format!("the model for noisy frames is for x{other}, the runner's for x{main}")));
+        }
         let backend = match self.backend {
             Backend::Gpu { engine, net, ws, .. } => {
                 let n = GpuNet::new(&engine, &weights)?;
@@ -129,6 +133,14 @@ impl Runner {
             Backend::Cpu { weights: w, fallback, .. } => Backend::Cpu { weights: w, fallback, noisy: Some((weights, from)) },
         };
         Ok(Runner { backend, ..self })
+    }
+
+    /// The factors the main model was trained for.
+    fn main_weights_factors(&self) -> crate::image::factor::FactorRange {
+        match &self.backend {
+            Backend::Gpu { net, .. } => net.factors,
+            Backend::Cpu { weights, .. } => weights.factors(),
+        }
     }
 
     /// Whether [`Runner::enhance`] gives `lr` to the model for noisy frames.

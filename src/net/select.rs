@@ -124,14 +124,15 @@ pub fn select(path: Option<&Path>, need: Need, choice: &ModelChoice) -> Result<M
         }
         return Ok(Models { main: w, noisy: None, main_name: p.display().to_string(), noisy_name: None });
     }
-    let missing = |what: &str| {
-        Error::Usage(format!("no {what} is shipped for {need} (shipped: {})", Weights::shipped_names().join(", ")))
-    };
+    let missing = |what: String| Error::Usage(format!("{what} (shipped: {})", Weights::shipped_names().join(", ")));
     let (main, noisy) = match choice {
-        ModelChoice::Named(n) => (shipped(n).ok_or_else(|| missing(n))??, None),
-        ModelChoice::Noisy => (noisy_name(need).and_then(|n| shipped(&n)).ok_or_else(|| missing("model for noisy frames"))??, None),
+        ModelChoice::Named(n) => (shipped(n).ok_or_else(|| missing(format!("no model {n} is shipped")))??, None),
+        ModelChoice::Noisy => {
+            let n = noisy_name(need).and_then(|n| shipped(&n));
+            (n.ok_or_else(|| missing(format!("no model for noisy frames is shipped for {need}")))??, None)
+        }
         ModelChoice::Clean | ModelChoice::Auto => {
-            let main = clean_name(need).and_then(|n| shipped(&n)).ok_or_else(|| missing("model"))??;
+            let main = clean_name(need).and_then(|n| shipped(&n)).ok_or_else(|| missing(format!("no model for {need} is shipped")))??;
             let noisy = match choice {
                 ModelChoice::Auto => noisy_name(need).and_then(|n| shipped(&n)).transpose()?,
                 _ => None,
