@@ -119,3 +119,26 @@ fn runner_targets_give_the_sizes_asked_for() {
     let err = r.with_target(Target::Size(90, 14)).upscale(&lr, ten::runner::Method::Ten).unwrap_err().to_string();
     assert!(err.contains("10x7 to 90x14"), "{err}");
 }
+
+/// `--paper-exact`: the GPU and CPU paths agree; against the default without its flat-input
+/// correction, only the pixels within the receptive radius of the edge differ (the zero padding
+/// they see instead of the border).
+#[test]
+fn paper_exact_runs_on_zero_padding_on_gpu_and_cpu_alike() {
+    use ten::network::{enhance_cpu_exact_to, enhance_exact_to, enhance_to};
+    let e = engine();
+    let weights = Weights::shipped(2).unwrap().unwrap();
+    let lr = lowres(40, 19, 13);
+    let net = GpuNet::new(e, &weights).unwrap().without_flat(e).unwrap();
+    let ws = Workspace::new(e, 24).unwrap();
+    let gpu = enhance_exact_to(e, &net, &ws, &lr, (47, 33)).unwrap();
+    let cpu = enhance_cpu_exact_to(&weights, &lr, (47, 33));
+    assert_close("paper-exact TEN 19x13 -> 47x33", &cpu.data, &gpu.data, NET_TOL, 1e-4);
+    let unflat = GpuNet::with_table(e, &weights, &ten::flat::FlatTable::zero()).unwrap();
+    let default = enhance_to(e, &unflat, &ws, &lr, (47, 33)).unwrap();
+    let diff = |x: usize, y: usize| (default.data[y * 47 + x] - gpu.data[y * 47 + x]).abs();
+    let edge = (0..47).map(|x| diff(x, 0)).fold(0.0f32, f32::max);
+    let r = ten::model::RADIUS;
+    let inner = (r..47 - r).flat_map(|x| (r..33 - r).map(move |y| (x, y))).map(|(x, y)| diff(x, y)).fold(0.0f32, f32::max);
+    assert!(edge > 1e-3 && inner < 1e-6, "edge difference {edge}, interior {inner}");
+}

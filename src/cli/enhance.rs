@@ -34,6 +34,11 @@ pub struct Args {
     /// model by name: x2, x3, x4, x2-noisy, multi, multi-noisy (`ten devices` lists them).
     #[arg(long, default_value = "auto", value_parser = |s: &str| s.parse::<ModelChoice>())]
     model: ModelChoice,
+    /// Run the network as the paper states it: zero padding at the image's edge, no
+    /// edge-continuing border and no flat-input correction, for weights trained elsewhere
+    /// (`ten convert`) that should give what their trainers saw (docs/usage.md).
+    #[arg(long)]
+    paper_exact: bool,
     /// What upscales: ten (bicubic, then the network), ten-x8 (the network's self-ensemble over
     /// the eight flips and transposes of each frame, averaged: +0.06 to +0.10 dB on the validation
     /// photos for eight times the work) or bicubic alone (the baseline, through the same pipeline and writers).
@@ -200,7 +205,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
         std::fs::create_dir_all(&a.output).map_err(|e| Error::io(&a.output, e))?;
     }
     // One runner per adapter of --adapter (`0,1`, `all`): frames go to whichever is free.
-    let runners: Vec<_> = super::runners(a.device, &a.adapter, &weights, a.memory_budget << 20)?.into_iter().map(|r| r.with_target(target)).collect();
+    let runners = super::runners(a.device, &a.adapter, &weights, a.memory_budget << 20)?
+        .into_iter()
+        .map(|r| super::finish_runner(r, target, a.paper_exact))
+        .collect::<Result<Vec<_>>>()?;
     if a.method.uses_network() {
         // Tuned for the first input's size (the nearest tuned size serves the others).
         let (w, h) = files
@@ -460,7 +468,7 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
     if !to_stdout {
         ten::atomic::refuse_existing(&a.output, a.overwrite)?;
     }
-    let runner = super::runner(a.device, &a.adapter, &weights, a.memory_budget << 20)?.with_target(a.geometry.target());
+    let runner = super::finish_runner(super::runner(a.device, &a.adapter, &weights, a.memory_budget << 20)?, a.geometry.target(), a.paper_exact)?;
     if !a.quiet {
         errln!("ten: {}", runner.describe());
     }

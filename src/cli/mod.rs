@@ -80,6 +80,17 @@ fn runner(device: ten::Device, adapter: &Option<String>, models: &ten::net::sele
     Ok(r)
 }
 
+/// A runner as a run wants it: enhancing to `target`, and with `paper_exact` the network as the
+/// paper states it.
+fn finish_runner(r: ten::Runner, target: ten::Target, paper_exact: bool) -> ten::Result<ten::Runner> {
+    let r = r.with_target(target);
+    if paper_exact {
+        r.paper_exact()
+    } else {
+        Ok(r)
+    }
+}
+
 /// Prints what tuning did: its warnings always, one summary line when it timed anything (unless
 /// `quiet`).
 fn report_tune(outcome: Option<ten::tune::Outcome>, quiet: bool) {

@@ -89,6 +89,13 @@ impl GpuNet {
         let flat_shape = TableShape { len: table.values.len(), lo: table.lo, step: table.step };
         Ok(GpuNet { scale: w.scale as usize, factors: w.factors(), params, packed, flat, flat_shape })
     }
+
+    /// The same model without its flat-input correction (a table of zeros of the same shape):
+    /// the network as the paper states it, with [`enhance_exact_to`].
+    pub fn without_flat(self, engine: &Engine) -> Result<GpuNet> {
+        let flat = engine.upload("flat table", &vec![0.0f32; self.flat_shape.len])?;
+        Ok(GpuNet { flat, ..self })
+    }
 }
 
 /// Device buffers for one tile of up to `region` x `region` output pixels, or any other
@@ -228,6 +235,20 @@ pub fn enhance(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Res
 /// output.
 pub fn enhance_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: (usize, usize)) -> Result<Plane> {
     tiled(engine, net, ws, lr, out, BORDER, true)
+}
+
+/// The network as the paper states it (`--paper-exact`): bicubic, then the four convolutions
+/// with their zero padding at the image's own edge, no [`BORDER`]; `net` should come from
+/// [`GpuNet::without_flat`] (no flat-input correction either). Weights trained elsewhere give
+/// the outputs their trainers saw.
+pub fn enhance_exact_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: (usize, usize)) -> Result<Plane> {
+    tiled(engine, net, ws, lr, out, 0, true)
+}
+
+/// [`enhance_exact_to`] on the CPU reference.
+pub fn enhance_cpu_exact_to(w: &Weights, lr: &Plane, out: (usize, usize)) -> Plane {
+    let up = crate::cpu::bicubic_to(&lr.data, 1, lr.w, lr.h, out.0, out.1);
+    Plane::new(out.0, out.1, forward_cpu(&w.params, up, 1, out.1, out.0).pop().unwrap_or_default())
 }
 
 /// The bicubic upscale alone on the GPU (`--method bicubic`), through the same tiles and

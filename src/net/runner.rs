@@ -7,7 +7,10 @@ use crate::error::Result;
 use crate::image::plane::Plane;
 use crate::net::model::Weights;
 use crate::image::factor::{Factor, Target};
-use crate::net::network::{enhance_cpu_to, enhance_to, upscale_bicubic_to, GpuNet, Workspace};
+use crate::net::network::{enhance_cpu_exact_to, enhance_cpu_to, enhance_exact_to, enhance_to, upscale_bicubic_to, GpuNet, Workspace};
+
+type GpuEnhance = fn(&Engine, &GpuNet, &Workspace, &Plane, (usize, usize)) -> Result<Plane>;
+type CpuEnhance = fn(&Weights, &Plane, (usize, usize)) -> Plane;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
@@ -73,6 +76,9 @@ pub fn measures_noisy(lr: &Plane, from: f64) -> bool {
 pub struct Runner {
     backend: Backend,
     target: Target,
+    /// The network as the paper states it: no border, no flat-input correction
+    /// ([`Runner::paper_exact`]).
+    exact: bool,
 }
 
 enum Backend {
@@ -103,13 +109,29 @@ impl Runner {
     /// The CPU reference; `fallback` says why a GPU was not used, when that was not asked for.
     pub fn cpu(weights: Weights, fallback: Option<String>) -> Runner {
         let target = Target::Factor(Factor::int(weights.scale as usize));
-        Runner { backend: Backend::Cpu { weights, fallback, noisy: None }, target }
+        Runner { backend: Backend::Cpu { weights, fallback, noisy: None }, target, exact: false }
     }
 
     pub fn on(engine: Box<Engine>, weights: Weights, budget: u64) -> Result<Runner> {
         let net = GpuNet::new(&engine, &weights)?;
         let ws = Workspace::for_budget(&engine, budget)?;
-        Ok(Runner { backend: Backend::Gpu { engine, net, ws, noisy: None }, target: Target::Factor(Factor::int(weights.scale as usize)) })
+        Ok(Runner { backend: Backend::Gpu { engine, net, ws, noisy: None }, target: Target::Factor(Factor::int(weights.scale as usize)), exact: false })
+    }
+
+    /// The runner running the network as the paper states it (`--paper-exact`): the
+    /// convolutions' zero padding at the image's edge (no edge-continuing border) and no
+    /// flat-input correction, so that weights trained elsewhere give the outputs their trainers
+    /// expect. docs/usage.md measures what the two cost the shipped models.
+    pub fn paper_exact(self) -> Result<Runner> {
+        let backend = match self.backend {
+            Backend::Gpu { engine, net, ws, noisy } => {
+                let net = net.without_flat(&engine)?;
+                let noisy = noisy.map(|(n, f)| n.without_flat(&engine).map(|n| (n, f))).transpose()?;
+                Backend::Gpu { engine, net, ws, noisy }
+            }
+            cpu => cpu,
+        };
+        Ok(Runner { backend, exact: true, ..self })
     }
 
     /// The runner enhancing to `target` instead of by its model's scale.
@@ -252,11 +274,12 @@ impl Runner {
     /// Enhances to `out` with the model for noisy frames (when `noisy` and there is one) or the
     /// main one.
     fn enhance_by(&self, lr: &Plane, out: (usize, usize), noisy: bool) -> Result<Plane> {
+        let (gpu, cpu): (GpuEnhance, CpuEnhance) = if self.exact { (enhance_exact_to, enhance_cpu_exact_to) } else { (enhance_to, enhance_cpu_to) };
         match &self.backend {
-            Backend::Gpu { engine, noisy: Some((n, _)), ws, .. } if noisy => enhance_to(engine, n, ws, lr, out),
-            Backend::Gpu { engine, net, ws, .. } => enhance_to(engine, net, ws, lr, out),
-            Backend::Cpu { noisy: Some((n, _)), .. } if noisy => Ok(enhance_cpu_to(n, lr, out)),
-            Backend::Cpu { weights, .. } => Ok(enhance_cpu_to(weights, lr, out)),
+            Backend::Gpu { engine, noisy: Some((n, _)), ws, .. } if noisy => gpu(engine, n, ws, lr, out),
+            Backend::Gpu { engine, net, ws, .. } => gpu(engine, net, ws, lr, out),
+            Backend::Cpu { noisy: Some((n, _)), .. } if noisy => Ok(cpu(n, lr, out)),
+            Backend::Cpu { weights, .. } => Ok(cpu(weights, lr, out)),
         }
     }
 }

@@ -58,6 +58,10 @@ pub struct Args {
     /// model by name (x2, x3, x4, x2-noisy, multi, multi-noisy); as `enhance`.
     #[arg(long, default_value = "auto", value_parser = |s: &str| s.parse::<ten::net::select::ModelChoice>())]
     pub(super) model: ten::net::select::ModelChoice,
+    /// Run the network as the paper states it (no border, no flat-input correction), as
+    /// `enhance --paper-exact`.
+    #[arg(long)]
+    pub(super) paper_exact: bool,
     /// bicubic: antialiased bicubic downscale (the usual benchmark protocol); gaussian: the
     /// paper's blur (sigma 0.5 s) and decimation.
     #[arg(long, value_enum, default_value_t = Degrade::Bicubic)]
@@ -119,7 +123,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let mut summary = Vec::new();
     for &f in &a.scale {
         let weights = super::enhance::load_models(&a.weights, Need::Factor(f), &a.model)?;
-        let runner = super::runner(a.device, &a.adapter, &weights, ten::runner::DEFAULT_BUDGET_MIB << 20)?.with_target(Target::Factor(f));
+        let runner = super::runner(a.device, &a.adapter, &weights, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
+        let runner = super::finish_runner(runner, Target::Factor(f), a.paper_exact)?;
         errln!("ten: {} ({}, x{f})", runner.describe(), weights.main_name);
         let (w, h) = files.iter().find_map(|p| image::image_dimensions(p).ok()).map_or((256, 256), |(w, h)| (w as usize, h as usize));
         super::report_tune(runner.tune(a.tune, w, h)?, a.quiet);
@@ -156,7 +161,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             docs.push(serde_json::json!({
                 "data": a.data.display().to_string(), "scale": factor_json(f), "degrade": format!("{:?}", a.degrade).to_lowercase(),
                 "noise_sigma_levels": a.noise, "noise_seed": a.noise_seed, "method": a.method.name(),
-                "model": model_json(&a.model), "model_name": weights.main_name,
+                "model": model_json(&a.model), "model_name": weights.main_name, "paper_exact": a.paper_exact,
                 "noisy_model_images": rows.iter().filter(|r| r.noisy_model).count(),
                 "images": rows.iter().map(|r| r.json()).collect::<Vec<_>>(), "mean": m.json(),
             }));
