@@ -37,7 +37,9 @@ fn mix_gives_clean_protocols_first_then_seeded_noisy_copies() {
     gray_png(&d.path().join("b.png"), 40, 52);
     let m = Mix::default();
     assert_eq!(m.noise_min, 0.0);
-    let got = load_pairs(d.path(), &ten::train::data::Scales::One(ten::image::factor::Factor::int(3)), Degrade::Bicubic, 0, 15, Some((m, 5))).unwrap();
+    let got =
+        load_pairs(d.path(), &ten::train::data::Scales::One(ten::image::factor::Factor::int(3)), Degrade::Bicubic, 0, 15, Some((m, 5)))
+            .unwrap();
     assert_eq!(got.pairs.len(), 2 * m.variants);
     let hr = ten::imageio::load(&d.path().join("a.png"), Default::default(), ten::imageio::Range::Full).unwrap().luma;
     for (j, how) in [(0, Degrade::Bicubic), (1, Degrade::Gaussian)] {
@@ -49,7 +51,9 @@ fn mix_gives_clean_protocols_first_then_seeded_noisy_copies() {
         assert_ne!(got.pairs[j].low, got.pairs[0].low, "copy {j} is another draw");
         assert_eq!((got.pairs[j].low.w, got.pairs[j].low.h), (20, 15));
     }
-    let again = load_pairs(d.path(), &ten::train::data::Scales::One(ten::image::factor::Factor::int(3)), Degrade::Bicubic, 0, 15, Some((m, 5))).unwrap();
+    let again =
+        load_pairs(d.path(), &ten::train::data::Scales::One(ten::image::factor::Factor::int(3)), Degrade::Bicubic, 0, 15, Some((m, 5)))
+            .unwrap();
     assert!(again.pairs.iter().zip(&got.pairs).all(|(a, b)| a.low == b.low), "seeded");
 }
 
@@ -62,7 +66,9 @@ fn mix_with_a_noise_floor_has_no_clean_copy() {
     gray_png(&d.path().join("a.png"), 240, 180);
     // A fixed blur, so the clean degradation behind each copy is one of two known planes.
     let m = Mix { variants: 4, blur: (0.5, 0.5), noise: 3.0, noise_min: 1.5 };
-    let got = load_pairs(d.path(), &ten::train::data::Scales::One(ten::image::factor::Factor::int(2)), Degrade::Bicubic, 0, 15, Some((m, 5))).unwrap();
+    let got =
+        load_pairs(d.path(), &ten::train::data::Scales::One(ten::image::factor::Factor::int(2)), Degrade::Bicubic, 0, 15, Some((m, 5)))
+            .unwrap();
     let hr = ten::imageio::load(&d.path().join("a.png"), Default::default(), ten::imageio::Range::Full).unwrap().luma;
     let clean = [degrade(&hr, 2, Degrade::Bicubic).1, degrade(&hr, 2, Degrade::Gaussian).1];
     for (j, pair) in got.pairs.iter().enumerate() {
@@ -78,7 +84,15 @@ fn mix_with_a_noise_floor_has_no_clean_copy() {
         assert!((1.3..=3.1).contains(&sigma), "copy {j}: noise sigma {sigma:.2} levels, expected 1.5..3");
     }
     let floorless = Mix { noise_min: 0.0, ..m };
-    let got = load_pairs(d.path(), &ten::train::data::Scales::One(ten::image::factor::Factor::int(2)), Degrade::Bicubic, 0, 15, Some((floorless, 5))).unwrap();
+    let got = load_pairs(
+        d.path(),
+        &ten::train::data::Scales::One(ten::image::factor::Factor::int(2)),
+        Degrade::Bicubic,
+        0,
+        15,
+        Some((floorless, 5)),
+    )
+    .unwrap();
     assert_eq!(got.pairs[0].low, clean[0], "without a floor copy 0 is the clean bicubic protocol");
 }
 

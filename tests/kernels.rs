@@ -283,7 +283,9 @@ fn bicubic_matches_opencv_golden_values_at_any_size() {
 #[test]
 fn bicubic_matches_cpu_on_a_border_tile_at_any_factor() {
     let e = engine();
-    for (w, h, ow, oh, x0, y0, tw, th) in [(17usize, 9usize, 43usize, 15usize, -7i64, -7i64, 30usize, 12usize), (11, 13, 29, 35, 12, -3, 24, 20)] {
+    for (w, h, ow, oh, x0, y0, tw, th) in
+        [(17usize, 9usize, 43usize, 15usize, -7i64, -7i64, 30usize, 12usize), (11, 13, 29, 35, 12, -3, 24, 20)]
+    {
         let src = rand_vec(31 + w as u64, 2 * w * h, 0.0, 1.0);
         let expected = cpu::bicubic_region(&src, 2, (w, h), (ow, oh), (x0, y0), (tw, th));
         let whole = BicubicShape::to_size(w, h, ow, oh);

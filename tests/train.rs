@@ -244,7 +244,16 @@ fn adapt_starts_from_the_shipped_model_and_never_ends_below_it() {
 
     let shipped = Weights::shipped(2).unwrap().unwrap();
     let mix = ten::train::data::Mix { variants: 2, ..Default::default() };
-    let pairs = ten::train::data::load_pairs(&val, &ten::train::data::Scales::One(ten::image::factor::Factor::int(2)), Degrade::Bicubic, c.val_crop, 0, Some((mix, c.seed))).unwrap().pairs;
+    let pairs = ten::train::data::load_pairs(
+        &val,
+        &ten::train::data::Scales::One(ten::image::factor::Factor::int(2)),
+        Degrade::Bicubic,
+        c.val_crop,
+        0,
+        Some((mix, c.seed)),
+    )
+    .unwrap()
+    .pairs;
     let ws = ten::network::Workspace::new(e, 80).unwrap();
     let (pb, pm) = train::validate(e, &shipped, &pairs, &ws).unwrap();
     let got = (lines[0]["val_psnr_bicubic"].as_f64().unwrap(), lines[0]["val_psnr_model"].as_f64().unwrap());

@@ -298,12 +298,11 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         batch::run(|p| r.upscale(p, method), &jobs[..1], &opts, |_| {});
     }
     let mut failures = Vec::new();
-    let st =
-        batch::run_on(runners.iter().map(|r| move |p: &ten::Plane| r.upscale(p, method)).collect(), &jobs, &opts, |o| {
-            if let batch::Status::Failed(e) = &o.status {
-                failures.push(e.to_string());
-            }
-        });
+    let st = batch::run_on(runners.iter().map(|r| move |p: &ten::Plane| r.upscale(p, method)).collect(), &jobs, &opts, |o| {
+        if let batch::Status::Failed(e) = &o.status {
+            failures.push(e.to_string());
+        }
+    });
     if let Some(e) = failures.first() {
         return Err(Error::Usage(format!("bench frame failed: {e}")));
     }

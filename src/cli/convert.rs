@@ -48,6 +48,12 @@ pub fn run(a: Args) -> Result<ExitCode> {
         To::Pytorch => ten::atomic::write_bytes(&a.output, a.overwrite, &to_port_bytes(&weights)?)?,
         _ => weights.save(&a.output, a.overwrite, &Vec::new())?,
     }
-    errln!("convert: {} -> {} ({} format, x{})", a.input.display(), a.output.display(), if to == To::Pytorch { "pytorch" } else { "ten" }, weights.factors());
+    errln!(
+        "convert: {} -> {} ({} format, x{})",
+        a.input.display(),
+        a.output.display(),
+        if to == To::Pytorch { "pytorch" } else { "ten" },
+        weights.factors()
+    );
     Ok(ExitCode::SUCCESS)
 }

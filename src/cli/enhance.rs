@@ -7,8 +7,8 @@ use std::process::ExitCode;
 use ten::batch::{self, Job, Status};
 use ten::imageio::{self, LoadLimits, Range};
 use ten::io::shard::Shard;
-use ten::render::Colormap;
 use ten::net::select::{select, ModelChoice, Models, Need};
+use ten::render::Colormap;
 use ten::runner::Method;
 use ten::stream::{RawSpec, StreamRange};
 use ten::{Device, Error, Result, Weights};
@@ -148,7 +148,9 @@ struct Share {
 /// flags' terms.
 pub fn load_models(path: &Option<PathBuf>, need: Need, model: &ModelChoice) -> Result<Models> {
     if path.is_some() && *model == ModelChoice::Noisy {
-        return Err(Error::Usage("--model noisy runs the shipped model for noisy frames, --weights another model: give one of them".into()));
+        return Err(Error::Usage(
+            "--model noisy runs the shipped model for noisy frames, --weights another model: give one of them".into(),
+        ));
     }
     select(path.as_deref(), need, model).map_err(|e| match e {
         Error::Usage(m) if *model == ModelChoice::Noisy => {
@@ -211,10 +213,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
         .collect::<Result<Vec<_>>>()?;
     if a.method.uses_network() {
         // Tuned for the first input's size (the nearest tuned size serves the others).
-        let (w, h) = files
-            .iter()
-            .find_map(|f| image::image_dimensions(f).ok())
-            .map_or((640, 512), |(w, h)| target.out_size(w as usize, h as usize));
+        let (w, h) =
+            files.iter().find_map(|f| image::image_dimensions(f).ok()).map_or((640, 512), |(w, h)| target.out_size(w as usize, h as usize));
         for r in &runners {
             super::report_tune(r.tune(a.tune, w, h)?, a.quiet);
         }
@@ -468,11 +468,13 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
     if !to_stdout {
         ten::atomic::refuse_existing(&a.output, a.overwrite)?;
     }
-    let runner = super::finish_runner(super::runner(a.device, &a.adapter, &weights, a.memory_budget << 20)?, a.geometry.target(), a.paper_exact)?;
+    let runner =
+        super::finish_runner(super::runner(a.device, &a.adapter, &weights, a.memory_budget << 20)?, a.geometry.target(), a.paper_exact)?;
     if !a.quiet {
         errln!("ten: {}", runner.describe());
     }
-    let (ow, oh) = runner.target().checked_out_size(spec.w, spec.h).map_err(|e| Error::Usage(format!("--raw {}x{}: {e}", spec.w, spec.h)))?;
+    let (ow, oh) =
+        runner.target().checked_out_size(spec.w, spec.h).map_err(|e| Error::Usage(format!("--raw {}x{}: {e}", spec.w, spec.h)))?;
     if a.method.uses_network() {
         super::report_tune(runner.tune(a.tune, ow, oh)?, a.quiet);
     }

@@ -26,7 +26,14 @@ pub fn bicubic_to(src: &[f32], planes: usize, w: usize, h: usize, ow: usize, oh:
 /// ow x oh. The window may reach outside the output (negative x0, or past ow): taps stay clamped
 /// to the source, so those pixels continue the image as if its edges were replicated (the
 /// network's border, `net::network::border`).
-pub fn bicubic_region(src: &[f32], planes: usize, (w, h): (usize, usize), (ow, oh): (usize, usize), (x0, y0): (i64, i64), (rw, rh): (usize, usize)) -> Vec<f32> {
+pub fn bicubic_region(
+    src: &[f32],
+    planes: usize,
+    (w, h): (usize, usize),
+    (ow, oh): (usize, usize),
+    (x0, y0): (i64, i64),
+    (rw, rh): (usize, usize),
+) -> Vec<f32> {
     assert_eq!(src.len(), planes * w * h);
     let taps = |d: i64, size: usize, out: usize| -> ([usize; 4], [f64; 4]) {
         let f = (d as f64 + 0.5) * size as f64 / out as f64 - 0.5;

@@ -8,6 +8,7 @@ mod flat;
 mod fma_peak;
 mod loss;
 mod optim;
+mod winograd;
 
 pub use bicubic::{bicubic, bicubic_region, bicubic_to};
 pub use conv2d::{conv2d, conv2d_backward_input, conv2d_backward_weight, relu, relu_backward};
@@ -15,3 +16,4 @@ pub use flat::{flat_correct, flat_lookup};
 pub use fma_peak::fma_peak;
 pub use loss::mse;
 pub use optim::{adam, sgd};
+pub use winograd::{winograd, Transform, POINTS};

@@ -214,12 +214,7 @@ fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane) -> Result<()> {
 /// Runs every job through load -> `enhance` (an upscaler of the luma plane, e.g.
 /// [`crate::Runner::enhance`]) -> save; `report` sees each outcome in input order, as soon as it
 /// and every earlier one are final. One device: [`run_on`] with one enhancer.
-pub fn run(
-    enhance: impl FnMut(&Plane) -> Result<Plane> + Send,
-    jobs: &[Job],
-    o: &Options,
-    report: impl FnMut(&Outcome) + Send,
-) -> Stats {
+pub fn run(enhance: impl FnMut(&Plane) -> Result<Plane> + Send, jobs: &[Job], o: &Options, report: impl FnMut(&Outcome) + Send) -> Stats {
     run_on(vec![enhance], jobs, o, report)
 }
 

@@ -119,7 +119,8 @@ pub fn from_port_bytes(bytes: &[u8], path: &Path, scale: Option<u32>) -> Result<
         params.extend(w);
         params.extend(floats(&tb, &bn, path)?);
     }
-    let from_file = meta.get("scale").map(|s| s.parse::<u32>().map_err(|_| bad(format!("scale {s:?} in the metadata is not a whole number"))));
+    let from_file =
+        meta.get("scale").map(|s| s.parse::<u32>().map_err(|_| bad(format!("scale {s:?} in the metadata is not a whole number"))));
     let scale = match (from_file.transpose()?, scale) {
         (Some(a), Some(b)) if a != b => return Err(bad(format!("the file says scale {a}, the caller {b}"))),
         (Some(a), _) | (None, Some(a)) => a,

@@ -325,7 +325,8 @@ impl Weights {
     }
 
     fn whole_scales(noisy: bool) -> Vec<u32> {
-        let parse = |n: &str| n.strip_prefix('x').and_then(|r| if noisy { r.strip_suffix("_noisy") } else { Some(r) }).and_then(|r| r.parse().ok());
+        let parse =
+            |n: &str| n.strip_prefix('x').and_then(|r| if noisy { r.strip_suffix("_noisy") } else { Some(r) }).and_then(|r| r.parse().ok());
         embedded::EMBEDDED.iter().filter_map(|(n, _)| parse(n)).collect()
     }
 

@@ -4,9 +4,9 @@
 
 use crate::engine::{AdapterChoice, Engine};
 use crate::error::Result;
+use crate::image::factor::{Factor, Target};
 use crate::image::plane::Plane;
 use crate::net::model::Weights;
-use crate::image::factor::{Factor, Target};
 use crate::net::network::{enhance_cpu_exact_to, enhance_cpu_to, enhance_exact_to, enhance_to, upscale_bicubic_to, GpuNet, Workspace};
 
 type GpuEnhance = fn(&Engine, &GpuNet, &Workspace, &Plane, (usize, usize)) -> Result<Plane>;
@@ -115,7 +115,11 @@ impl Runner {
     pub fn on(engine: Box<Engine>, weights: Weights, budget: u64) -> Result<Runner> {
         let net = GpuNet::new(&engine, &weights)?;
         let ws = Workspace::for_budget(&engine, budget)?;
-        Ok(Runner { backend: Backend::Gpu { engine, net, ws, noisy: None }, target: Target::Factor(Factor::int(weights.scale as usize)), exact: false })
+        Ok(Runner {
+            backend: Backend::Gpu { engine, net, ws, noisy: None },
+            target: Target::Factor(Factor::int(weights.scale as usize)),
+            exact: false,
+        })
     }
 
     /// The runner running the network as the paper states it (`--paper-exact`): the
@@ -274,7 +278,8 @@ impl Runner {
     /// Enhances to `out` with the model for noisy frames (when `noisy` and there is one) or the
     /// main one.
     fn enhance_by(&self, lr: &Plane, out: (usize, usize), noisy: bool) -> Result<Plane> {
-        let (gpu, cpu): (GpuEnhance, CpuEnhance) = if self.exact { (enhance_exact_to, enhance_cpu_exact_to) } else { (enhance_to, enhance_cpu_to) };
+        let (gpu, cpu): (GpuEnhance, CpuEnhance) =
+            if self.exact { (enhance_exact_to, enhance_cpu_exact_to) } else { (enhance_to, enhance_cpu_to) };
         match &self.backend {
             Backend::Gpu { engine, noisy: Some((n, _)), ws, .. } if noisy => gpu(engine, n, ws, lr, out),
             Backend::Gpu { engine, net, ws, .. } => gpu(engine, net, ws, lr, out),

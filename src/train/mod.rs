@@ -19,10 +19,10 @@ pub use preset::Preset;
 use crate::engine::Engine;
 use crate::error::{Error, Result};
 use crate::image::degrade::Degrade;
+use crate::image::factor::{Factor, FactorRange};
 use crate::image::metrics::psnr;
 use crate::kernels::op::{AdamStep, SgdStep};
 use crate::net::model::Weights;
-use crate::image::factor::{Factor, FactorRange};
 use crate::net::network::{enhance_to, GpuNet, Workspace};
 use data::{load_pairs, patches_per_epoch, producer, Mix, Pair, Sampling, Scales};
 use step::{Loss, Opt, Trainer};
@@ -444,7 +444,10 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
         trainer.set_opt_state(engine, &m, &v);
     }
     let vmax = val.iter().map(|p| p.gt.w.max(p.gt.h)).max().unwrap_or(16) + 2 * crate::net::model::RADIUS;
-    let ws = Workspace::new(engine, vmax.min(crate::net::tiling::max_region(crate::net::runner::DEFAULT_BUDGET_MIB << 20, engine.max_binding())))?;
+    let ws = Workspace::new(
+        engine,
+        vmax.min(crate::net::tiling::max_region(crate::net::runner::DEFAULT_BUDGET_MIB << 20, engine.max_binding())),
+    )?;
     let log_path = cfg.out.join("log.jsonl");
     let log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(|e| Error::io(&log_path, e))?;
     let init = weights.meta.get("init").cloned().unwrap_or_default();

@@ -216,7 +216,11 @@ fn table(a: &Args, f: ten::Factor, rows: &[ten::eval::Row], m: &ten::eval::Row) 
     }
     let noisy = rows.iter().filter(|r| r.noisy_model).count();
     if noisy > 0 {
-        outln!("the model for noisy frames took {noisy} of {} images (input noise sigma >= {} levels)", rows.len(), ten::runner::NOISY_FROM)?;
+        outln!(
+            "the model for noisy frames took {noisy} of {} images (input noise sigma >= {} levels)",
+            rows.len(),
+            ten::runner::NOISY_FROM
+        )?;
     }
     Ok(())
 }
