@@ -304,6 +304,59 @@ fn bicubic_matches_cpu_on_a_border_tile_at_any_factor() {
     }
 }
 
+/// Winograd on the GPU against its CPU twin (and so against `cpu::conv2d`): every tile size,
+/// 3x3 and 5x5 filters, odd sizes whose last tiles overhang the image, two images, a scratch
+/// small enough that the tiles run in several chunks; the output's border must stay zero and
+/// every interior pixel be written (the output starts as poison). Returns the worst error
+/// relative to the output's largest magnitude.
+fn check_winograd(s: Conv2dShape, m: usize, relu: bool, chunk_tiles: usize, seed: u64) -> f32 {
+    use ten::kernels::winograd::{winograd, WinogradFilters, WinogradScratch};
+    let e = engine();
+    let (_, flat, w, b) = layer_params(seed, s, 5);
+    let x = rand_vec(seed + 2, s.input().count(), -1.0, 1.0);
+    let expected = cpu::winograd(&x, &w, &b, s, relu, m);
+    let direct = cpu::conv2d(&x, &w, &b, s, relu);
+    let xt = tensor(s.input(), &x);
+    let params = upload("params", &flat);
+    let wf = WinogradFilters::new(e, &w, s.f, m).unwrap();
+    let scratch = WinogradScratch::new(e, chunk_tiles, s.f.cin, s.f.cout).unwrap();
+    let yt = dirty(s.output());
+    e.run("test", |rec| winograd(rec, &xt, &wf, &params, 5 + s.f.weights(), relu, &yt, &scratch)).unwrap();
+    let got = read(&yt);
+    // f32 transforms: each output is a sum of alpha^2 x cin products of transformed values whose
+    // magnitudes the matrices scale up (F(4, 5)'s points reach 2 and 1/2: entries up to 2^6), so
+    // the f32 error grows with the transforms' norms, not with an indexing error's O(1).
+    let scale = expected.iter().fold(1.0f32, |a, v| a.max(v.abs()));
+    let atol = WINOGRAD_TOL[if m == 4 && s.f.k == 5 { 1 } else { 0 }] * scale;
+    assert_close(&format!("winograd F({m},{}) {s:?} relu {relu}", s.f.k), &expected, &got, atol, 0.0);
+    assert_close(&format!("winograd F({m},{}) vs conv2d {s:?}", s.f.k), &direct, &got, atol, 0.0);
+    got.iter().zip(&expected).map(|(g, x)| (g - x).abs() / scale).fold(0.0, f32::max)
+}
+
+/// Winograd's tolerance relative to the output's largest magnitude: F(2,3), F(4,3) and F(2,5)
+/// (points 0, +-1, +-2), then F(4,5) (points up to +-1/2 as well, the worst conditioned).
+const WINOGRAD_TOL: [f32; 2] = [1e-5, 5e-5];
+
+#[test]
+fn winograd_matches_cpu_every_tile_size_odd_shapes_and_chunks() {
+    let sh = |n, cin, cout, h, w, k| Conv2dShape::new(n, h, w, Filter::new(cin, cout, k));
+    for (m, k) in [(2, 3), (4, 3), (2, 5), (4, 5)] {
+        check_winograd(sh(2, 5, 6, 13, 11, k), m, true, 8, 60 + m as u64 + k as u64);
+        check_winograd(sh(1, 3, 1, 7, 9, k), m, false, 1000, 70 + m as u64);
+    }
+}
+
+#[test]
+fn winograd_matches_cpu_on_the_ten_layers() {
+    let sh = |cin, cout, k| Conv2dShape::new(1, 37, 45, Filter::new(cin, cout, k));
+    let worst = [
+        check_winograd(sh(64, 32, 5), 4, true, 64, 80),
+        check_winograd(sh(32, 32, 3), 4, true, 64, 81),
+        check_winograd(sh(32, 1, 3), 2, false, 64, 82),
+    ];
+    eprintln!("winograd worst relative errors on c2 F(4,5), c3 F(4,3), c4 F(2,3): {worst:?}");
+}
+
 fn check_backward_input(s: Conv2dShape, seed: u64) {
     let e = engine();
     let (slot, flat, w, _) = layer_params(seed, s, 7);

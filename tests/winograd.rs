@@ -8,8 +8,8 @@ use common::rand_vec;
 use ten::cpu;
 use ten::op::{Conv2dShape, Filter};
 
-fn check(n: usize, cin: usize, cout: usize, h: usize, w: usize, k: usize, m: usize, seed: u64) {
-    let s = Conv2dShape::new(n, h, w, Filter::new(cin, cout, k));
+fn check(s: Conv2dShape, m: usize, seed: u64) {
+    let (n, cin, cout, h, w, k) = (s.n, s.f.cin, s.f.cout, s.h, s.w, s.f.k);
     let x = rand_vec(seed, n * cin * h * w, -1.0, 1.0);
     let wt = rand_vec(seed + 1, cout * cin * k * k, -0.5, 0.5);
     let b = rand_vec(seed + 2, cout, -0.1, 0.1);
@@ -25,9 +25,10 @@ fn check(n: usize, cin: usize, cout: usize, h: usize, w: usize, k: usize, m: usi
 fn winograd_matches_conv2d_for_every_tile_variant_on_odd_shapes() {
     for (m, k) in [(2, 3), (4, 3), (2, 5), (4, 5)] {
         // 13 x 11 is a multiple of neither 2 nor 4: the last tiles overhang both edges.
-        check(2, 5, 3, 13, 11, k, m, 10 + m as u64 + k as u64);
-        check(1, 1, 1, 1, 1, k, m, 20);
-        check(1, 3, 2, 4, 9, k, m, 30);
+        let sh = |n, cin, cout, h, w| Conv2dShape::new(n, h, w, Filter::new(cin, cout, k));
+        check(sh(2, 5, 3, 13, 11), m, 10 + m as u64 + k as u64);
+        check(sh(1, 1, 1, 1, 1), m, 20);
+        check(sh(1, 3, 2, 4, 9), m, 30);
     }
 }
 

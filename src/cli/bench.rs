@@ -179,6 +179,21 @@ pub fn run(a: Args) -> Result<ExitCode> {
             let name = format!("conv2d {} {}->{} {}x{} {}{pick}", l.name, lf.cin, lf.cout, lf.k, lf.k, v.name());
             rep.row(&name, tl, Some(f), Some(ceiling))?;
         }
+        // Winograd at each tile size, rated by the direct convolution's FLOPs (its own are fewer).
+        if lf.k <= 5 {
+            let (wt, _) = weights.layer(i);
+            let slot = ten::model::slots()[i];
+            let scratch = ten::kernels::winograd::WinogradScratch::new(&engine, 2048, lf.cin, lf.cout)?;
+            for m in ten::kernels::winograd::TILES {
+                let wf = ten::kernels::winograd::WinogradFilters::new(&engine, wt, lf, m)?;
+                let bias = slot.offset + lf.weights();
+                let tl = median(&engine, a.runs, |rec| {
+                    ten::kernels::winograd::winograd(rec, &t[i], &wf, &net.params, bias, l.relu, &t[i + 1], &scratch)
+                })?;
+                let name = format!("winograd {} {}->{} {}x{} F({m},{})", l.name, lf.cin, lf.cout, lf.k, lf.k, lf.k);
+                rep.row(&name, tl, Some(f), Some(ceiling))?;
+            }
+        }
     }
     let region = Rect { x: 0, y: 0, w, h };
     ws.forward_region(&engine, &net, &lr, region)?;

@@ -149,7 +149,7 @@ pub fn decimate(p: &Plane, s: usize) -> Plane {
 /// (o + 0.5) w / ow - 0.5 (likewise y; edges clamped), which at integer factors is the same
 /// centre [`decimate`] takes (the pixel at odd s, the mean of the middle two at even s).
 pub fn decimate_to(p: &Plane, ow: usize, oh: usize) -> Plane {
-    if p.w % ow == 0 && p.h % oh == 0 && p.w / ow == p.h / oh {
+    if p.w.is_multiple_of(ow) && p.h.is_multiple_of(oh) && p.w / ow == p.h / oh {
         return decimate(p, p.w / ow);
     }
     // (index, weight) pairs of the two bilinear taps of each output sample along one axis.

@@ -15,6 +15,7 @@ pub mod mse;
 pub mod op;
 pub mod relu_backward;
 pub mod sgd;
+pub mod winograd;
 
 pub use crate::engine::{Binding, KernelSpec};
 
@@ -69,6 +70,15 @@ pub static ALL: &[&KernelSpec] = &[
     &mse::SPEC,
     &sgd::SPEC,
     &adam::SPEC,
+    &winograd::SPEC_INPUT,
+    &winograd::SPEC_INPUT_2_3,
+    &winograd::SPEC_INPUT_4_3,
+    &winograd::SPEC_INPUT_2_5,
+    &winograd::SPEC_GEMM,
+    &winograd::SPEC_OUTPUT,
+    &winograd::SPEC_OUTPUT_2_3,
+    &winograd::SPEC_OUTPUT_4_3,
+    &winograd::SPEC_OUTPUT_2_5,
 ];
 
 pub(crate) fn groups(n: usize, per: usize) -> u32 {

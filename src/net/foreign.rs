@@ -69,6 +69,9 @@ fn floats(t: &safetensors::tensor::TensorView, name: &str, path: &Path) -> Resul
     Ok(v)
 }
 
+/// One layer of a port's file: its key, and the names of its weight and bias tensors.
+type Layer = (String, Option<String>, Option<String>);
+
 /// Reads a port's safetensors file (see the module header). `scale`: the factor the model is
 /// for, where the file's metadata does not say (it must agree where both do).
 pub fn from_port_bytes(bytes: &[u8], path: &Path, scale: Option<u32>) -> Result<Weights> {
@@ -76,7 +79,7 @@ pub fn from_port_bytes(bytes: &[u8], path: &Path, scale: Option<u32>) -> Result<
     let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| bad(format!("not a valid safetensors file ({e})")))?;
     let (_, md) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("bad header ({e})")))?;
     let meta: BTreeMap<String, String> = md.metadata().clone().unwrap_or_default().into_iter().collect();
-    let mut layers: BTreeMap<Vec<(String, u64)>, (String, Option<String>, Option<String>)> = BTreeMap::new();
+    let mut layers: BTreeMap<Vec<(String, u64)>, Layer> = BTreeMap::new();
     for name in st.names() {
         let (key, weight) = role(name).ok_or_else(|| bad(format!("tensor {name} is neither a weight nor a bias of a convolution")))?;
         let e = layers.entry(natural_key(&key)).or_insert_with(|| (key.clone(), None, None));

@@ -121,7 +121,7 @@ impl Scales {
             Scales::One(f) => vec![*f],
             Scales::List(v) => v.clone(),
             Scales::Range { range, copies, seed } => {
-                let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5CA1_E5 ^ ((img as u64) << 24));
+                let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x005C_A1E5 ^ ((img as u64) << 24));
                 let n = (*copies).max(1);
                 (0..n).map(|j| range.at((j as f64 + rng.random::<f64>()) / n as f64)).collect()
             }

@@ -1,0 +1,250 @@
+//! winograd launcher: a convolution (bias and ReLU fused) by Winograd's minimal filtering
+//! F(m x m, r x r), as three kernels per chunk of tiles: `shaders/winograd_input.wgsl` (V = B^T d
+//! B), `shaders/winograd_gemm.wgsl` (M = U V at every transform position) and
+//! `shaders/winograd_output.wgsl` (Y = A^T M A + b). The filters are transformed once on the host
+//! ([`WinogradFilters`], from `cpu::Transform`, the one source of the matrices); the scratch
+//! holds V and M for [`WinogradScratch::tiles`] tiles, so any image runs in chunks of that many.
+//! The same result as `conv2d` within the tolerance the transforms' conditioning sets
+//! (docs/kernels.md); CPU twin: `cpu::winograd`.
+
+use bytemuck::{Pod, Zeroable};
+
+use super::{groups, Binding, KernelSpec};
+use crate::cpu::Transform;
+use crate::engine::tensor::{GpuTensor, PAD};
+use crate::engine::{Engine, Recorder};
+use crate::error::{Error, Result};
+use crate::kernels::op::{Conv2dShape, Filter};
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct WinogradInputParams {
+    pub cin: u32,
+    pub h: u32,
+    pub w: u32,
+    pub pitch: u32,
+    pub rows: u32,
+    pub border: u32,
+    pub tiles_x: u32,
+    pub tiles_y: u32,
+    pub tiles: u32,
+    pub t0: u32,
+    pub tc: u32,
+    pub m: u32,
+    pub alpha: u32,
+    pub half: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct WinogradGemmParams {
+    pub cin: u32,
+    pub cout: u32,
+    pub tc: u32,
+    pub _pad0: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct WinogradOutputParams {
+    pub cout: u32,
+    pub h: u32,
+    pub w: u32,
+    pub pitch: u32,
+    pub rows: u32,
+    pub border: u32,
+    pub tiles_x: u32,
+    pub tiles_y: u32,
+    pub tiles: u32,
+    pub t0: u32,
+    pub tc: u32,
+    pub m: u32,
+    pub alpha: u32,
+    pub relu: u32,
+    pub bias_offset: u32,
+    pub _pad0: u32,
+}
+
+/// `winograd_input.wgsl` for F(4, 5); the other variants below differ in their constants.
+pub static SPEC_INPUT: KernelSpec = KernelSpec {
+    name: "winograd_input_4_5",
+    file: "winograd_input.wgsl",
+    source: include_str!("../../shaders/winograd_input.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<WinogradInputParams>(),
+    constants: &[("ALPHA", 8.0), ("MT", 4.0), ("HALF", 2.0)],
+    subgroups: false,
+};
+pub static SPEC_INPUT_2_3: KernelSpec =
+    KernelSpec { name: "winograd_input_2_3", constants: &[("ALPHA", 4.0), ("MT", 2.0), ("HALF", 1.0)], ..SPEC_INPUT };
+pub static SPEC_INPUT_4_3: KernelSpec =
+    KernelSpec { name: "winograd_input_4_3", constants: &[("ALPHA", 6.0), ("MT", 4.0), ("HALF", 1.0)], ..SPEC_INPUT };
+pub static SPEC_INPUT_2_5: KernelSpec =
+    KernelSpec { name: "winograd_input_2_5", constants: &[("ALPHA", 6.0), ("MT", 2.0), ("HALF", 2.0)], ..SPEC_INPUT };
+
+pub static SPEC_GEMM: KernelSpec = KernelSpec {
+    name: "winograd_gemm",
+    file: "winograd_gemm.wgsl",
+    source: include_str!("../../shaders/winograd_gemm.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<WinogradGemmParams>(),
+    constants: &[],
+    subgroups: false,
+};
+
+/// `winograd_output.wgsl` for F(4, 5); the other variants below differ in their constants.
+pub static SPEC_OUTPUT: KernelSpec = KernelSpec {
+    name: "winograd_output_4_5",
+    file: "winograd_output.wgsl",
+    source: include_str!("../../shaders/winograd_output.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<WinogradOutputParams>(),
+    constants: &[("ALPHA", 8.0), ("MT", 4.0)],
+    subgroups: false,
+};
+pub static SPEC_OUTPUT_2_3: KernelSpec =
+    KernelSpec { name: "winograd_output_2_3", constants: &[("ALPHA", 4.0), ("MT", 2.0)], ..SPEC_OUTPUT };
+pub static SPEC_OUTPUT_4_3: KernelSpec =
+    KernelSpec { name: "winograd_output_4_3", constants: &[("ALPHA", 6.0), ("MT", 4.0)], ..SPEC_OUTPUT };
+pub static SPEC_OUTPUT_2_5: KernelSpec =
+    KernelSpec { name: "winograd_output_2_5", constants: &[("ALPHA", 6.0), ("MT", 2.0)], ..SPEC_OUTPUT };
+
+/// The input and output pipelines of F(m, k).
+fn specs(m: usize, k: usize) -> Option<(&'static KernelSpec, &'static KernelSpec)> {
+    match (m, k) {
+        (2, 3) => Some((&SPEC_INPUT_2_3, &SPEC_OUTPUT_2_3)),
+        (4, 3) => Some((&SPEC_INPUT_4_3, &SPEC_OUTPUT_4_3)),
+        (2, 5) => Some((&SPEC_INPUT_2_5, &SPEC_OUTPUT_2_5)),
+        (4, 5) => Some((&SPEC_INPUT, &SPEC_OUTPUT)),
+        _ => None,
+    }
+}
+
+/// The output tile sizes m there are kernels for, with 3x3 and 5x5 filters.
+pub const TILES: [usize; 2] = [2, 4];
+
+/// One layer's filters transformed for F(m x m, k x k): U ([alpha^2][cout][cin]) and the
+/// transform matrices (B^T then A^T, f32), on the device.
+pub struct WinogradFilters {
+    pub m: usize,
+    pub f: Filter,
+    pub alpha: usize,
+    pub u: wgpu::Buffer,
+    pub transform: wgpu::Buffer,
+}
+
+impl WinogradFilters {
+    /// Transforms the filters `w` ([cout][cin][k][k]) of `f` for tiles of m x m.
+    pub fn new(engine: &Engine, w: &[f32], f: Filter, m: usize) -> Result<WinogradFilters> {
+        if specs(m, f.k).is_none() || w.len() != f.weights() {
+            return Err(Error::Shape(format!("winograd: F({m}, {}) for {f:?} with {} weights", f.k, w.len())));
+        }
+        let t = Transform::new(m, f.k);
+        let u = engine.upload("winograd filters", &t.filters(w, f))?;
+        let mats: Vec<f32> = t.bt.iter().chain(&t.at).map(|&v| v as f32).collect();
+        let transform = engine.upload("winograd transform", &mats)?;
+        Ok(WinogradFilters { m, f, alpha: t.alpha, u, transform })
+    }
+}
+
+/// V and M of one chunk of tiles, sized for layers of up to `cin` and `cout` channels and
+/// transforms of up to alpha = 8.
+pub struct WinogradScratch {
+    pub tiles: usize,
+    v: wgpu::Buffer,
+    m: wgpu::Buffer,
+}
+
+impl WinogradScratch {
+    /// Room for `tiles` tiles (rounded up to a multiple of 4) of layers of up to `cin` input and
+    /// `cout` output channels.
+    pub fn new(engine: &Engine, tiles: usize, cin: usize, cout: usize) -> Result<WinogradScratch> {
+        let tiles = tiles.max(4).div_ceil(4) * 4;
+        let v = engine.storage("winograd V", (64 * cin * tiles * 4) as u64)?;
+        let m = engine.storage("winograd M", (64 * cout * tiles * 4) as u64)?;
+        Ok(WinogradScratch { tiles, v, m })
+    }
+
+    /// Tiles a chunk of a layer with `cin` and `cout` channels and transform size `alpha` may
+    /// hold in this scratch (a multiple of 4).
+    fn chunk(&self, alpha: usize, cin: usize, cout: usize) -> usize {
+        let fit = |bytes: u64, c: usize| bytes as usize / (alpha * alpha * c.max(1) * 4);
+        fit(self.v.size(), cin).min(fit(self.m.size(), cout)) / 4 * 4
+    }
+}
+
+/// `conv2d` of `x` through the transformed filters `wf` (bias at `bias_offset` of `params`,
+/// ReLU if asked) into `y`, by Winograd, chunk by chunk.
+#[allow(clippy::too_many_arguments)]
+pub fn winograd(
+    rec: &mut Recorder,
+    x: &GpuTensor,
+    wf: &WinogradFilters,
+    params: &wgpu::Buffer,
+    bias_offset: usize,
+    relu: bool,
+    y: &GpuTensor,
+    scratch: &WinogradScratch,
+) -> Result<()> {
+    let s = Conv2dShape::between("winograd", x.layout, y.layout, wf.f.k)?;
+    if s.f != wf.f {
+        return Err(Error::Shape(format!("winograd: filters {:?} for tensors of {:?}", wf.f, s.f)));
+    }
+    let (m, a) = (wf.m, wf.alpha);
+    let (input, output) = specs(m, s.f.k).ok_or_else(|| Error::Shape(format!("winograd: no kernels for F({m}, {})", s.f.k)))?;
+    let (tiles_x, tiles_y) = (s.w.div_ceil(m), s.h.div_ceil(m));
+    let tiles = s.n * tiles_x * tiles_y;
+    let chunk = scratch.chunk(a, s.f.cin, s.f.cout);
+    if chunk < 4 {
+        return Err(Error::Shape(format!("winograd: the scratch holds no chunk of {:?}", s.f)));
+    }
+    let (xl, yl) = (x.layout, y.layout);
+    let mut t0 = 0;
+    while t0 < tiles {
+        let tc = chunk.min((tiles - t0).div_ceil(4) * 4);
+        let pi = WinogradInputParams {
+            cin: s.f.cin as u32,
+            h: s.h as u32,
+            w: s.w as u32,
+            pitch: xl.pitch() as u32,
+            rows: xl.rows() as u32,
+            border: PAD as u32,
+            tiles_x: tiles_x as u32,
+            tiles_y: tiles_y as u32,
+            tiles: tiles as u32,
+            t0: t0 as u32,
+            tc: tc as u32,
+            m: m as u32,
+            alpha: a as u32,
+            half: (s.f.k / 2) as u32,
+            _pad0: 0,
+            _pad1: 0,
+        };
+        rec.dispatch(input, &pi, &[&x.buffer, &wf.transform, &scratch.v], [groups(tc, 64), s.f.cin as u32, 1])?;
+        let pg = WinogradGemmParams { cin: s.f.cin as u32, cout: s.f.cout as u32, tc: tc as u32, _pad0: 0 };
+        rec.dispatch(&SPEC_GEMM, &pg, &[&wf.u, &scratch.v, &scratch.m], [groups(s.f.cout, 8), groups(tc / 4, 64), (a * a) as u32])?;
+        let po = WinogradOutputParams {
+            cout: s.f.cout as u32,
+            h: s.h as u32,
+            w: s.w as u32,
+            pitch: yl.pitch() as u32,
+            rows: yl.rows() as u32,
+            border: PAD as u32,
+            tiles_x: tiles_x as u32,
+            tiles_y: tiles_y as u32,
+            tiles: tiles as u32,
+            t0: t0 as u32,
+            tc: tc as u32,
+            m: m as u32,
+            alpha: a as u32,
+            relu: relu as u32,
+            bias_offset: bias_offset as u32,
+            _pad0: 0,
+        };
+        rec.dispatch(output, &po, &[&scratch.m, &wf.transform, params, &y.buffer], [groups(tc, 64), s.f.cout as u32, 1])?;
+        t0 += tc;
+    }
+    Ok(())
+}
