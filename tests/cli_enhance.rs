@@ -512,9 +512,13 @@ fn any_factor_or_output_size_gives_the_size_asked_for() {
     // A per-scale model at another factor, a size past x8, two geometry flags: refused.
     let w2 = weights(d.path(), 2);
     let out = d.path().join("refused.png");
-    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w2), "--scale", "2.5"]);
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w2), "--scale", "3.5"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("model is for x2, but --scale is 2.5"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("model is for x2, but --scale is 3.5"), "{}", stderr(&o));
+    // ... while a factor between 2 and 3 takes it (the shipped models' fallback, net::select).
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&w2), "--scale", "2.5", "--device", "cpu"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::remove_file(&out).unwrap();
     let o = ten(&["enhance", s(&input), "-o", s(&out), "--weights", s(&multi), "--size", "300x20", "--device", "cpu"]);
     assert!(!o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("30x20 to 300x20"), "{}", stderr(&o));

@@ -144,6 +144,23 @@ struct Share {
     of: usize,
 }
 
+/// What the model must serve: the factor of `--scale`, or for an output size the factor it gives
+/// the first input whose header reads (the larger of its x and y factors; one model serves the
+/// whole run), else output sizes at large.
+fn need_of(g: &super::geometry::Geometry, inputs: &[PathBuf]) -> Need {
+    match g.need() {
+        Need::Sizes => {
+            let first = inputs.iter().flat_map(|p| if p.is_dir() { imageio::image_files(p).unwrap_or_default() } else { vec![p.clone()] }).find_map(|f| image::image_dimensions(f).ok());
+            let factor = first.and_then(|(w, h)| {
+                let (ow, oh) = g.target().out_size(w as usize, h as usize);
+                ten::Factor::new((ow as f64 / w as f64).max(oh as f64 / h as f64)).ok()
+            });
+            factor.map_or(Need::Sizes, Need::Factor)
+        }
+        n => n,
+    }
+}
+
 /// The models of `--weights` or `--model` for `need` (`ten::net::select`), its errors in the
 /// flags' terms.
 pub fn load_models(path: &Option<PathBuf>, need: Need, model: &ModelChoice) -> Result<Models> {
@@ -157,7 +174,7 @@ pub fn load_models(path: &Option<PathBuf>, need: Need, model: &ModelChoice) -> R
             Error::Usage(format!("--model noisy: {m}; use --model clean, or adapt one to the camera with `ten train --preset adapt`"))
         }
         Error::Usage(m) if path.is_none() && matches!(model, ModelChoice::Auto | ModelChoice::Clean) => {
-            Error::Usage(format!("no --weights given and {m}; write one with `ten train` or `ten init-weights`, or name one with --model"))
+            Error::Usage(format!("no --weights given and {m}; `--method bicubic` upscales without a model, `ten train` makes one, --model names a shipped one"))
         }
         Error::Weights { path, reason } => Error::Weights { path, reason: reason.replace("not x", "but --scale is ") },
         e => e,
@@ -166,7 +183,7 @@ pub fn load_models(path: &Option<PathBuf>, need: Need, model: &ModelChoice) -> R
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let target = a.geometry.target();
-    let weights = load_models(&a.weights, a.geometry.need(), &a.model)?;
+    let weights = load_models(&a.weights, need_of(&a.geometry, &a.inputs), &a.model)?;
     // --model auto at a scale with no model for noisy frames: frames that measure noisy get
     // the photo-trained model, which sharpens their noise; the run says so.
     let unserved = a.weights.is_none() && a.model == ModelChoice::Auto && weights.noisy.is_none() && a.method.uses_network();

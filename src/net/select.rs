@@ -4,9 +4,12 @@
 //!
 //! The clean model for a factor f: the per-scale model `x<s>` where f is a whole s listed in
 //! [`PER_SCALE_DEFAULT`] and one is shipped; else the multi-scale model `multi` where f lies in
-//! its trained range; else the per-scale model of f if there is one. The model for noisy frames:
-//! `x<s>-noisy` at a whole s that has one, else `multi-noisy` within its range. Output sizes
-//! (`--size`, `--width`, `--height`) have no one factor: the multi-scale models serve them.
+//! its trained range; else the per-scale model of f if there is one; else, for f of at least 2,
+//! the per-scale model of floor(f) (on `val/` the x2 model gains +0.86 dB at x2.5 and the x3
+//! model +0.87 at x3.5, where the next model up gains +0.62 and +0.11, docs/usage.md). The model
+//! for noisy frames: `x<s>-noisy` at a whole s that has one, else `multi-noisy` within its range,
+//! else `x<floor(f)>-noisy`. Output sizes (`--size`, `--width`, `--height`) without a factor to go
+//! by: the multi-scale models serve them.
 
 use std::path::Path;
 use std::str::FromStr;
@@ -72,11 +75,20 @@ impl Need {
         }
     }
 
-    /// Whether `w`, trained for its factors, serves this need.
+    /// floor(f) for a factor of at least 2 that is not whole: the per-scale model below it.
+    fn below(self) -> Option<usize> {
+        match self {
+            Need::Factor(f) if f.integer().is_none() && f.value() >= 2.0 => Some(f.value().floor() as usize),
+            _ => None,
+        }
+    }
+
+    /// Whether `w`, trained for its factors, serves this need: a factor in its range, or a
+    /// per-scale model s the factors between s and s + 1 (the fallback above).
     fn served_by(self, w: &Weights) -> bool {
         let r = w.factors();
         match self {
-            Need::Factor(f) => f >= r.lo && f <= r.hi,
+            Need::Factor(f) => (f >= r.lo && f <= r.hi) || (r.single().and_then(|s| s.integer()).is_some() && self.below() == r.lo.integer()),
             Need::Sizes => r.single().is_none(),
         }
     }
@@ -100,18 +112,20 @@ pub fn clean_name(need: Need) -> Option<String> {
     let per_scale = need.whole().map(|s| format!("x{s}"));
     let multi = || Weights::shipped_named("multi").and_then(|w| w.ok()).filter(|w| need.served_by(w)).map(|_| "multi".to_string());
     let has = |n: &String| Weights::shipped_named(n).is_some();
+    let below = need.below().map(|s| format!("x{s}")).filter(has);
     match (&per_scale, need.whole()) {
         (Some(p), Some(s)) if PER_SCALE_DEFAULT.contains(&s) && has(p) => Some(p.clone()),
-        _ => multi().or(per_scale.filter(has)),
+        _ => multi().or(per_scale.filter(has)).or(below),
     }
 }
 
 /// The name of the shipped model for noisy frames for `need`, if one serves it.
 pub fn noisy_name(need: Need) -> Option<String> {
     let per_scale = need.whole().map(|s| format!("x{s}_noisy")).filter(|n| Weights::shipped_named(n).is_some());
-    per_scale.or_else(|| {
-        Weights::shipped_named("multi_noisy").and_then(|w| w.ok()).filter(|w| need.served_by(w)).map(|_| "multi_noisy".to_string())
-    })
+    let below = need.below().map(|s| format!("x{s}_noisy")).filter(|n| Weights::shipped_named(n).is_some());
+    per_scale
+        .or_else(|| Weights::shipped_named("multi_noisy").and_then(|w| w.ok()).filter(|w| need.served_by(w)).map(|_| "multi_noisy".to_string()))
+        .or(below)
 }
 
 /// The models for `need` by `choice`, or the file at `path` alone (which must serve the need:
