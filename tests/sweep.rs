@@ -91,6 +91,7 @@ fn base(sub: &str, f: &Fixture) -> Vec<String> {
         .map(|s| s.to_string())
         .collect(),
         "devices" => vec![],
+        "convert" => vec![p(&f.models[0]), "-o".into(), "w.safetensors".into()],
         "tune" => vec!["--size".into(), "16x16".into()],
         other => panic!("no base invocation for the subcommand `{other}`: add one to tests/sweep.rs"),
     };

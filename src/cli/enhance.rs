@@ -150,7 +150,10 @@ struct Share {
 fn need_of(g: &super::geometry::Geometry, inputs: &[PathBuf]) -> Need {
     match g.need() {
         Need::Sizes => {
-            let first = inputs.iter().flat_map(|p| if p.is_dir() { imageio::image_files(p).unwrap_or_default() } else { vec![p.clone()] }).find_map(|f| image::image_dimensions(f).ok());
+            let first = inputs
+                .iter()
+                .flat_map(|p| if p.is_dir() { imageio::image_files(p).unwrap_or_default() } else { vec![p.clone()] })
+                .find_map(|f| image::image_dimensions(f).ok());
             let factor = first.and_then(|(w, h)| {
                 let (ow, oh) = g.target().out_size(w as usize, h as usize);
                 ten::Factor::new((ow as f64 / w as f64).max(oh as f64 / h as f64)).ok()
@@ -173,9 +176,9 @@ pub fn load_models(path: &Option<PathBuf>, need: Need, model: &ModelChoice) -> R
         Error::Usage(m) if *model == ModelChoice::Noisy => {
             Error::Usage(format!("--model noisy: {m}; use --model clean, or adapt one to the camera with `ten train --preset adapt`"))
         }
-        Error::Usage(m) if path.is_none() && matches!(model, ModelChoice::Auto | ModelChoice::Clean) => {
-            Error::Usage(format!("no --weights given and {m}; `--method bicubic` upscales without a model, `ten train` makes one, --model names a shipped one"))
-        }
+        Error::Usage(m) if path.is_none() && matches!(model, ModelChoice::Auto | ModelChoice::Clean) => Error::Usage(format!(
+            "no --weights given and {m}; `--method bicubic` upscales without a model, `ten train` makes one, --model names a shipped one"
+        )),
         Error::Weights { path, reason } => Error::Weights { path, reason: reason.replace("not x", "but --scale is ") },
         e => e,
     })

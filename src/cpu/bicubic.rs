@@ -25,7 +25,7 @@ pub fn bicubic_to(src: &[f32], planes: usize, w: usize, h: usize, ow: usize, oh:
 /// The rw x rh window at output coordinates (x0, y0) of the resize of `planes` w x h planes to
 /// ow x oh. The window may reach outside the output (negative x0, or past ow): taps stay clamped
 /// to the source, so those pixels continue the image as if its edges were replicated (the
-/// network's border, `net::network::border`).
+/// network's border, `net::network::BORDER`).
 pub fn bicubic_region(
     src: &[f32],
     planes: usize,

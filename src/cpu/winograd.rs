@@ -101,7 +101,7 @@ impl Transform {
         u
     }
 
-    /// The filters of a layer transformed, laid out [alpha * alpha][cout][cin] (the GPU's
+    /// The filters of a layer transformed, laid out `[alpha * alpha][cout][cin]` (the GPU's
     /// `winograd_gemm` reads them so), as f32.
     pub fn filters(&self, w: &[f32], f: Filter) -> Vec<f32> {
         let aa = self.alpha * self.alpha;

@@ -107,7 +107,7 @@ pub struct BicubicShape {
     pub out_w: usize,
     pub out_h: usize,
     /// Output coordinates of the tile's top-left pixel; negative inside the border the network
-    /// adds around an image (`net::network::border`).
+    /// adds around an image (`net::network::BORDER`).
     pub dst: (i64, i64),
 }
 

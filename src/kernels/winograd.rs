@@ -125,7 +125,7 @@ fn specs(m: usize, k: usize) -> Option<(&'static KernelSpec, &'static KernelSpec
 /// The output tile sizes m there are kernels for, with 3x3 and 5x5 filters.
 pub const TILES: [usize; 2] = [2, 4];
 
-/// One layer's filters transformed for F(m x m, k x k): U ([alpha^2][cout][cin]) and the
+/// One layer's filters transformed for F(m x m, k x k): U (`[alpha^2][cout][cin]`) and the
 /// transform matrices (B^T then A^T, f32), on the device.
 pub struct WinogradFilters {
     pub m: usize,
@@ -136,7 +136,7 @@ pub struct WinogradFilters {
 }
 
 impl WinogradFilters {
-    /// Transforms the filters `w` ([cout][cin][k][k]) of `f` for tiles of m x m.
+    /// Transforms the filters `w` (`[cout][cin][k][k]`) of `f` for tiles of m x m.
     pub fn new(engine: &Engine, w: &[f32], f: Filter, m: usize) -> Result<WinogradFilters> {
         if specs(m, f.k).is_none() || w.len() != f.weights() {
             return Err(Error::Shape(format!("winograd: F({m}, {}) for {f:?} with {} weights", f.k, w.len())));

@@ -1,7 +1,7 @@
 //! The network's response to flat input, and the table that takes it out of every output.
 //!
 //! On a flat image of value c every activation is flat too (the border of edge replication,
-//! [`crate::net::network::border`], keeps the convolutions' zero padding out of every output pixel's
+//! [`crate::net::network::BORDER`], keeps the convolutions' zero padding out of every output pixel's
 //! receptive field), so the network's output is one number g(c), computed exactly here by
 //! running each layer on per-channel constants (a k x k filter on a flat input is its tap sum).
 //! A trained model has g(c) != c: the shipped x2 model lifts black to about 1 gray level, an

@@ -88,7 +88,9 @@ impl Need {
     fn served_by(self, w: &Weights) -> bool {
         let r = w.factors();
         match self {
-            Need::Factor(f) => (f >= r.lo && f <= r.hi) || (r.single().and_then(|s| s.integer()).is_some() && self.below() == r.lo.integer()),
+            Need::Factor(f) => {
+                (f >= r.lo && f <= r.hi) || (r.single().and_then(|s| s.integer()).is_some() && self.below() == r.lo.integer())
+            }
             Need::Sizes => r.single().is_none(),
         }
     }
@@ -124,7 +126,9 @@ pub fn noisy_name(need: Need) -> Option<String> {
     let per_scale = need.whole().map(|s| format!("x{s}_noisy")).filter(|n| Weights::shipped_named(n).is_some());
     let below = need.below().map(|s| format!("x{s}_noisy")).filter(|n| Weights::shipped_named(n).is_some());
     per_scale
-        .or_else(|| Weights::shipped_named("multi_noisy").and_then(|w| w.ok()).filter(|w| need.served_by(w)).map(|_| "multi_noisy".to_string()))
+        .or_else(|| {
+            Weights::shipped_named("multi_noisy").and_then(|w| w.ok()).filter(|w| need.served_by(w)).map(|_| "multi_noisy".to_string())
+        })
         .or(below)
 }
 
