@@ -10,10 +10,11 @@ mod loss;
 mod optim;
 mod winograd;
 
+pub use crate::kernels::cook_toom::{Transform, POINTS};
 pub use bicubic::{bicubic, bicubic_region, bicubic_to};
 pub use conv2d::{conv2d, conv2d_backward_input, conv2d_backward_weight, relu, relu_backward};
 pub use flat::{flat_correct, flat_lookup};
 pub use fma_peak::fma_peak;
 pub use loss::mse;
 pub use optim::{adam, sgd};
-pub use winograd::{winograd, Transform, POINTS};
+pub use winograd::winograd;

@@ -9,6 +9,7 @@ pub mod conv2d;
 pub mod conv2d_backward_input;
 pub mod conv2d_backward_weight;
 pub mod conv2d_pack;
+pub mod cook_toom;
 pub mod flat_correct;
 pub mod fma_peak;
 pub mod mse;

@@ -2,7 +2,7 @@
 //! F(m x m, r x r), as three kernels per chunk of tiles: `shaders/winograd_input.wgsl` (V = B^T d
 //! B), `shaders/winograd_gemm.wgsl` (M = U V at every transform position) and
 //! `shaders/winograd_output.wgsl` (Y = A^T M A + b). The filters are transformed once on the host
-//! ([`WinogradFilters`], from `cpu::Transform`, the one source of the matrices); the scratch
+//! ([`WinogradFilters`], from `kernels::cook_toom::Transform`, the one source of the matrices); the scratch
 //! holds V and M for [`WinogradScratch::tiles`] tiles, so any image runs in chunks of that many.
 //! The same result as `conv2d` within the tolerance the transforms' conditioning sets
 //! (docs/kernels.md); CPU twin: `cpu::winograd`.
@@ -10,10 +10,10 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{groups, Binding, KernelSpec};
-use crate::cpu::Transform;
 use crate::engine::tensor::{GpuTensor, PAD};
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
+use crate::kernels::cook_toom::Transform;
 use crate::kernels::op::{Conv2dShape, Filter};
 
 #[repr(C)]

@@ -1,0 +1,119 @@
+//! Winograd's transforms, the one source of them: F(m x m, r x r)'s matrices A^T, G and B^T,
+//! generated in f64 from Cook-Toom interpolation points, shared by the GPU launcher
+//! (`kernels::winograd`) and the CPU twin (`cpu::winograd`).
+//!
+//! With alpha = m + r - 1 points (alpha - 1 finite points a_j and the point at infinity), the
+//! linear convolution of a polynomial of m coefficients with one of r coefficients is evaluated
+//! at the points, multiplied pointwise and interpolated back: conv = V_alpha^-1 [(V_m x) . (V_r
+//! g)], where V_n is the alpha x n Vandermonde matrix of the points (row [1, a, .., a^(n-1)], and
+//! [0, .., 0, 1] for infinity). The correlation a convolution layer computes is its transpose in
+//! x: y = V_m^T [(V_r g) . (V_alpha^-T d)], so A^T = V_m^T (m x alpha), G = V_r (alpha x r) and
+//! B^T = V_alpha^-T (alpha x alpha); in 2-D, Y = A^T [(G g G^T) . (B^T d B)] A
+//! (Lavin and Gray, "Fast Algorithms for Convolutional Neural Networks", CVPR 2016). The points
+//! are those of Lavin's wincnn: 0, 1, -1, 2, -2, 1/2, -1/2 in that order, as many as needed.
+
+use crate::kernels::op::Filter;
+
+/// The finite interpolation points, in the order they are taken (wincnn's).
+pub const POINTS: [f64; 7] = [0.0, 1.0, -1.0, 2.0, -2.0, 0.5, -0.5];
+
+/// The transform matrices of F(m x m, r x r), row-major, in f64.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Transform {
+    pub m: usize,
+    pub r: usize,
+    pub alpha: usize,
+    /// A^T, m x alpha.
+    pub at: Vec<f64>,
+    /// G, alpha x r.
+    pub g: Vec<f64>,
+    /// B^T, alpha x alpha.
+    pub bt: Vec<f64>,
+}
+
+/// alpha x n Vandermonde matrix of the first alpha - 1 [`POINTS`] and infinity.
+fn vandermonde(alpha: usize, n: usize) -> Vec<f64> {
+    let mut v = vec![0.0; alpha * n];
+    for (j, a) in POINTS.iter().take(alpha - 1).enumerate() {
+        for k in 0..n {
+            v[j * n + k] = a.powi(k as i32);
+        }
+    }
+    v[(alpha - 1) * n + n - 1] = 1.0;
+    v
+}
+
+/// The inverse of the n x n matrix `a` by Gauss-Jordan elimination with partial pivoting.
+fn invert(a: &[f64], n: usize) -> Vec<f64> {
+    let mut m = a.to_vec();
+    let mut inv: Vec<f64> = (0..n * n).map(|i| if i / n == i % n { 1.0 } else { 0.0 }).collect();
+    for c in 0..n {
+        let p = (c..n).max_by(|&i, &j| m[i * n + c].abs().total_cmp(&m[j * n + c].abs())).unwrap_or(c);
+        for k in 0..n {
+            m.swap(c * n + k, p * n + k);
+            inv.swap(c * n + k, p * n + k);
+        }
+        let d = m[c * n + c];
+        for k in 0..n {
+            m[c * n + k] /= d;
+            inv[c * n + k] /= d;
+        }
+        for i in (0..n).filter(|&i| i != c) {
+            let f = m[i * n + c];
+            for k in 0..n {
+                m[i * n + k] -= f * m[c * n + k];
+                inv[i * n + k] -= f * inv[c * n + k];
+            }
+        }
+    }
+    inv
+}
+
+impl Transform {
+    /// F(m x m, r x r) for m >= 1 and odd r, with m + r - 1 <= 8 (the points there are).
+    pub fn new(m: usize, r: usize) -> Transform {
+        let alpha = m + r - 1;
+        assert!(m >= 1 && r >= 1 && alpha <= POINTS.len() + 1, "F({m}, {r}) needs {alpha} points");
+        let vm = vandermonde(alpha, m);
+        let at: Vec<f64> = (0..m * alpha).map(|i| vm[(i % alpha) * m + i / alpha]).collect();
+        let g = vandermonde(alpha, r);
+        let vinv = invert(&vandermonde(alpha, alpha), alpha);
+        let bt: Vec<f64> = (0..alpha * alpha).map(|i| vinv[(i % alpha) * alpha + i / alpha]).collect();
+        Transform { m, r, alpha, at, g, bt }
+    }
+
+    /// U = G g G^T (alpha x alpha) of one r x r filter.
+    pub fn filter(&self, g: &[f64]) -> Vec<f64> {
+        let (a, r) = (self.alpha, self.r);
+        let mut t = vec![0.0; a * r];
+        for i in 0..a {
+            for j in 0..r {
+                t[i * r + j] = (0..r).map(|k| self.g[i * r + k] * g[k * r + j]).sum();
+            }
+        }
+        let mut u = vec![0.0; a * a];
+        for i in 0..a {
+            for j in 0..a {
+                u[i * a + j] = (0..r).map(|k| t[i * r + k] * self.g[j * r + k]).sum();
+            }
+        }
+        u
+    }
+
+    /// The filters of a layer transformed, laid out `[alpha * alpha][cout][cin]` (the GPU's
+    /// `winograd_gemm` reads them so), as f32.
+    pub fn filters(&self, w: &[f32], f: Filter) -> Vec<f32> {
+        let aa = self.alpha * self.alpha;
+        let mut out = vec![0.0f32; aa * f.cout * f.cin];
+        for co in 0..f.cout {
+            for ci in 0..f.cin {
+                let base = (co * f.cin + ci) * f.k * f.k;
+                let g: Vec<f64> = w[base..base + f.k * f.k].iter().map(|&v| v as f64).collect();
+                for (p, v) in self.filter(&g).into_iter().enumerate() {
+                    out[(p * f.cout + co) * f.cin + ci] = v as f32;
+                }
+            }
+        }
+        out
+    }
+}
