@@ -16,6 +16,8 @@ fn bench_prints_the_per_layer_table() {
         "conv2d c2 64->32 5x5",
         "conv2d c3 32->32 3x3",
         "conv2d c4 32->1 3x3",
+        "winograd c2 64->32 5x5 F(4,5)",
+        "winograd c3 32->32 3x3 F(2,3)",
         "whole forward",
     ] {
         assert!(t.contains(row), "bench table lacks {row}:\n{t}");
@@ -31,10 +33,12 @@ fn bench_json_has_every_row() {
     let variants = v["conv2d_variants"].as_array().unwrap().len();
     assert_eq!(variants, if v["subgroups"].as_bool().unwrap() { 6 } else { 5 });
     // The ROWS family (ROWS, ROWS2, ROWS8: one output channel per invocation) is timed for c4 only.
+    // Winograd at both tile sizes on the 5x5 and 3x3 layers (c2, c3, c4).
+    let winograd = 3 * ten::kernels::winograd::TILES.len();
     assert_eq!(
         rows.len(),
-        1 + 1 + 3 * (variants - 3) + variants + 1,
-        "ceiling, bicubic, c1..c3 without the 3 ROWS variants, c4 with all {variants}, whole"
+        1 + 1 + 3 * (variants - 3) + variants + winograd + 1,
+        "ceiling, bicubic, c1..c3 without the 3 ROWS variants, c4 with all {variants}, {winograd} Winograd rows, whole"
     );
     assert!(v["ceiling_gflops"].as_f64().unwrap() > 0.0 && v["frames_per_second"].as_f64().unwrap() > 0.0);
     assert!(v["peak_rss_mib"].as_f64().unwrap() > 0.0);

@@ -59,11 +59,11 @@ fn model_choices_the_cli_refuses_name_the_flag() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--model noisy") && stderr(&o).contains("--weights"), "{}", stderr(&o));
     assert!(!out.exists(), "a refused run writes nothing");
-    // No model for noisy frames is shipped for x3.
-    assert!(Weights::shipped_noisy(3).is_none() && Weights::shipped_noisy_scales().iter().all(|&k| k != 3));
-    let o = ten(&["eval", "--data", s(d.path()), "--scale", "3", "--model", "noisy", "--device", "cpu", "--quiet"]);
+    // No model for noisy frames serves x4.5 (the multi-scale one ends at x4, none is shipped for x4).
+    assert!(ten::net::select::noisy_name(ten::net::select::Need::Factor("4.5".parse().unwrap())).is_none());
+    let o = ten(&["eval", "--data", s(d.path()), "--scale", "4.5", "--model", "noisy", "--device", "cpu", "--quiet"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("x3") && stderr(&o).contains("--model clean"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("x4.5") && stderr(&o).contains("--model clean"), "{}", stderr(&o));
 }
 
 /// `eval --json` reports each image's measured input noise and which model took it; with
@@ -184,12 +184,14 @@ fn a_batch_picks_per_frame_and_counts_the_noisy_ones() {
     assert!(v["files"].as_array().unwrap().iter().all(|f| f.get("model").is_none()), "no choice, no per-file model: {v}");
 }
 
-/// `--model auto` at a scale with no model for noisy frames: the frames that measure noisy go to
-/// the photo-trained model, and the run warns, naming how many (batch, JSON) or that the first
-/// frame did (stream); clean frames, `--model clean` and `--method bicubic` draw no warning.
+/// `--model auto` at a factor with no model for noisy frames (x4.5: the multi-scale model for
+/// noisy frames ends at x4; x4 itself has none): the frames that measure noisy go to the
+/// photo-trained model, and the run warns, naming how many (batch, JSON) or that the first frame
+/// did (stream); clean frames, `--model clean` and `--method bicubic` draw no warning.
 #[test]
 fn noisy_frames_without_a_model_for_them_are_warned_about() {
-    let scale = [3u32, 4].into_iter().find(|&s| Weights::shipped_noisy(s).is_none()).expect("a scale without a noisy model");
+    let scale = "4.5";
+    assert!(ten::net::select::noisy_name(ten::net::select::Need::Factor(scale.parse().unwrap())).is_none());
     let sc = scale.to_string();
     let d = tempfile::tempdir().unwrap();
     let (clean, noisy) = frames();

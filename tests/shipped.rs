@@ -167,3 +167,28 @@ fn flat_frames_stay_flat_up_to_the_border() {
         }
     }
 }
+
+/// Noise at every factor: on the thermal-like scene with noise of sigma 2 levels, the shipped
+/// multi-scale model for noisy frames (which `--model auto` gives noisy frames from x1.5 to x4
+/// but x2) beats bicubic by at least 0.5 dB at x2.5, x3, x3.5 and x4, where the clean per-scale
+/// models sharpen the noise (GPU; the CPU reference is the same network, held to it elsewhere).
+#[test]
+fn the_multi_scale_noisy_model_serves_noisy_frames_at_every_factor() {
+    use ten::net::select::{noisy_name, Need};
+    let noisy = Weights::shipped_named("multi_noisy").expect("ten_multi_noisy.safetensors is shipped").unwrap();
+    let e = common::engine();
+    let ws = Workspace::new(e, 300).unwrap();
+    let net = GpuNet::new(e, &noisy).unwrap();
+    for f in ["2.5", "3", "3.5", "4"] {
+        let factor: ten::Factor = f.parse().unwrap();
+        assert_eq!(noisy_name(Need::Factor(factor)).as_deref(), Some("multi_noisy"), "x{f}");
+        let (gt, low) = ten::degrade::degrade_by(&thermal_scene(256, 192), factor, Degrade::Bicubic);
+        let low = ten::degrade::add_noise(&low, 2.0, 3);
+        let border = factor.value().ceil() as usize;
+        let pb = psnr(&low.resize(gt.w, gt.h), &gt, border);
+        let pn = psnr(&ten::network::enhance_to(e, &net, &ws, &low, (gt.w, gt.h)).unwrap(), &gt, border);
+        eprintln!("noise 2, x{f}: bicubic {pb:.2} dB, multi-scale noisy model {pn:.2}");
+        assert!(pn - pb >= 0.5, "x{f}: {pn:.2} dB vs bicubic {pb:.2}");
+    }
+    assert_eq!(noisy_name(Need::Factor(ten::Factor::int(2))).as_deref(), Some("x2_noisy"), "x2 keeps its own");
+}
