@@ -11,10 +11,11 @@
 // matrices `cpu::Transform` generates from the Cook-Toom points.
 // Grid: ceil(tc / 64) x cin x 1, workgroup (64, 1, 1), one (tile, channel) per invocation (the
 // channel from the workgroup id, uniform across the workgroup).
+// Params: the layout winograd_output shares (`WinogradTileParams`; channels = cin here).
 // Bindings: 0 uniform Params, 1 storage read x, 2 storage read transform, 3 storage read_write v.
 
 struct Params {
-    cin: u32,
+    channels: u32,
     h: u32,
     w: u32,
     pitch: u32,
@@ -28,8 +29,8 @@ struct Params {
     m: u32,
     alpha: u32,
     half: u32,
-    _pad0: u32,
-    _pad1: u32,
+    relu: u32,
+    bias_offset: u32,
 }
 
 // One pipeline per variant (the loops unroll and the windows stay in registers): ALPHA = m + r - 1,
@@ -47,12 +48,12 @@ override HALF: u32 = 2u;
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = gid.x;
     let ci = wid.y;
-    if (t >= P.tc || ci >= P.cin) {
+    if (t >= P.tc || ci >= P.channels) {
         return;
     }
     let a = ALPHA;
     let tg = P.t0 + t;
-    let stride = P.cin * P.tc;
+    let stride = P.channels * P.tc;
     let out0 = ci * P.tc + t;
     if (tg >= P.tiles) {
         for (var q = 0u; q < a * a; q++) {
@@ -65,7 +66,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     let n = tg / (P.tiles_x * P.tiles_y);
     let x0 = i32(tx * MT) - i32(HALF);
     let y0 = i32(ty * MT) - i32(HALF);
-    let plane = (n * P.cin + ci) * P.rows;
+    let plane = (n * P.channels + ci) * P.rows;
     var d: array<f32, 64>;
     for (var i = 0u; i < a; i++) {
         let yy = y0 + i32(i);

@@ -6,11 +6,12 @@
 // M: [alpha^2][cout][tc] (winograd_gemm); transform buffer as winograd_input's (A^T at alpha^2);
 // bias: cout floats at bias_offset of the flat parameter buffer.
 // Grid: ceil(tc / 64) x cout x 1, workgroup (64, 1, 1), one (tile, channel) per invocation.
+// Params: the layout winograd_input shares (`WinogradTileParams`; channels = cout here).
 // Bindings: 0 uniform Params, 1 storage read m, 2 storage read transform, 3 storage read params,
 // 4 storage read_write y.
 
 struct Params {
-    cout: u32,
+    channels: u32,
     h: u32,
     w: u32,
     pitch: u32,
@@ -23,9 +24,9 @@ struct Params {
     tc: u32,
     m: u32,
     alpha: u32,
+    half: u32,
     relu: u32,
     bias_offset: u32,
-    _pad0: u32,
 }
 
 // One pipeline per variant, as winograd_input: ALPHA = m + r - 1, MT = m.
@@ -43,13 +44,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     let t = gid.x;
     let co = wid.y;
     let tg = P.t0 + t;
-    if (t >= P.tc || co >= P.cout || tg >= P.tiles) {
+    if (t >= P.tc || co >= P.channels || tg >= P.tiles) {
         return;
     }
     let a = ALPHA;
     let m = MT;
     let at0 = a * a;
-    let stride = P.cout * P.tc;
+    let stride = P.channels * P.tc;
     let base = co * P.tc + t;
     var d: array<f32, 64>;
     for (var q = 0u; q < a * a; q++) {
@@ -70,7 +71,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     let ty = (tg / P.tiles_x) % P.tiles_y;
     let n = tg / (P.tiles_x * P.tiles_y);
     let b = params[P.bias_offset + co];
-    let plane = (n * P.cout + co) * P.rows;
+    let plane = (n * P.channels + co) * P.rows;
     for (var i = 0u; i < m; i++) {
         let yy = ty * m + i;
         if (yy >= P.h) {

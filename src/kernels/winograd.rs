@@ -16,10 +16,12 @@ use crate::error::{Error, Result};
 use crate::kernels::cook_toom::Transform;
 use crate::kernels::op::{Conv2dShape, Filter};
 
+/// The params of `winograd_input.wgsl` and `winograd_output.wgsl` (one layout for both):
+/// `channels` is cin for the input transform and cout for the output transform.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct WinogradInputParams {
-    pub cin: u32,
+pub struct WinogradTileParams {
+    pub channels: u32,
     pub h: u32,
     pub w: u32,
     pub pitch: u32,
@@ -33,8 +35,8 @@ pub struct WinogradInputParams {
     pub m: u32,
     pub alpha: u32,
     pub half: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+    pub relu: u32,
+    pub bias_offset: u32,
 }
 
 #[repr(C)]
@@ -46,34 +48,13 @@ pub struct WinogradGemmParams {
     pub _pad0: u32,
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct WinogradOutputParams {
-    pub cout: u32,
-    pub h: u32,
-    pub w: u32,
-    pub pitch: u32,
-    pub rows: u32,
-    pub border: u32,
-    pub tiles_x: u32,
-    pub tiles_y: u32,
-    pub tiles: u32,
-    pub t0: u32,
-    pub tc: u32,
-    pub m: u32,
-    pub alpha: u32,
-    pub relu: u32,
-    pub bias_offset: u32,
-    pub _pad0: u32,
-}
-
 /// `winograd_input.wgsl` for F(4, 5); the other variants below differ in their constants.
 pub static SPEC_INPUT: KernelSpec = KernelSpec {
     name: "winograd_input_4_5",
     file: "winograd_input.wgsl",
     source: include_str!("../../shaders/winograd_input.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<WinogradInputParams>(),
+    params_size: std::mem::size_of::<WinogradTileParams>(),
     constants: &[("ALPHA", 8.0), ("MT", 4.0), ("HALF", 2.0)],
     subgroups: false,
 };
@@ -100,7 +81,7 @@ pub static SPEC_OUTPUT: KernelSpec = KernelSpec {
     file: "winograd_output.wgsl",
     source: include_str!("../../shaders/winograd_output.wgsl"),
     bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<WinogradOutputParams>(),
+    params_size: std::mem::size_of::<WinogradTileParams>(),
     constants: &[("ALPHA", 8.0), ("MT", 4.0)],
     subgroups: false,
 };
@@ -204,12 +185,12 @@ pub fn winograd(
     let mut t0 = 0;
     while t0 < tiles {
         let tc = chunk.min((tiles - t0).div_ceil(4) * 4);
-        let pi = WinogradInputParams {
-            cin: s.f.cin as u32,
+        let at = |l: crate::engine::tensor::Layout, channels: usize| WinogradTileParams {
+            channels: channels as u32,
             h: s.h as u32,
             w: s.w as u32,
-            pitch: xl.pitch() as u32,
-            rows: xl.rows() as u32,
+            pitch: l.pitch() as u32,
+            rows: l.rows() as u32,
             border: PAD as u32,
             tiles_x: tiles_x as u32,
             tiles_y: tiles_y as u32,
@@ -219,30 +200,14 @@ pub fn winograd(
             m: m as u32,
             alpha: a as u32,
             half: (s.f.k / 2) as u32,
-            _pad0: 0,
-            _pad1: 0,
+            relu: relu as u32,
+            bias_offset: bias_offset as u32,
         };
+        let pi = at(xl, s.f.cin);
         rec.dispatch(input, &pi, &[&x.buffer, &wf.transform, &scratch.v], [groups(tc, 64), s.f.cin as u32, 1])?;
         let pg = WinogradGemmParams { cin: s.f.cin as u32, cout: s.f.cout as u32, tc: tc as u32, _pad0: 0 };
         rec.dispatch(&SPEC_GEMM, &pg, &[&wf.u, &scratch.v, &scratch.m], [groups(s.f.cout, 8), groups(tc / 4, 64), (a * a) as u32])?;
-        let po = WinogradOutputParams {
-            cout: s.f.cout as u32,
-            h: s.h as u32,
-            w: s.w as u32,
-            pitch: yl.pitch() as u32,
-            rows: yl.rows() as u32,
-            border: PAD as u32,
-            tiles_x: tiles_x as u32,
-            tiles_y: tiles_y as u32,
-            tiles: tiles as u32,
-            t0: t0 as u32,
-            tc: tc as u32,
-            m: m as u32,
-            alpha: a as u32,
-            relu: relu as u32,
-            bias_offset: bias_offset as u32,
-            _pad0: 0,
-        };
+        let po = at(yl, s.f.cout);
         rec.dispatch(output, &po, &[&scratch.m, &wf.transform, params, &y.buffer], [groups(tc, 64), s.f.cout as u32, 1])?;
         t0 += tc;
     }
