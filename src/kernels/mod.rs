@@ -76,6 +76,7 @@ pub static ALL: &[&KernelSpec] = &[
     &winograd::SPEC_INPUT_4_3,
     &winograd::SPEC_INPUT_2_5,
     &winograd::SPEC_GEMM,
+    &winograd::SPEC_GEMM_SG,
     &winograd::SPEC_OUTPUT,
     &winograd::SPEC_OUTPUT_2_3,
     &winograd::SPEC_OUTPUT_4_3,

@@ -75,6 +75,18 @@ pub static SPEC_GEMM: KernelSpec = KernelSpec {
     subgroups: false,
 };
 
+/// `winograd_gemm_sg.wgsl`: the same products with the weights broadcast across the subgroup
+/// (engines with subgroups).
+pub static SPEC_GEMM_SG: KernelSpec = KernelSpec {
+    name: "winograd_gemm_sg",
+    file: "winograd_gemm_sg.wgsl",
+    source: include_str!("../../shaders/winograd_gemm_sg.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<WinogradGemmParams>(),
+    constants: &[],
+    subgroups: true,
+};
+
 /// `winograd_output.wgsl` for F(4, 5); the other variants below differ in their constants.
 pub static SPEC_OUTPUT: KernelSpec = KernelSpec {
     name: "winograd_output_4_5",
@@ -182,6 +194,7 @@ pub fn winograd(
         return Err(Error::Shape(format!("winograd: the scratch holds no chunk of {:?}", s.f)));
     }
     let (xl, yl) = (x.layout, y.layout);
+    let sg = rec.caps().subgroups();
     let mut t0 = 0;
     while t0 < tiles {
         let tc = chunk.min((tiles - t0).div_ceil(4) * 4);
@@ -206,7 +219,11 @@ pub fn winograd(
         let pi = at(xl, s.f.cin);
         rec.dispatch(input, &pi, &[&x.buffer, &wf.transform, &scratch.v], [groups(tc, 64), s.f.cin as u32, 1])?;
         let pg = WinogradGemmParams { cin: s.f.cin as u32, cout: s.f.cout as u32, tc: tc as u32, _pad0: 0 };
-        rec.dispatch(&SPEC_GEMM, &pg, &[&wf.u, &scratch.v, &scratch.m], [groups(s.f.cout, 8), groups(tc / 4, 64), (a * a) as u32])?;
+        if sg {
+            rec.dispatch(&SPEC_GEMM_SG, &pg, &[&wf.u, &scratch.v, &scratch.m], [groups(s.f.cout, 8), groups(tc / 8, 64), (a * a) as u32])?;
+        } else {
+            rec.dispatch(&SPEC_GEMM, &pg, &[&wf.u, &scratch.v, &scratch.m], [groups(s.f.cout, 8), groups(tc / 4, 64), (a * a) as u32])?;
+        }
         let po = at(yl, s.f.cout);
         rec.dispatch(output, &po, &[&scratch.m, &wf.transform, params, &y.buffer], [groups(tc, 64), s.f.cout as u32, 1])?;
         t0 += tc;
