@@ -310,7 +310,7 @@ fn bicubic_matches_cpu_on_a_border_tile_at_any_factor() {
 /// every interior pixel be written (the output starts as poison). Returns the worst error
 /// relative to the output's largest magnitude.
 fn check_winograd(s: Conv2dShape, m: usize, relu: bool, chunk_tiles: usize, seed: u64) -> f32 {
-    use ten::kernels::winograd::{winograd, WinogradFilters, WinogradScratch};
+    use ten::kernels::winograd::{winograd_variant, WinogradFilters, WinogradScratch};
     let e = engine();
     let (_, flat, w, b) = layer_params(seed, s, 5);
     let x = rand_vec(seed + 2, s.input().count(), -1.0, 1.0);
@@ -320,17 +320,23 @@ fn check_winograd(s: Conv2dShape, m: usize, relu: bool, chunk_tiles: usize, seed
     let params = upload("params", &flat);
     let wf = WinogradFilters::new(e, &w, s.f, m).unwrap();
     let scratch = WinogradScratch::new(e, chunk_tiles, s.f.cin, s.f.cout).unwrap();
-    let yt = dirty(s.output());
-    e.run("test", |rec| winograd(rec, &xt, &wf, &params, 5 + s.f.weights(), relu, &yt, &scratch)).unwrap();
-    let got = read(&yt);
     // f32 transforms: each output is a sum of alpha^2 x cin products of transformed values whose
     // magnitudes the matrices scale up (F(4, 5)'s points reach 2 and 1/2: entries up to 2^6), so
     // the f32 error grows with the transforms' norms, not with an indexing error's O(1).
     let scale = expected.iter().fold(1.0f32, |a, v| a.max(v.abs()));
     let atol = WINOGRAD_TOL[if m == 4 && s.f.k == 5 { 1 } else { 0 }] * scale;
-    assert_close(&format!("winograd F({m},{}) {s:?} relu {relu}", s.f.k), &expected, &got, atol, 0.0);
-    assert_close(&format!("winograd F({m},{}) vs conv2d {s:?}", s.f.k), &direct, &got, atol, 0.0);
-    got.iter().zip(&expected).map(|(g, x)| (g - x).abs() / scale).fold(0.0, f32::max)
+    // Both products' kernels: the broadcast one (lavapipe has subgroups; CI checks it does) and
+    // the plain one engines without subgroups run.
+    let mut worst = 0.0f32;
+    for sg in [true, false] {
+        let yt = dirty(s.output());
+        e.run("test", |rec| winograd_variant(rec, (&xt, &yt), &wf, (&params, 5 + s.f.weights()), relu, &scratch, sg)).unwrap();
+        let got = read(&yt);
+        assert_close(&format!("winograd F({m},{}) sg {sg} {s:?} relu {relu}", s.f.k), &expected, &got, atol, 0.0);
+        assert_close(&format!("winograd F({m},{}) sg {sg} vs conv2d {s:?}", s.f.k), &direct, &got, atol, 0.0);
+        worst = got.iter().zip(&expected).map(|(g, x)| (g - x).abs() / scale).fold(worst, f32::max);
+    }
+    worst
 }
 
 /// Winograd's tolerance relative to the output's largest magnitude: F(2,3), F(4,3) and F(2,5)

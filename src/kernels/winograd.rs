@@ -169,7 +169,8 @@ impl WinogradScratch {
 }
 
 /// `conv2d` of `x` through the transformed filters `wf` (bias at `bias_offset` of `params`,
-/// ReLU if asked) into `y`, by Winograd, chunk by chunk.
+/// ReLU if asked) into `y`, by Winograd, chunk by chunk; the products by `winograd_gemm_sg`
+/// where the engine has subgroups, else `winograd_gemm`.
 #[allow(clippy::too_many_arguments)]
 pub fn winograd(
     rec: &mut Recorder,
@@ -181,6 +182,24 @@ pub fn winograd(
     y: &GpuTensor,
     scratch: &WinogradScratch,
 ) -> Result<()> {
+    let sg = rec.caps().subgroups();
+    winograd_variant(rec, (x, y), wf, (params, bias_offset), relu, scratch, sg)
+}
+
+/// [`winograd`] with the products' kernel chosen by the caller (`subgroups`: the broadcast one,
+/// which needs an engine with subgroups): tests run both.
+pub fn winograd_variant(
+    rec: &mut Recorder,
+    (x, y): (&GpuTensor, &GpuTensor),
+    wf: &WinogradFilters,
+    (params, bias_offset): (&wgpu::Buffer, usize),
+    relu: bool,
+    scratch: &WinogradScratch,
+    sg: bool,
+) -> Result<()> {
+    if sg && !rec.caps().subgroups() {
+        return Err(Error::Shape("winograd: the subgroup products need an engine with subgroups".into()));
+    }
     let s = Conv2dShape::between("winograd", x.layout, y.layout, wf.f.k)?;
     if s.f != wf.f {
         return Err(Error::Shape(format!("winograd: filters {:?} for tensors of {:?}", wf.f, s.f)));
@@ -194,7 +213,6 @@ pub fn winograd(
         return Err(Error::Shape(format!("winograd: the scratch holds no chunk of {:?}", s.f)));
     }
     let (xl, yl) = (x.layout, y.layout);
-    let sg = rec.caps().subgroups();
     let mut t0 = 0;
     while t0 < tiles {
         let tc = chunk.min((tiles - t0).div_ceil(4) * 4);
