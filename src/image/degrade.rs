@@ -29,14 +29,19 @@ pub fn degrade(hr: &Plane, s: usize, how: Degrade) -> (Plane, Plane) {
 /// the ground truth is cropped to round(that x f) ([`Factor::out_len`]), and the Gaussian
 /// protocol blurs by 0.5 f. At an integer f this is the integer protocol exactly.
 pub fn degrade_by(hr: &Plane, f: Factor, how: Degrade) -> (Plane, Plane) {
-    let (lw, lh) = (f.low_len(hr.w).max(1), f.low_len(hr.h).max(1));
-    let (w, h) = (f.out_len(lw).min(hr.w), f.out_len(lh).min(hr.h));
-    let gt = hr.crop(0, 0, w, h);
+    let (gt, (lw, lh)) = crop_for(hr, f);
     let lr = match how {
         Degrade::Bicubic => downscale_to(&gt, lw, lh),
         Degrade::Gaussian => decimate_to(&gaussian_blur(&gt, 0.5 * f.value()), lw, lh),
     };
     (gt, lr)
+}
+
+/// The ground truth a degradation by f starts from (`hr` cropped to round(floor(side / f) x f)
+/// a side) and the low-resolution size it makes (floor(side / f), at least 1).
+pub fn crop_for(hr: &Plane, f: Factor) -> (Plane, (usize, usize)) {
+    let (lw, lh) = (f.low_len(hr.w).max(1), f.low_len(hr.h).max(1));
+    (hr.crop(0, 0, f.out_len(lw).min(hr.w), f.out_len(lh).min(hr.h)), (lw, lh))
 }
 
 fn keys_half(x: f64) -> f64 {

@@ -157,16 +157,6 @@ impl Target {
         }
     }
 
-    /// The target for the transposed input: a fixed size swaps its sides.
-    pub fn transposed(self) -> Target {
-        match self {
-            Target::Factor(f) => Target::Factor(f),
-            Target::Size(w, h) => Target::Size(h, w),
-            Target::Width(w) => Target::Height(w),
-            Target::Height(h) => Target::Width(h),
-        }
-    }
-
     /// The output of a w x h input if it enlarges both sides by at most [`MAX_FACTOR`], else
     /// why not (one line, naming the sizes).
     pub fn checked_out_size(self, w: usize, h: usize) -> Result<(usize, usize), String> {

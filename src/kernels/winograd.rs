@@ -145,7 +145,6 @@ impl WinogradFilters {
 /// V and M of one chunk of tiles, sized for layers of up to `cin` and `cout` channels and
 /// transforms of up to alpha = 8.
 pub struct WinogradScratch {
-    pub tiles: usize,
     v: wgpu::Buffer,
     m: wgpu::Buffer,
 }
@@ -155,9 +154,11 @@ impl WinogradScratch {
     /// `cout` output channels.
     pub fn new(engine: &Engine, tiles: usize, cin: usize, cout: usize) -> Result<WinogradScratch> {
         let tiles = tiles.max(4).div_ceil(4) * 4;
-        let v = engine.storage("winograd V", (64 * cin * tiles * 4) as u64)?;
-        let m = engine.storage("winograd M", (64 * cout * tiles * 4) as u64)?;
-        Ok(WinogradScratch { tiles, v, m })
+        // The largest transform: alpha = one more than the finite Cook-Toom points.
+        let positions = (crate::kernels::cook_toom::POINTS.len() + 1).pow(2);
+        let v = engine.storage("winograd V", (positions * cin * tiles * 4) as u64)?;
+        let m = engine.storage("winograd M", (positions * cout * tiles * 4) as u64)?;
+        Ok(WinogradScratch { v, m })
     }
 
     /// Tiles a chunk of a layer with `cin` and `cout` channels and transform size `alpha` may

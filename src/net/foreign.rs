@@ -18,7 +18,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::net::model::{slots, Weights, TEN};
+use crate::net::model::{serialize_f32, slots, tensor_floats, Weights, TEN};
 
 /// Splits a name into text and numbers, so that `layer10` sorts after `layer2`.
 fn natural_key(s: &str) -> Vec<(String, u64)> {
@@ -52,23 +52,6 @@ fn role(name: &str) -> Option<(String, bool)> {
     None
 }
 
-/// A tensor's values as f32, whatever its float type.
-fn floats(t: &safetensors::tensor::TensorView, name: &str, path: &Path) -> Result<Vec<f32>> {
-    use safetensors::Dtype;
-    let d = t.data();
-    let v: Vec<f32> = match t.dtype() {
-        Dtype::F32 => d.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect(),
-        Dtype::F64 => d.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f32).collect(),
-        Dtype::F16 => d.chunks_exact(2).map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32()).collect(),
-        Dtype::BF16 => d.chunks_exact(2).map(|c| half::bf16::from_le_bytes([c[0], c[1]]).to_f32()).collect(),
-        other => return Err(Error::weights(path, format!("tensor {name} is {other:?}; floats only (F32, F16, BF16, F64)"))),
-    };
-    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(Error::weights(path, format!("tensor {name} holds a non-finite value ({}) at {i}", v[i])));
-    }
-    Ok(v)
-}
-
 /// One layer of a port's file: its key, and the names of its weight and bias tensors.
 type Layer = (String, Option<String>, Option<String>);
 
@@ -100,7 +83,7 @@ pub fn from_port_bytes(bytes: &[u8], path: &Path, scale: Option<u32>) -> Result<
             _ => return Err(bad(format!("layer {key} ({}) needs both a weight and a bias", spec.name))),
         };
         let t = st.tensor(&wn).map_err(|e| bad(e.to_string()))?;
-        let v = floats(&t, &wn, path)?;
+        let v = tensor_floats(&t, &wn, path)?;
         let (oihw, hwio) = (vec![f.cout, f.cin, f.k, f.k], vec![f.k, f.k, f.cin, f.cout]);
         let w = if t.shape() == oihw.as_slice() {
             v
@@ -120,7 +103,7 @@ pub fn from_port_bytes(bytes: &[u8], path: &Path, scale: Option<u32>) -> Result<
             return Err(bad(format!("{bn} ({}) has shape {:?}, expected [{}]", spec.name, tb.shape(), f.cout)));
         }
         params.extend(w);
-        params.extend(floats(&tb, &bn, path)?);
+        params.extend(tensor_floats(&tb, &bn, path)?);
     }
     let from_file =
         meta.get("scale").map(|s| s.parse::<u32>().map_err(|_| bad(format!("scale {s:?} in the metadata is not a whole number"))));
@@ -145,27 +128,20 @@ pub fn from_port_bytes(bytes: &[u8], path: &Path, scale: Option<u32>) -> Result<
 /// `w` as a PyTorch port's safetensors file: `conv1.weight` ... `conv4.bias`, f32 OIHW, with
 /// `arch` and `scale` (and `scales` of a multi-scale model) in the metadata.
 pub fn to_port_bytes(w: &Weights) -> Result<Vec<u8>> {
-    let mut owned = Vec::new();
+    let mut tensors: Vec<(String, Vec<usize>, &[f32])> = Vec::new();
     for (i, s) in slots().iter().enumerate() {
         let (wt, b) = w.layer(i);
         let f = s.f;
-        owned.push((format!("conv{}.weight", i + 1), vec![f.cout, f.cin, f.k, f.k], bytemuck::cast_slice(wt).to_vec()));
-        owned.push((format!("conv{}.bias", i + 1), vec![f.cout], bytemuck::cast_slice(b).to_vec()));
+        tensors.push((format!("conv{}.weight", i + 1), vec![f.cout, f.cin, f.k, f.k], wt));
+        tensors.push((format!("conv{}.bias", i + 1), vec![f.cout], b));
     }
-    let views: Vec<(String, safetensors::tensor::TensorView)> = owned
-        .iter()
-        .map(|(n, shape, data): &(String, Vec<usize>, Vec<u8>)| {
-            safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), data).map(|v| (n.clone(), v))
-        })
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|e| Error::Internal(format!("safetensors: {e}")))?;
     let mut meta = std::collections::HashMap::new();
     meta.insert("arch".to_string(), "ten".to_string());
     meta.insert("scale".to_string(), w.scale.to_string());
     if let Some(s) = w.meta.get("scales") {
         meta.insert("scales".to_string(), s.clone());
     }
-    safetensors::serialize(views, Some(meta)).map_err(|e| Error::Internal(format!("safetensors: {e}")))
+    serialize_f32(&tensors, meta)
 }
 
 /// Whether `bytes` hold `ten`'s own format (its `format_version` metadata).

@@ -156,24 +156,17 @@ impl Weights {
         meta.insert("format_version".into(), FORMAT_VERSION.into());
         meta.insert("arch".into(), "ten".into());
         meta.insert("scale".into(), self.scale.to_string());
-        let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+        let mut tensors: Vec<(String, Vec<usize>, &[f32])> = Vec::new();
         for (i, s) in slots().iter().enumerate() {
             let (w, b) = self.layer(i);
             let f = s.f;
-            owned.push((format!("{}.weight", TEN[i].name), vec![f.cout, f.cin, f.k, f.k], bytemuck::cast_slice(w).to_vec()));
-            owned.push((format!("{}.bias", TEN[i].name), vec![f.cout], bytemuck::cast_slice(b).to_vec()));
+            tensors.push((format!("{}.weight", TEN[i].name), vec![f.cout, f.cin, f.k, f.k], w));
+            tensors.push((format!("{}.bias", TEN[i].name), vec![f.cout], b));
         }
         for (name, v) in extra {
-            owned.push((name.clone(), vec![v.len()], bytemuck::cast_slice(v).to_vec()));
+            tensors.push((name.clone(), vec![v.len()], v));
         }
-        let views: Vec<(String, safetensors::tensor::TensorView)> = owned
-            .iter()
-            .map(|(n, shape, data)| {
-                safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), data).map(|v| (n.clone(), v))
-            })
-            .collect::<std::result::Result<_, _>>()
-            .map_err(|e| Error::Internal(format!("safetensors: {e}")))?;
-        safetensors::serialize(views, Some(meta)).map_err(|e| Error::Internal(format!("safetensors: {e}")))
+        serialize_f32(&tensors, meta)
     }
 
     pub fn save(&self, path: &Path, overwrite: bool, extra: &Extra) -> Result<()> {
@@ -213,11 +206,7 @@ impl Weights {
             if t.shape() != shape {
                 return Err(bad(format!("tensor {name} has shape {:?}, expected {shape:?}", t.shape())));
             }
-            let v: Vec<f32> = t.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
-            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                return Err(bad(format!("tensor {name} holds a non-finite value ({}) at {i}", v[i])));
-            }
-            Ok(v)
+            tensor_floats(&t, name, path)
         };
         let mut params = Vec::with_capacity(param_count());
         let mut known = Vec::new();
@@ -280,6 +269,38 @@ impl Weights {
         }
         Ok(Weights { scale: a.scale, params, meta })
     }
+}
+
+/// f32 tensors (name, shape, values) as the bytes of a safetensors file with `meta`: ten's
+/// format and a port's (`net::foreign`) alike.
+pub(crate) fn serialize_f32(tensors: &[(String, Vec<usize>, &[f32])], meta: HashMap<String, String>) -> Result<Vec<u8>> {
+    let views: Vec<(String, safetensors::tensor::TensorView)> = tensors
+        .iter()
+        .map(|(n, shape, data)| {
+            safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), bytemuck::cast_slice(data)).map(|v| (n.clone(), v))
+        })
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| Error::Internal(format!("safetensors: {e}")))?;
+    safetensors::serialize(views, Some(meta)).map_err(|e| Error::Internal(format!("safetensors: {e}")))
+}
+
+/// A tensor's values as f32, whatever its float type (F32, F16, BF16, F64), refused (naming
+/// `name` in `path`) when one is not finite. Ten's own format reads F32 only and checks that
+/// first; ports' files (`net::foreign`) may hold any of the four.
+pub(crate) fn tensor_floats(t: &safetensors::tensor::TensorView, name: &str, path: &Path) -> Result<Vec<f32>> {
+    use safetensors::Dtype;
+    let d = t.data();
+    let v: Vec<f32> = match t.dtype() {
+        Dtype::F32 => d.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect(),
+        Dtype::F64 => d.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f32).collect(),
+        Dtype::F16 => d.chunks_exact(2).map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32()).collect(),
+        Dtype::BF16 => d.chunks_exact(2).map(|c| half::bf16::from_le_bytes([c[0], c[1]]).to_f32()).collect(),
+        other => return Err(Error::weights(path, format!("tensor {name} is {other:?}; floats only (F32, F16, BF16, F64)"))),
+    };
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(Error::weights(path, format!("tensor {name} holds a non-finite value ({}) at {i}", v[i])));
+    }
+    Ok(v)
 }
 
 mod embedded {

@@ -245,10 +245,10 @@ pub fn enhance_exact_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plan
     tiled(engine, net, ws, lr, out, 0, true)
 }
 
-/// [`enhance_exact_to`] on the CPU reference.
+/// [`enhance_exact_to`] on the CPU reference: the same pass as [`enhance_cpu_with`], with no
+/// border and no correction.
 pub fn enhance_cpu_exact_to(w: &Weights, lr: &Plane, out: (usize, usize)) -> Plane {
-    let up = crate::cpu::bicubic_to(&lr.data, 1, lr.w, lr.h, out.0, out.1);
-    Plane::new(out.0, out.1, forward_cpu(&w.params, up, 1, out.1, out.0).pop().unwrap_or_default())
+    cpu_pass(w, &FlatTable::zero(), lr, out, 0)
 }
 
 /// The bicubic upscale alone on the GPU (`--method bicubic`), through the same tiles and
@@ -296,7 +296,12 @@ pub fn enhance_cpu_to(w: &Weights, lr: &Plane, out: (usize, usize)) -> Plane {
 
 /// [`enhance_cpu_to`] with `table` as the flat-input correction.
 pub fn enhance_cpu_with(w: &Weights, table: &FlatTable, lr: &Plane, out: (usize, usize)) -> Plane {
-    let q = BORDER;
+    cpu_pass(w, table, lr, out, BORDER)
+}
+
+/// The CPU pass of [`tiled`]: the `out`-sized resize of `lr` with a border of `q` pixels each
+/// side, the network, the correction by `table`; the image without the border.
+fn cpu_pass(w: &Weights, table: &FlatTable, lr: &Plane, out: (usize, usize), q: usize) -> Plane {
     let (uw, uh) = (out.0 + 2 * q, out.1 + 2 * q);
     let up = crate::cpu::bicubic_region(&lr.data, 1, (lr.w, lr.h), out, (-(q as i64), -(q as i64)), (uw, uh));
     let mut y = forward_cpu(&w.params, up.clone(), 1, uh, uw).pop().unwrap_or_default();

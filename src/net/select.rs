@@ -105,31 +105,53 @@ impl std::fmt::Display for Need {
     }
 }
 
+/// The shipped model `name` with its name.
 fn shipped(name: &str) -> Option<Result<(String, Weights)>> {
-    Weights::shipped_named(name).map(|w| w.map(|w| (format!("shipped {}", name.replace('_', "-")), w)))
+    Weights::shipped_named(name).map(|w| w.map(|w| (name.to_string(), w)))
 }
 
-/// The name of the shipped clean model for `need`, if one serves it.
-pub fn clean_name(need: Need) -> Option<String> {
-    let per_scale = need.whole().map(|s| format!("x{s}"));
-    let multi = || Weights::shipped_named("multi").and_then(|w| w.ok()).filter(|w| need.served_by(w)).map(|_| "multi".to_string());
-    let has = |n: &String| Weights::shipped_named(n).is_some();
-    let below = need.below().map(|s| format!("x{s}")).filter(has);
-    match (&per_scale, need.whole()) {
-        (Some(p), Some(s)) if PER_SCALE_DEFAULT.contains(&s) && has(p) => Some(p.clone()),
-        _ => multi().or(per_scale.filter(has)).or(below),
+/// The name runs report for the shipped model `name` (`shipped x2-noisy`).
+fn display(name: &str) -> String {
+    format!("shipped {}", name.replace('_', "-"))
+}
+
+/// The shipped model of `kind` (`""` clean, `"_noisy"` for noisy frames) that serves `need`,
+/// with its name: the first of the per-scale model of the factor (its own at a whole factor,
+/// the one below otherwise) where `prefer_own`, the multi-scale model `multi<kind>`, and that
+/// per-scale model again; each read once.
+fn pick(need: Need, kind: &str, prefer_own: bool) -> Option<Result<(String, Weights)>> {
+    let own = need.whole().or(need.below()).map(|s| format!("x{s}{kind}"));
+    let first = own.clone().filter(|_| prefer_own);
+    for name in [first, Some(format!("multi{kind}")), own].into_iter().flatten() {
+        match shipped(&name) {
+            Some(Ok((n, w))) if need.served_by(&w) => return Some(Ok((n, w))),
+            Some(Err(e)) => return Some(Err(e)),
+            _ => {}
+        }
     }
+    None
 }
 
-/// The name of the shipped model for noisy frames for `need`, if one serves it.
+/// The clean model: its own per-scale model first at the whole factors of
+/// [`PER_SCALE_DEFAULT`].
+fn pick_clean(need: Need) -> Option<Result<(String, Weights)>> {
+    pick(need, "", need.whole().is_some_and(|s| PER_SCALE_DEFAULT.contains(&s)))
+}
+
+/// The model for noisy frames: its own per-scale model first at every whole factor.
+fn pick_noisy(need: Need) -> Option<Result<(String, Weights)>> {
+    pick(need, "_noisy", need.whole().is_some())
+}
+
+/// The name of the shipped clean model for `need`, if one serves it (`x2`, `multi`...).
+pub fn clean_name(need: Need) -> Option<String> {
+    pick_clean(need).and_then(|r| r.ok()).map(|(n, _)| n)
+}
+
+/// The name of the shipped model for noisy frames for `need`, if one serves it (`x2_noisy`,
+/// `multi_noisy`...).
 pub fn noisy_name(need: Need) -> Option<String> {
-    let per_scale = need.whole().map(|s| format!("x{s}_noisy")).filter(|n| Weights::shipped_named(n).is_some());
-    let below = need.below().map(|s| format!("x{s}_noisy")).filter(|n| Weights::shipped_named(n).is_some());
-    per_scale
-        .or_else(|| {
-            Weights::shipped_named("multi_noisy").and_then(|w| w.ok()).filter(|w| need.served_by(w)).map(|_| "multi_noisy".to_string())
-        })
-        .or(below)
+    pick_noisy(need).and_then(|r| r.ok()).map(|(n, _)| n)
 }
 
 /// The models for `need` by `choice`, or the file at `path` alone (which must serve the need:
@@ -145,22 +167,19 @@ pub fn select(path: Option<&Path>, need: Need, choice: &ModelChoice) -> Result<M
     let missing = |what: String| Error::Usage(format!("{what} (shipped: {})", Weights::shipped_names().join(", ")));
     let (main, noisy) = match choice {
         ModelChoice::Named(n) => (shipped(n).ok_or_else(|| missing(format!("no model {n} is shipped")))??, None),
-        ModelChoice::Noisy => {
-            let n = noisy_name(need).and_then(|n| shipped(&n));
-            (n.ok_or_else(|| missing(format!("no model for noisy frames is shipped for {need}")))??, None)
-        }
+        ModelChoice::Noisy => (pick_noisy(need).ok_or_else(|| missing(format!("no model for noisy frames is shipped for {need}")))??, None),
         ModelChoice::Clean | ModelChoice::Auto => {
-            let main = clean_name(need).and_then(|n| shipped(&n)).ok_or_else(|| missing(format!("no model for {need} is shipped")))??;
+            let main = pick_clean(need).ok_or_else(|| missing(format!("no model for {need} is shipped")))??;
             let noisy = match choice {
-                ModelChoice::Auto => noisy_name(need).and_then(|n| shipped(&n)).transpose()?,
+                ModelChoice::Auto => pick_noisy(need).transpose()?,
                 _ => None,
             };
             (main, noisy)
         }
     };
     let (noisy_name, noisy) = match noisy {
-        Some((n, w)) => (Some(n), Some(w)),
+        Some((n, w)) => (Some(display(&n)), Some(w)),
         None => (None, None),
     };
-    Ok(Models { main: main.1, noisy, main_name: main.0, noisy_name })
+    Ok(Models { main: main.1, noisy, main_name: display(&main.0), noisy_name })
 }

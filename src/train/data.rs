@@ -11,7 +11,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
-use crate::image::degrade::{degrade_by, Degrade};
+use crate::image::degrade::{crop_for, degrade_by, Degrade};
 use crate::image::factor::{Factor, FactorRange};
 use crate::image::imageio;
 use crate::image::plane::Plane;
@@ -178,11 +178,10 @@ pub fn load_pairs(dir: &Path, scales: &Scales, how: Degrade, crop: usize, min_si
                     out.pairs.push(Pair { name: format!("{name}{tag}"), factor: f, gt, low: lr, input });
                 }
                 Some((m, seed)) => {
-                    let (lw, lh) = (f.low_len(hr.w), f.low_len(hr.h));
-                    let gt = hr.crop(0, 0, f.out_len(lw), f.out_len(lh));
+                    let (gt, low_size) = crop_for(&hr, f);
                     for j in 0..m.variants.max(1) {
                         // Copy k of a multi-scale set draws its mixture from its own stream.
-                        let low = m.degrade(&gt, f, (lw, lh), seed ^ (k as u64).wrapping_mul(0x9E37_79B9), img, j);
+                        let low = m.degrade(&gt, f, low_size, seed ^ (k as u64).wrapping_mul(0x9E37_79B9), img, j);
                         let input = low.resize(gt.w, gt.h);
                         out.pairs.push(Pair { name: format!("{name}{tag}#{j}"), factor: f, gt: gt.clone(), low, input });
                     }

@@ -218,9 +218,13 @@ fn scales(cfg: &Config) -> (Scales, Scales) {
 /// Validation: mean PSNR of bicubic and of the model over `val` (border of ceil(factor) px
 /// excluded), each pair at its own factor.
 pub fn validate(engine: &Engine, w: &Weights, val: &[Pair], ws: &Workspace) -> Result<(f64, f64)> {
-    let per = validate_by_factor(engine, w, val, ws)?;
+    Ok(means(&validate_by_factor(engine, w, val, ws)?))
+}
+
+/// The mean bicubic and model PSNRs over every pair of [`validate_by_factor`]'s sums.
+fn means(per: &[(Factor, f64, f64, usize)]) -> (f64, f64) {
     let n = per.iter().map(|p| p.3).sum::<usize>().max(1) as f64;
-    Ok((per.iter().map(|p| p.1).sum::<f64>() / n, per.iter().map(|p| p.2).sum::<f64>() / n))
+    (per.iter().map(|p| p.1).sum::<f64>() / n, per.iter().map(|p| p.2).sum::<f64>() / n)
 }
 
 /// [`validate`] per factor: (factor, sum of bicubic PSNRs, sum of model PSNRs, pairs), in the
@@ -230,7 +234,7 @@ fn validate_by_factor(engine: &Engine, w: &Weights, val: &[Pair], ws: &Workspace
     let mut per: Vec<(Factor, f64, f64, usize)> = Vec::new();
     for p in val {
         let out = enhance_to(engine, &net, ws, &p.low, (p.gt.w, p.gt.h))?;
-        let border = p.factor.value().ceil() as usize;
+        let border = crate::quality::eval::border(p.factor);
         let (b, m) = (psnr(&p.input, &p.gt, border), psnr(&out, &p.gt, border));
         match per.iter_mut().find(|e| e.0 == p.factor) {
             Some(e) => (e.1, e.2, e.3) = (e.1 + b, e.2 + m, e.3 + 1),
@@ -368,8 +372,7 @@ impl Outputs<'_> {
         on: &mut dyn FnMut(Event),
     ) -> Result<()> {
         let per = validate_by_factor(v.engine, w, v.pairs, v.ws)?;
-        let n = per.iter().map(|p| p.3).sum::<usize>().max(1) as f64;
-        let (pb, pm) = (per.iter().map(|p| p.1).sum::<f64>() / n, per.iter().map(|p| p.2).sum::<f64>() / n);
+        let (pb, pm) = means(&per);
         let mut line = fields;
         line["val_psnr_bicubic"] = pb.into();
         line["val_psnr_model"] = pm.into();

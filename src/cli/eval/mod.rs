@@ -55,7 +55,7 @@ pub struct Args {
     pub(super) weights: Option<PathBuf>,
     /// Which shipped model: auto (per image, the model for noisy frames where the degraded
     /// input measures noisy and one is shipped for the factor), clean, noisy, or a shipped
-    /// model by name (x2, x3, x4, x2-noisy, multi, multi-noisy); as `enhance`.
+    /// model by name (x2, x3, x4, x2-noisy, multi-noisy); as `enhance`.
     #[arg(long, default_value = "auto", value_parser = |s: &str| s.parse::<ten::net::select::ModelChoice>())]
     pub(super) model: ten::net::select::ModelChoice,
     /// Run the network as the paper states it (no border, no flat-input correction), as
