@@ -546,3 +546,15 @@ fn eval_reports_a_list_of_factors() {
     let f = v["factors"].as_array().unwrap();
     assert_eq!((f[0]["scale"].as_u64(), f[1]["scale"].as_f64()), (Some(2), Some(2.5)), "{v}");
 }
+
+/// A raw stream with `--size`: the shipped model is chosen by the factor the frame size gives
+/// (the stream's frames have no header to read), and every frame comes out at that size.
+#[test]
+fn a_raw_stream_takes_an_output_size() {
+    let d = tempfile::tempdir().unwrap();
+    let (raw, out) = (d.path().join("in.raw"), d.path().join("out.raw"));
+    std::fs::write(&raw, (0..2 * 8 * 6).map(|i| (i * 5 % 256) as u8).collect::<Vec<u8>>()).unwrap();
+    let o = ten(&["enhance", "--raw", "8x6:gray8", s(&raw), "-o", s(&out), "--size", "20x15", "--device", "cpu", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&out).unwrap().len(), 2 * 20 * 15);
+}

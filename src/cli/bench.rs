@@ -249,17 +249,14 @@ fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {
 fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     use ten::batch::{self, Job, Options};
     use ten::{Device, Error};
-    let weights = match Weights::shipped(a.scale) {
-        Some(w) => w?,
-        None => Weights::he_init(a.scale, 1),
-    };
-    // As `enhance --model auto` runs: each frame's noise is measured to pick the model.
-    let noisy = Weights::shipped_noisy(a.scale).transpose()?;
-    let models = ten::net::select::Models {
-        main: weights,
-        noisy_name: noisy.as_ref().map(|_| format!("shipped x{}-noisy", a.scale)),
-        noisy,
-        main_name: format!("shipped x{}", a.scale),
+    // As `enhance --model auto` runs (`ten::net::select`): each frame's noise is measured to pick
+    // the model; an untrained model at a scale with none shipped.
+    use ten::net::select::{select, ModelChoice, Models, Need};
+    let need = Need::Factor(ten::Factor::int(a.scale as usize));
+    let models = match select(None, need, &ModelChoice::Auto) {
+        Ok(m) => m,
+        Err(Error::Usage(_)) => Models { main: Weights::he_init(a.scale, 1), noisy: None, main_name: "he-init".into(), noisy_name: None },
+        Err(e) => return Err(e),
     };
     // One runner per adapter of --adapter (`0,1`, `all`; the raw stream uses the first).
     let runners = super::runners(Device::Gpu, &a.adapter, &models, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
@@ -323,7 +320,8 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     }
     let mut rep = Report { json: a.json, rows: Vec::new() };
     let k = jobs.len() as f64;
-    let fl = TEN.iter().map(|l| Conv2dShape::new(1, runner.out_size(lw, lh).1, runner.out_size(lw, lh).0, l.f).flops()).sum::<f64>();
+    let (ow, oh) = runner.out_size(lw, lh);
+    let fl = TEN.iter().map(|l| Conv2dShape::new(1, oh, ow, l.f).flops()).sum::<f64>();
     // Bicubic alone: no network FLOPs to rate; the self-ensemble runs the network eight times.
     let fl = match a.method {
         ten::runner::Method::Ten => Some(fl),

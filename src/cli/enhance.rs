@@ -31,7 +31,8 @@ pub struct Args {
     /// Which shipped model: auto (per frame, the model for noisy frames where the frame measures
     /// noisy and one is shipped for the factor, else the photo-trained one), clean (the
     /// photo-trained model for the factor), noisy (trained with sensor noise), or one shipped
-    /// model by name: x2, x3, x4, x2-noisy, multi, multi-noisy (`ten devices` lists them).
+    /// model by name: x2, x3, x4, x2-noisy, multi-noisy (a name that is not shipped is refused
+    /// with the list).
     #[arg(long, default_value = "auto", value_parser = |s: &str| s.parse::<ModelChoice>())]
     model: ModelChoice,
     /// Run the network as the paper states it: zero padding at the image's edge, no
@@ -145,23 +146,31 @@ struct Share {
 }
 
 /// What the model must serve: the factor of `--scale`, or for an output size the factor it gives
-/// the first input whose header reads (the larger of its x and y factors; one model serves the
-/// whole run), else output sizes at large.
-fn need_of(g: &super::geometry::Geometry, inputs: &[PathBuf]) -> Need {
+/// the first frame of `first` = (width, height) (the larger of its x and y factors; one model
+/// serves the whole run), else output sizes at large.
+fn need_of(g: &super::geometry::Geometry, first: Option<(usize, usize)>) -> Need {
     match g.need() {
-        Need::Sizes => {
-            let first = inputs
-                .iter()
-                .flat_map(|p| if p.is_dir() { imageio::image_files(p).unwrap_or_default() } else { vec![p.clone()] })
-                .find_map(|f| image::image_dimensions(f).ok());
-            let factor = first.and_then(|(w, h)| {
-                let (ow, oh) = g.target().out_size(w as usize, h as usize);
+        Need::Sizes => first
+            .and_then(|(w, h)| {
+                let (ow, oh) = g.target().out_size(w, h);
                 ten::Factor::new((ow as f64 / w as f64).max(oh as f64 / h as f64)).ok()
-            });
-            factor.map_or(Need::Sizes, Need::Factor)
-        }
+            })
+            .map_or(Need::Sizes, Need::Factor),
         n => n,
     }
+}
+
+/// The size of the run's first frame: a raw stream's frame size, else the first input (a
+/// file, or the first image of a folder) whose header reads.
+fn first_frame(a: &Args) -> Option<(usize, usize)> {
+    if let Some(spec) = a.raw {
+        return Some((spec.w, spec.h));
+    }
+    a.inputs
+        .iter()
+        .flat_map(|p| if p.is_dir() { imageio::image_files(p).unwrap_or_default() } else { vec![p.clone()] })
+        .find_map(|f| image::image_dimensions(f).ok())
+        .map(|(w, h)| (w as usize, h as usize))
 }
 
 /// The models of `--weights` or `--model` for `need` (`ten::net::select`), its errors in the
@@ -186,7 +195,7 @@ pub fn load_models(path: &Option<PathBuf>, need: Need, model: &ModelChoice) -> R
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let target = a.geometry.target();
-    let weights = load_models(&a.weights, need_of(&a.geometry, &a.inputs), &a.model)?;
+    let weights = load_models(&a.weights, need_of(&a.geometry, first_frame(&a)), &a.model)?;
     // --model auto at a scale with no model for noisy frames: frames that measure noisy get
     // the photo-trained model, which sharpens their noise; the run says so.
     let unserved = a.weights.is_none() && a.model == ModelChoice::Auto && weights.noisy.is_none() && a.method.uses_network();
