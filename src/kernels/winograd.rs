@@ -3,7 +3,7 @@
 //! B), `shaders/winograd_gemm.wgsl` (M = U V at every transform position) and
 //! `shaders/winograd_output.wgsl` (Y = A^T M A + b). The filters are transformed once on the host
 //! ([`WinogradFilters`], from `kernels::cook_toom::Transform`, the one source of the matrices); the scratch
-//! holds V and M for [`WinogradScratch::tiles`] tiles, so any image runs in chunks of that many.
+//! ([`WinogradScratch`]) holds V and M for the tiles it was made for, so any image runs in chunks.
 //! The same result as `conv2d` within the tolerance the transforms' conditioning sets
 //! (docs/kernels.md); CPU twin: `cpu::winograd`.
 
