@@ -4,15 +4,19 @@
 // (ty m - r/2, tx m - r/2): zero outside the image (the convolution's padding, and the tiles
 // that overhang the right and bottom edges).
 //
-// Input: the padded activation layout (planes of rows x pitch, interior at (border, border)).
+// Input: the padded activation layout (planes of rows x pitch, interior at (PAD, PAD)), read as
+// vec4: the pitch is a multiple of 8, so with m = 4 every tile's window starts at the same offset
+// in its vec4s, and a window row is two or three vec4 loads instead of alpha scalar ones.
 // Tiles: t_global = t0 + t = (n tiles_y + ty) tiles_x + tx; t_global >= tiles writes zeros (the
 // chunk is rounded up to whole vec4 groups for winograd_gemm).
-// Transform buffer: B^T (alpha x alpha, row-major) at 0, then A^T (m x alpha) at alpha^2: the
-// matrices `cpu::Transform` generates from the Cook-Toom points.
+// The transform: PAD (`engine::tensor::PAD`), ALPHA (= m + r - 1), MT (= m), HALF (= r / 2) and apply_bt (B^T times one
+// column) are generated per variant by `kernels::cook_toom::Transform::wgsl` from the Cook-Toom
+// points and appended to this text (`KernelSpec::prelude`), so the matrices are literals the
+// compiler folds, zeros and ones included, and never loaded.
 // Grid: ceil(tc / 64) x cin x 1, workgroup (64, 1, 1), one (tile, channel) per invocation (the
 // channel from the workgroup id, uniform across the workgroup).
 // Params: the layout winograd_output shares (`WinogradTileParams`; channels = cin here).
-// Bindings: 0 uniform Params, 1 storage read x, 2 storage read transform, 3 storage read_write v.
+// Bindings: 0 uniform Params, 1 storage read x, 2 storage read_write v.
 
 struct Params {
     channels: u32,
@@ -20,7 +24,7 @@ struct Params {
     w: u32,
     pitch: u32,
     rows: u32,
-    border: u32,
+    _pad0: u32,
     tiles_x: u32,
     tiles_y: u32,
     tiles: u32,
@@ -33,16 +37,9 @@ struct Params {
     bias_offset: u32,
 }
 
-// One pipeline per variant (the loops unroll and the windows stay in registers): ALPHA = m + r - 1,
-// MT = m, HALF = r / 2; the same values are in Params for the host's checks.
-override ALPHA: u32 = 8u;
-override MT: u32 = 4u;
-override HALF: u32 = 2u;
-
 @group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> x: array<f32>;
-@group(0) @binding(2) var<storage, read> tf: array<f32>;
-@group(0) @binding(3) var<storage, read_write> v: array<f32>;
+@group(0) @binding(1) var<storage, read> x: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> v: array<f32>;
 
 @compute @workgroup_size(64, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
@@ -67,36 +64,48 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     let x0 = i32(tx * MT) - i32(HALF);
     let y0 = i32(ty * MT) - i32(HALF);
     let plane = (n * P.channels + ci) * P.rows;
+    // The first float of the window's row in its first vec4 (m = 4: the same for every tile).
+    let o = (PAD - HALF) % 4u;
     var d: array<f32, 64>;
     for (var i = 0u; i < a; i++) {
         let yy = y0 + i32(i);
+        if (yy < 0 || yy >= i32(P.h)) {
+            continue;
+        }
+        let row = (plane + u32(yy) + PAD) * P.pitch;
+        var r: array<f32, 12>;
+        if (MT == 4u) {
+            let vb = row / 4u + tx;
+            for (var k = 0u; k < (o + a + 3u) / 4u; k++) {
+                let q = x[vb + k];
+                r[4u * k] = q.x;
+                r[4u * k + 1u] = q.y;
+                r[4u * k + 2u] = q.z;
+                r[4u * k + 3u] = q.w;
+            }
+        } else {
+            for (var j = 0u; j < a; j++) {
+                let f = row + u32(x0 + i32(j) + i32(PAD));
+                r[o + j] = x[f / 4u][f % 4u];
+            }
+        }
         for (var j = 0u; j < a; j++) {
             let xx = x0 + i32(j);
-            var val = 0.0;
-            if (yy >= 0 && xx >= 0 && yy < i32(P.h) && xx < i32(P.w)) {
-                val = x[(plane + u32(yy) + P.border) * P.pitch + u32(xx) + P.border];
-            }
-            d[i * 8u + j] = val;
+            d[i * 8u + j] = select(0.0, r[o + j], xx >= 0 && xx < i32(P.w));
         }
     }
-    // e = B^T d, then V = e B (B = (B^T)^T).
+    // e = B^T d column by column, then V = e B row by row (each row of V is B^T times a row of e).
     var e: array<f32, 64>;
-    for (var i = 0u; i < a; i++) {
-        for (var j = 0u; j < a; j++) {
-            var s = 0.0;
-            for (var k = 0u; k < a; k++) {
-                s += tf[i * a + k] * d[k * 8u + j];
-            }
-            e[i * 8u + j] = s;
+    for (var j = 0u; j < a; j++) {
+        let c = apply_bt(array<f32, 8>(d[j], d[8u + j], d[16u + j], d[24u + j], d[32u + j], d[40u + j], d[48u + j], d[56u + j]));
+        for (var i = 0u; i < a; i++) {
+            e[i * 8u + j] = c[i];
         }
     }
     for (var i = 0u; i < a; i++) {
+        let r = apply_bt(array<f32, 8>(e[i * 8u], e[i * 8u + 1u], e[i * 8u + 2u], e[i * 8u + 3u], e[i * 8u + 4u], e[i * 8u + 5u], e[i * 8u + 6u], e[i * 8u + 7u]));
         for (var j = 0u; j < a; j++) {
-            var s = 0.0;
-            for (var k = 0u; k < a; k++) {
-                s += e[i * 8u + k] * tf[j * a + k];
-            }
-            v[(i * a + j) * stride + out0] = s;
+            v[(i * a + j) * stride + out0] = r[j];
         }
     }
 }

@@ -3,12 +3,12 @@
 // output channel co, written into the padded activation layout where the tile lies inside the
 // image (tiles overhang the right and bottom edges).
 //
-// M: [alpha^2][cout][tc] (winograd_gemm); transform buffer as winograd_input's (A^T at alpha^2);
-// bias: cout floats at bias_offset of the flat parameter buffer.
+// M: [alpha^2][cout][tc] (winograd_gemm); bias: cout floats at bias_offset of the flat parameter
+// buffer. PAD, ALPHA, MT and apply_at (A^T times one column) are generated per variant and appended,
+// as in winograd_input.
 // Grid: ceil(tc / 64) x cout x 1, workgroup (64, 1, 1), one (tile, channel) per invocation.
 // Params: the layout winograd_input shares (`WinogradTileParams`; channels = cout here).
-// Bindings: 0 uniform Params, 1 storage read m, 2 storage read transform, 3 storage read params,
-// 4 storage read_write y.
+// Bindings: 0 uniform Params, 1 storage read m, 2 storage read params, 3 storage read_write y.
 
 struct Params {
     channels: u32,
@@ -16,7 +16,7 @@ struct Params {
     w: u32,
     pitch: u32,
     rows: u32,
-    border: u32,
+    _pad0: u32,
     tiles_x: u32,
     tiles_y: u32,
     tiles: u32,
@@ -29,15 +29,10 @@ struct Params {
     bias_offset: u32,
 }
 
-// One pipeline per variant, as winograd_input: ALPHA = m + r - 1, MT = m.
-override ALPHA: u32 = 8u;
-override MT: u32 = 4u;
-
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> mm: array<f32>;
-@group(0) @binding(2) var<storage, read> tf: array<f32>;
-@group(0) @binding(3) var<storage, read> params: array<f32>;
-@group(0) @binding(4) var<storage, read_write> y: array<f32>;
+@group(0) @binding(2) var<storage, read> params: array<f32>;
+@group(0) @binding(3) var<storage, read_write> y: array<f32>;
 
 @compute @workgroup_size(64, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
@@ -49,22 +44,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     }
     let a = ALPHA;
     let m = MT;
-    let at0 = a * a;
     let stride = P.channels * P.tc;
     let base = co * P.tc + t;
     var d: array<f32, 64>;
     for (var q = 0u; q < a * a; q++) {
         d[(q / a) * 8u + q % a] = mm[q * stride + base];
     }
-    // e = A^T M (m x alpha), then Y = e A (m x m).
+    // e = A^T M column by column (m x alpha), then Y = e A row by row (m x m).
     var e: array<f32, 64>;
-    for (var i = 0u; i < m; i++) {
-        for (var j = 0u; j < a; j++) {
-            var s = 0.0;
-            for (var k = 0u; k < a; k++) {
-                s += tf[at0 + i * a + k] * d[k * 8u + j];
-            }
-            e[i * 8u + j] = s;
+    for (var j = 0u; j < a; j++) {
+        let c = apply_at(array<f32, 8>(d[j], d[8u + j], d[16u + j], d[24u + j], d[32u + j], d[40u + j], d[48u + j], d[56u + j]));
+        for (var i = 0u; i < m; i++) {
+            e[i * 8u + j] = c[i];
         }
     }
     let tx = tg % P.tiles_x;
@@ -77,19 +68,17 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         if (yy >= P.h) {
             break;
         }
+        let r = apply_at(array<f32, 8>(e[i * 8u], e[i * 8u + 1u], e[i * 8u + 2u], e[i * 8u + 3u], e[i * 8u + 4u], e[i * 8u + 5u], e[i * 8u + 6u], e[i * 8u + 7u]));
         for (var j = 0u; j < m; j++) {
             let xx = tx * m + j;
             if (xx >= P.w) {
                 break;
             }
-            var s = b;
-            for (var k = 0u; k < a; k++) {
-                s += e[i * 8u + k] * tf[at0 + j * a + k];
-            }
+            var s = b + r[j];
             if (P.relu != 0u) {
                 s = max(s, 0.0);
             }
-            y[(plane + yy + P.border) * P.pitch + xx + P.border] = s;
+            y[(plane + yy + PAD) * P.pitch + xx + PAD] = s;
         }
     }
 }

@@ -6,8 +6,9 @@ use ten::kernels::{Binding, ALL};
 #[test]
 fn shaders_parse_validate_and_match_their_launchers() {
     for spec in ALL {
-        let module =
-            naga::front::wgsl::parse_str(spec.source).unwrap_or_else(|e| panic!("{}: {}", spec.name, e.emit_to_string(spec.source)));
+        // What the pipeline is built from: the file's text and any generated prelude.
+        let text = spec.text(spec.source);
+        let module = naga::front::wgsl::parse_str(&text).unwrap_or_else(|e| panic!("{}: {}", spec.name, e.emit_to_string(&text)));
         naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
             .validate(&module)
             .unwrap_or_else(|e| panic!("{}: validation: {e:?}", spec.name));
@@ -58,7 +59,8 @@ fn shader_directory_parses_and_validates() {
         .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders"));
     for spec in ALL {
         let p = dir.join(spec.file);
-        let src = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let file = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let src = spec.text(&file);
         let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}: {}", p.display(), e.emit_to_string(&src)));
         naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
             .validate(&module)

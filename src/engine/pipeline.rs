@@ -27,6 +27,21 @@ pub struct KernelSpec {
     /// Uses subgroup operations: built only where the engine has subgroups of at least 8
     /// invocations (`Engine::subgroups`); launchers fall back to another variant elsewhere.
     pub subgroups: bool,
+    /// Generated WGSL appended to the shader's text before it is built (the Winograd
+    /// transforms, from `kernels::cook_toom`: constants with one source that cannot be pipeline
+    /// overrides, which are scalars); `None` for most kernels.
+    pub prelude: Option<fn() -> String>,
+}
+
+impl KernelSpec {
+    /// The WGSL the pipeline is built from: `source` (the embedded text or the development
+    /// hook's copy) with the generated [`KernelSpec::prelude`], if any, appended.
+    pub fn text<'a>(&self, source: &'a str) -> std::borrow::Cow<'a, str> {
+        match self.prelude {
+            Some(p) => std::borrow::Cow::Owned(format!("{source}\n{}", p())),
+            None => std::borrow::Cow::Borrowed(source),
+        }
+    }
 }
 
 pub(super) struct Pipeline {
@@ -62,7 +77,7 @@ pub(super) fn build(device: &wgpu::Device, spec: &'static KernelSpec, source: &s
         bind_group_layouts: &[Some(&layout)],
         immediate_size: 0,
     });
-    let desc = wgpu::ShaderModuleDescriptor { label: Some(spec.name), source: wgpu::ShaderSource::Wgsl(source.into()) };
+    let desc = wgpu::ShaderModuleDescriptor { label: Some(spec.name), source: wgpu::ShaderSource::Wgsl(spec.text(source)) };
     // Our own shaders only, every loop bounded by its params: wgpu's default loop bounding adds a
     // second exit to every loop, which keeps Mesa's NIR from unrolling the tap loops and costs
     // lavapipe a masked update per iteration (conv2d 64->32 5x5 ran at half speed with it).

@@ -28,6 +28,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<AdamParams>(),
     constants: &[],
     subgroups: false,
+    prelude: None,
 };
 
 impl AdamParams {

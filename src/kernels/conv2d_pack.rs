@@ -29,6 +29,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<Conv2dPackParams>(),
     constants: &[],
     subgroups: false,
+    prelude: None,
 };
 
 /// Packs the layer at `slot` of the flat `params` into `dst`: for `conv2d` over its filters, or

@@ -29,6 +29,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<FlatCorrectParams>(),
     constants: &[],
     subgroups: false,
+    prelude: None,
 };
 
 /// The table as the kernel reads it: `len` values from `lo` in steps of `step`.

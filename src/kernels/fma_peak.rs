@@ -23,6 +23,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<FmaPeakParams>(),
     constants: &[],
     subgroups: false,
+    prelude: None,
 };
 
 /// Records `groups` workgroups of 256 invocations x `iters` iterations; returns its FLOPs.

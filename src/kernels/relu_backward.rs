@@ -24,6 +24,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<ReluBackwardParams>(),
     constants: &[],
     subgroups: false,
+    prelude: None,
 };
 
 pub fn relu_backward(rec: &mut Recorder, act: &GpuTensor, grad: &GpuTensor) -> Result<()> {

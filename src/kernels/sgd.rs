@@ -24,6 +24,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<SgdParams>(),
     constants: &[],
     subgroups: false,
+    prelude: None,
 };
 
 /// One step on `count` weights `w` with gradient `g` and momentum `v`.

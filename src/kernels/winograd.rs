@@ -10,7 +10,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::{groups, Binding, KernelSpec};
-use crate::engine::tensor::{GpuTensor, PAD};
+use crate::engine::tensor::GpuTensor;
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::cook_toom::Transform;
@@ -26,7 +26,7 @@ pub struct WinogradTileParams {
     pub w: u32,
     pub pitch: u32,
     pub rows: u32,
-    pub border: u32,
+    pub _pad0: u32,
     pub tiles_x: u32,
     pub tiles_y: u32,
     pub tiles: u32,
@@ -48,22 +48,26 @@ pub struct WinogradGemmParams {
     pub _pad0: u32,
 }
 
-/// `winograd_input.wgsl` for F(4, 5); the other variants below differ in their constants.
+/// The generated part of the transform kernels of F(m, r) ([`Transform::wgsl`]).
+fn prelude<const M: usize, const R: usize>() -> String {
+    Transform::new(M, R).wgsl()
+}
+
+/// `winograd_input.wgsl` for F(4, 5); the other variants below differ in their generated
+/// transform.
 pub static SPEC_INPUT: KernelSpec = KernelSpec {
     name: "winograd_input_4_5",
     file: "winograd_input.wgsl",
     source: include_str!("../../shaders/winograd_input.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
+    bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<WinogradTileParams>(),
-    constants: &[("ALPHA", 8.0), ("MT", 4.0), ("HALF", 2.0)],
+    constants: &[],
     subgroups: false,
+    prelude: Some(prelude::<4, 5>),
 };
-pub static SPEC_INPUT_2_3: KernelSpec =
-    KernelSpec { name: "winograd_input_2_3", constants: &[("ALPHA", 4.0), ("MT", 2.0), ("HALF", 1.0)], ..SPEC_INPUT };
-pub static SPEC_INPUT_4_3: KernelSpec =
-    KernelSpec { name: "winograd_input_4_3", constants: &[("ALPHA", 6.0), ("MT", 4.0), ("HALF", 1.0)], ..SPEC_INPUT };
-pub static SPEC_INPUT_2_5: KernelSpec =
-    KernelSpec { name: "winograd_input_2_5", constants: &[("ALPHA", 6.0), ("MT", 2.0), ("HALF", 2.0)], ..SPEC_INPUT };
+pub static SPEC_INPUT_2_3: KernelSpec = KernelSpec { name: "winograd_input_2_3", prelude: Some(prelude::<2, 3>), ..SPEC_INPUT };
+pub static SPEC_INPUT_4_3: KernelSpec = KernelSpec { name: "winograd_input_4_3", prelude: Some(prelude::<4, 3>), ..SPEC_INPUT };
+pub static SPEC_INPUT_2_5: KernelSpec = KernelSpec { name: "winograd_input_2_5", prelude: Some(prelude::<2, 5>), ..SPEC_INPUT };
 
 pub static SPEC_GEMM: KernelSpec = KernelSpec {
     name: "winograd_gemm",
@@ -73,6 +77,7 @@ pub static SPEC_GEMM: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<WinogradGemmParams>(),
     constants: &[],
     subgroups: false,
+    prelude: None,
 };
 
 /// `winograd_gemm_sg.wgsl`: the same products with the weights broadcast across the subgroup
@@ -85,24 +90,24 @@ pub static SPEC_GEMM_SG: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<WinogradGemmParams>(),
     constants: &[],
     subgroups: true,
+    prelude: None,
 };
 
-/// `winograd_output.wgsl` for F(4, 5); the other variants below differ in their constants.
+/// `winograd_output.wgsl` for F(4, 5); the other variants below differ in their generated
+/// transform.
 pub static SPEC_OUTPUT: KernelSpec = KernelSpec {
     name: "winograd_output_4_5",
     file: "winograd_output.wgsl",
     source: include_str!("../../shaders/winograd_output.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::Read, Binding::ReadWrite],
+    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
     params_size: std::mem::size_of::<WinogradTileParams>(),
-    constants: &[("ALPHA", 8.0), ("MT", 4.0)],
+    constants: &[],
     subgroups: false,
+    prelude: Some(prelude::<4, 5>),
 };
-pub static SPEC_OUTPUT_2_3: KernelSpec =
-    KernelSpec { name: "winograd_output_2_3", constants: &[("ALPHA", 4.0), ("MT", 2.0)], ..SPEC_OUTPUT };
-pub static SPEC_OUTPUT_4_3: KernelSpec =
-    KernelSpec { name: "winograd_output_4_3", constants: &[("ALPHA", 6.0), ("MT", 4.0)], ..SPEC_OUTPUT };
-pub static SPEC_OUTPUT_2_5: KernelSpec =
-    KernelSpec { name: "winograd_output_2_5", constants: &[("ALPHA", 6.0), ("MT", 2.0)], ..SPEC_OUTPUT };
+pub static SPEC_OUTPUT_2_3: KernelSpec = KernelSpec { name: "winograd_output_2_3", prelude: Some(prelude::<2, 3>), ..SPEC_OUTPUT };
+pub static SPEC_OUTPUT_4_3: KernelSpec = KernelSpec { name: "winograd_output_4_3", prelude: Some(prelude::<4, 3>), ..SPEC_OUTPUT };
+pub static SPEC_OUTPUT_2_5: KernelSpec = KernelSpec { name: "winograd_output_2_5", prelude: Some(prelude::<2, 5>), ..SPEC_OUTPUT };
 
 /// The input and output pipelines of F(m, k).
 fn specs(m: usize, k: usize) -> Option<(&'static KernelSpec, &'static KernelSpec)> {
@@ -118,14 +123,13 @@ fn specs(m: usize, k: usize) -> Option<(&'static KernelSpec, &'static KernelSpec
 /// The output tile sizes m there are kernels for, with 3x3 and 5x5 filters.
 pub const TILES: [usize; 2] = [2, 4];
 
-/// One layer's filters transformed for F(m x m, k x k): U (`[alpha^2][cout][cin]`) and the
-/// transform matrices (B^T then A^T, f32), on the device.
+/// One layer's filters transformed for F(m x m, k x k): U (`[alpha^2][cout][cin]`), on the
+/// device (the data transforms are generated into their kernels).
 pub struct WinogradFilters {
     pub m: usize,
     pub f: Filter,
     pub alpha: usize,
     pub u: wgpu::Buffer,
-    pub transform: wgpu::Buffer,
 }
 
 impl WinogradFilters {
@@ -136,9 +140,7 @@ impl WinogradFilters {
         }
         let t = Transform::new(m, f.k);
         let u = engine.upload("winograd filters", &t.filters(w, f))?;
-        let mats: Vec<f32> = t.bt.iter().chain(&t.at).map(|&v| v as f32).collect();
-        let transform = engine.upload("winograd transform", &mats)?;
-        Ok(WinogradFilters { m, f, alpha: t.alpha, u, transform })
+        Ok(WinogradFilters { m, f, alpha: t.alpha, u })
     }
 }
 
@@ -223,7 +225,7 @@ pub fn winograd_variant(
             w: s.w as u32,
             pitch: l.pitch() as u32,
             rows: l.rows() as u32,
-            border: PAD as u32,
+            _pad0: 0,
             tiles_x: tiles_x as u32,
             tiles_y: tiles_y as u32,
             tiles: tiles as u32,
@@ -236,7 +238,7 @@ pub fn winograd_variant(
             bias_offset: bias_offset as u32,
         };
         let pi = at(xl, s.f.cin);
-        rec.dispatch(input, &pi, &[&x.buffer, &wf.transform, &scratch.v], [groups(tc, 64), s.f.cin as u32, 1])?;
+        rec.dispatch(input, &pi, &[&x.buffer, &scratch.v], [groups(tc, 64), s.f.cin as u32, 1])?;
         let pg = WinogradGemmParams { cin: s.f.cin as u32, cout: s.f.cout as u32, tc: tc as u32, _pad0: 0 };
         if sg {
             rec.dispatch(&SPEC_GEMM_SG, &pg, &[&wf.u, &scratch.v, &scratch.m], [groups(s.f.cout, 8), groups(tc / 8, 64), (a * a) as u32])?;
@@ -244,7 +246,7 @@ pub fn winograd_variant(
             rec.dispatch(&SPEC_GEMM, &pg, &[&wf.u, &scratch.v, &scratch.m], [groups(s.f.cout, 8), groups(tc / 4, 64), (a * a) as u32])?;
         }
         let po = at(yl, s.f.cout);
-        rec.dispatch(output, &po, &[&scratch.m, &wf.transform, params, &y.buffer], [groups(tc, 64), s.f.cout as u32, 1])?;
+        rec.dispatch(output, &po, &[&scratch.m, params, &y.buffer], [groups(tc, 64), s.f.cout as u32, 1])?;
         t0 += tc;
     }
     Ok(())

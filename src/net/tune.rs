@@ -148,7 +148,7 @@ pub fn cache_key(engine: &Engine) -> Value {
     let mut h = Fnv1a::default();
     for s in crate::kernels::ALL {
         h.eat(s.name.as_bytes());
-        h.eat(s.source.as_bytes());
+        h.eat(s.text(s.source).as_bytes());
         h.eat(format!("{:?}", s.constants).as_bytes());
     }
     json!({"adapter_id": adapter, "ten": env!("CARGO_PKG_VERSION"), "shaders": h.hex()})
