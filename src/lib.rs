@@ -64,5 +64,6 @@ pub use engine::{AdapterChoice, Engine};
 pub use error::{Error, ErrorKind, Result};
 pub use image::factor::{Factor, FactorRange, Target};
 pub use model::Weights;
+pub use net::conv::ConvChoice;
 pub use plane::Plane;
 pub use runner::{Device, Runner};

@@ -35,7 +35,9 @@ fn tiled_forward_equals_untiled() {
     let e = engine();
     let weights = Weights::he_init(2, 5);
     let lr = lowres(6, 37, 23);
-    let net = GpuNet::new(e, &weights).unwrap();
+    // Direct kernels: their per-pixel sums do not depend on where a tile starts (Winograd's
+    // do, by rounding: tests/conv.rs holds it to the whole image within 1e-4).
+    let net = GpuNet::new(e, &weights).unwrap().with_conv(ten::ConvChoice::Direct);
     let big = Workspace::new(e, 80).unwrap();
     let small = Workspace::new(e, 27).unwrap();
     // The 74x46 output (90x62 with its border) in tiles of at most a 27x27 region's memory:
@@ -129,12 +131,13 @@ fn paper_exact_runs_on_zero_padding_on_gpu_and_cpu_alike() {
     let e = engine();
     let weights = Weights::shipped(2).unwrap().unwrap();
     let lr = lowres(40, 19, 13);
-    let net = GpuNet::new(e, &weights).unwrap().without_flat(e).unwrap();
+    // Direct kernels, so that the two passes' interiors agree to rounding.
+    let net = GpuNet::new(e, &weights).unwrap().without_flat(e).unwrap().with_conv(ten::ConvChoice::Direct);
     let ws = Workspace::new(e, 24).unwrap();
     let gpu = enhance_exact_to(e, &net, &ws, &lr, (47, 33)).unwrap();
     let cpu = enhance_cpu_exact_to(&weights, &lr, (47, 33));
     assert_close("paper-exact TEN 19x13 -> 47x33", &cpu.data, &gpu.data, NET_TOL, 1e-4);
-    let unflat = GpuNet::with_table(e, &weights, &ten::flat::FlatTable::zero()).unwrap();
+    let unflat = GpuNet::with_table(e, &weights, &ten::flat::FlatTable::zero()).unwrap().with_conv(ten::ConvChoice::Direct);
     let default = enhance_to(e, &unflat, &ws, &lr, (47, 33)).unwrap();
     let diff = |x: usize, y: usize| (default.data[y * 47 + x] - gpu.data[y * 47 + x]).abs();
     let edge = (0..47).map(|x| diff(x, 0)).fold(0.0f32, f32::max);

@@ -133,7 +133,9 @@ proptest! {
         let e = common::engine();
         let weights = Weights::he_init(s, seed);
         let lr = Plane::new(w, h, common::rand_vec(seed + 1, w * h, 0.0, 1.0));
-        let net = GpuNet::new(e, &weights).unwrap();
+        // Direct kernels: exact whatever a tile's origin (Winograd's rounding depends on it:
+        // tests/conv.rs).
+        let net = GpuNet::new(e, &weights).unwrap().with_conv(ten::ConvChoice::Direct);
         let big = Workspace::new(e, w.max(h) * s as usize).unwrap();
         let small = Workspace::new(e, region).unwrap();
         let a = enhance(e, &net, &big, &lr).unwrap();
@@ -147,7 +149,7 @@ proptest! {
         let weights = Weights::he_init(2, seed);
         let lr = Plane::new(w, h, common::rand_vec(seed + 1, w * h, 0.0, 1.0));
         let out = (((w as f64) * fx).round() as usize, ((h as f64) * fy).round() as usize);
-        let net = GpuNet::new(e, &weights).unwrap();
+        let net = GpuNet::new(e, &weights).unwrap().with_conv(ten::ConvChoice::Direct);
         let big = Workspace::new(e, out.0.max(out.1) + 16).unwrap();
         let small = Workspace::new(e, region).unwrap();
         let a = ten::network::enhance_to(e, &net, &big, &lr, out).unwrap();

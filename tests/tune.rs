@@ -36,8 +36,14 @@ fn tuned_engine_matches_cpu_and_the_cache_round_trips() {
     let dir = tempfile::tempdir().unwrap();
     let o = prepare(&e, WORK, Mode::Force, Some(dir.path())).unwrap();
     // 4 forward layers, 3 input gradients and 4 weight gradients of the training step (c3's
-    // input gradient has c3's own shape, timed once), and the 4 forward layers of the frame.
-    assert_eq!(o.timed, 4 + 4 + 2 + 4, "{:#?}", o.entries);
+    // input gradient has c3's own shape, timed once), the 4 forward layers of the frame and the
+    // algorithm (direct or Winograd) of its 3 layers with Winograd kernels.
+    assert_eq!(o.timed, 4 + 4 + 2 + 4 + 3, "{:#?}", o.entries);
+    let algos: Vec<_> = o.entries.iter().filter(|e| e.kernel == "conv").collect();
+    assert_eq!(algos.len(), 3, "{algos:#?}");
+    for a in algos {
+        assert!(a.times.iter().any(|(n, _)| n == "direct") && a.times.iter().any(|(n, _)| n.starts_with("winograd F(4,")), "{a:?}");
+    }
     assert!(o.warnings.is_empty(), "{:?}", o.warnings);
     for en in &o.entries {
         assert!(en.times.iter().any(|(v, _)| *v == en.pick), "{en:?}: pick not among the times");
@@ -81,7 +87,7 @@ fn a_corrupt_or_stale_cache_warns_once_and_is_rewritten() {
         let o = prepare(&e, work, Mode::Auto, Some(dir.path())).unwrap();
         assert_eq!(o.warnings.len(), 1, "{:?}", o.warnings);
         assert!(o.warnings[0].contains("ignored") && o.warnings[0].contains(why), "{}", o.warnings[0]);
-        assert_eq!(o.timed, 4);
+        assert_eq!(o.timed, 4 + 3);
         // Rewritten: the next run reads it without a word.
         let again = prepare(&e, work, Mode::Auto, Some(dir.path())).unwrap();
         assert_eq!((again.timed, again.warnings.len()), (0, 0));

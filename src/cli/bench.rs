@@ -10,6 +10,7 @@ use ten::kernels::bicubic::{bicubic, source_crop};
 use ten::kernels::conv2d::{conv2d_variant, Variant};
 use ten::kernels::fma_peak::fma_peak;
 use ten::model::TEN;
+use ten::net::conv::Algo;
 use ten::network::{GpuNet, Workspace};
 use ten::op::{BicubicShape, Conv2dShape, SgdStep};
 use ten::tensor::Rect;
@@ -72,6 +73,10 @@ pub struct Args {
     /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
     #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
     tune: ten::tune::Mode,
+    /// Convolution algorithm of the whole forward pass (and --frames): auto, direct or
+    /// winograd, as `enhance --conv`; the per-layer rows time every algorithm whatever is asked.
+    #[arg(long, value_enum, env = "TEN_CONV", default_value_t = ten::ConvChoice::Auto)]
+    conv: ten::ConvChoice,
 }
 
 /// Rows of the bench table: printed as they come, or collected for --json.
@@ -145,7 +150,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         return bench_train(&engine, &a, rep);
     }
     let weights = Weights::he_init(a.scale, 1);
-    let net = GpuNet::new(&engine, &weights)?;
+    let net = GpuNet::new(&engine, &weights)?.with_conv(a.conv);
     let (w, h) = (lw * s, lh * s);
     let ws = Workspace::new(&engine, w.max(h))?;
     let lr = Plane::new(lw, lh, (0..lw * lh).map(|i| ((i * 7919) % 256) as f32 / 255.0).collect());
@@ -165,6 +170,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let tb = median(&engine, a.runs, |rec| bicubic(rec, ws.lowres(), &shape, &t[0]))?;
     rep.row("bicubic", tb, None, None)?;
     let mut total = 0.0;
+    let mut picks = serde_json::Map::new();
     for (i, l) in TEN.iter().enumerate() {
         let f = Conv2dShape::new(1, h, w, l.f).flops();
         total += f;
@@ -175,25 +181,31 @@ pub fn run(a: Args) -> Result<ExitCode> {
         let lf = l.f;
         for v in Variant::candidates(&engine, lf.cout) {
             let tl = median(&engine, a.runs, |rec| conv2d_variant(rec, &t[i], &net.packed[i], lf.k, l.relu, &t[i + 1], v))?;
-            let pick = if Variant::choose(&engine, &Conv2dShape::new(1, h, w, lf)) == v { "*" } else { "" };
+            let direct = ten::net::conv::algo(&engine, a.conv, &Conv2dShape::new(1, h, w, lf)) == Algo::Direct;
+            let pick = if direct && Variant::choose(&engine, &Conv2dShape::new(1, h, w, lf)) == v { "*" } else { "" };
             let name = format!("conv2d {} {}->{} {}x{} {}{pick}", l.name, lf.cin, lf.cout, lf.k, lf.k, v.name());
             rep.row(&name, tl, Some(f), Some(ceiling))?;
         }
-        // Winograd at each tile size, rated by the direct convolution's FLOPs (its own are fewer).
-        if lf.k <= 5 {
-            let (wt, _) = weights.layer(i);
-            let slot = ten::model::slots()[i];
-            let scratch = ten::kernels::winograd::WinogradScratch::new(&engine, 2048, lf.cin, lf.cout)?;
+        // Winograd at each tile size, rated by the direct convolution's FLOPs (its own are fewer),
+        // with the scratch the network runs it with; * marks what --conv picks.
+        if ten::net::conv::winograd_kernels(lf.k) {
+            let scratch = ten::network::winograd_scratch(&engine, ten::network::SCRATCH_TILES)?;
+            let picked = ten::net::conv::algo(&engine, a.conv, &Conv2dShape::new(1, h, w, lf));
             for m in ten::kernels::winograd::TILES {
-                let wf = ten::kernels::winograd::WinogradFilters::new(&engine, wt, lf, m)?;
-                let bias = slot.offset + lf.weights();
+                let wf = net.winograd.get(i, m).ok_or_else(|| ten::Error::Internal(format!("no F({m}) filters for {}", l.name)))?;
+                let bias = ten::model::slots()[i].offset + lf.weights();
                 let tl = median(&engine, a.runs, |rec| {
-                    ten::kernels::winograd::winograd(rec, &t[i], &wf, &net.params, bias, l.relu, &t[i + 1], &scratch)
+                    ten::kernels::winograd::winograd(rec, &t[i], wf, &net.params, bias, l.relu, &t[i + 1], &scratch)
                 })?;
-                let name = format!("winograd {} {}->{} {}x{} F({m},{})", l.name, lf.cin, lf.cout, lf.k, lf.k, lf.k);
+                let star = if picked == Algo::Winograd(m) { "*" } else { "" };
+                let name = format!("winograd {} {}->{} {}x{} F({m},{}){star}", l.name, lf.cin, lf.cout, lf.k, lf.k, lf.k);
                 rep.row(&name, tl, Some(f), Some(ceiling))?;
             }
         }
+        picks.insert(
+            l.name.to_string(),
+            serde_json::json!(ten::net::conv::algo(&engine, a.conv, &Conv2dShape::new(1, h, w, lf)).name(lf.k)),
+        );
     }
     let region = Rect { x: 0, y: 0, w, h };
     ws.forward_region(&engine, &net, &lr, region)?;
@@ -201,7 +213,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     rep.row("whole forward (+io)", tf, Some(total), Some(ceiling))?;
     rep.finish(
         serde_json::json!({"adapter": engine.describe(), "width": w, "height": h, "scale": s, "runs": a.runs, "ceiling_gflops": ceiling,
-        "frames_per_second": 1.0 / tf, "subgroups": engine.subgroups(),
+        "frames_per_second": 1.0 / tf, "subgroups": engine.subgroups(), "conv": a.conv.name(), "conv_per_layer": picks,
         "conv2d_variants": Variant::available(&engine).iter().map(|v| v.name()).collect::<Vec<_>>()}),
     )?;
     Ok(ExitCode::SUCCESS)
@@ -260,6 +272,7 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     };
     // One runner per adapter of --adapter (`0,1`, `all`; the raw stream uses the first).
     let runners = super::runners(Device::Gpu, &a.adapter, &models, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
+    let runners: Vec<ten::Runner> = runners.into_iter().map(|r| r.with_conv(a.conv)).collect();
     if a.method.uses_network() {
         for r in &runners {
             super::report_tune(r.tune(a.tune, lw * a.scale as usize, lh * a.scale as usize)?, a.json);

@@ -119,6 +119,11 @@ pub struct Args {
     /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
     #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
     tune: ten::tune::Mode,
+    /// Convolution algorithm: auto (per layer, what `ten tune` measured on this adapter, else
+    /// Winograd for C2 and direct elsewhere), direct, or winograd (every 3x3 and 5x5 layer).
+    /// Outputs agree to within one 8-bit level (docs/kernels.md).
+    #[arg(long, value_enum, env = "TEN_CONV", default_value_t = ten::ConvChoice::Auto)]
+    conv: ten::ConvChoice,
 }
 
 /// Expands directories (sorted, image extensions only) and keeps files as given; with each
@@ -238,7 +243,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     // One runner per adapter of --adapter (`0,1`, `all`): frames go to whichever is free.
     let runners = super::runners(a.device, &a.adapter, &weights, a.memory_budget << 20)?
         .into_iter()
-        .map(|r| super::finish_runner(r, target, a.paper_exact))
+        .map(|r| super::finish_runner(r, target, a.paper_exact, a.conv))
         .collect::<Result<Vec<_>>>()?;
     if a.method.uses_network() {
         // Tuned for the first input's size (the nearest tuned size serves the others).
@@ -497,8 +502,12 @@ fn run_stream(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> Resul
     if !to_stdout {
         ten::atomic::refuse_existing(&a.output, a.overwrite)?;
     }
-    let runner =
-        super::finish_runner(super::runner(a.device, &a.adapter, &weights, a.memory_budget << 20)?, a.geometry.target(), a.paper_exact)?;
+    let runner = super::finish_runner(
+        super::runner(a.device, &a.adapter, &weights, a.memory_budget << 20)?,
+        a.geometry.target(),
+        a.paper_exact,
+        a.conv,
+    )?;
     if !a.quiet {
         errln!("ten: {}", runner.describe());
     }

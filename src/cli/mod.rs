@@ -80,10 +80,10 @@ fn runner(device: ten::Device, adapter: &Option<String>, models: &ten::net::sele
     Ok(r)
 }
 
-/// A runner as a run wants it: enhancing to `target`, and with `paper_exact` the network as the
-/// paper states it.
-fn finish_runner(r: ten::Runner, target: ten::Target, paper_exact: bool) -> ten::Result<ten::Runner> {
-    let r = r.with_target(target);
+/// A runner as a run wants it: enhancing to `target`, its convolutions by `conv`, and with
+/// `paper_exact` the network as the paper states it.
+fn finish_runner(r: ten::Runner, target: ten::Target, paper_exact: bool, conv: ten::ConvChoice) -> ten::Result<ten::Runner> {
+    let r = r.with_target(target).with_conv(conv);
     if paper_exact {
         r.paper_exact()
     } else {

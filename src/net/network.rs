@@ -11,6 +11,8 @@ use crate::kernels::conv2d::conv2d;
 use crate::kernels::conv2d_pack::conv2d_pack;
 use crate::kernels::flat_correct::{flat_correct, TableShape};
 use crate::kernels::op::{BicubicShape, Conv2dShape};
+use crate::kernels::winograd::{winograd, WinogradScratch};
+use crate::net::conv::{algo, winograd_kernels, Algo, ConvChoice, WinogradSet};
 use crate::net::flat::FlatTable;
 use crate::net::model::{channels, slots, Weights, LAYERS, TEN};
 use crate::net::tiling::{max_region, shaped, MIN_REGION};
@@ -34,20 +36,57 @@ pub fn pack(rec: &mut Recorder, params: &wgpu::Buffer, packed: &[wgpu::Buffer]) 
     Ok(())
 }
 
-/// Records layer `i` of the forward pass: `acts[i]` -> `acts[i + 1]`.
-pub fn forward_layer(rec: &mut Recorder, packed: &[wgpu::Buffer], acts: &[GpuTensor], i: usize) -> Result<()> {
-    let (l, x, y, p) = match (TEN.get(i), acts.get(i), acts.get(i + 1), packed.get(i)) {
+/// What the forward pass convolves with: the packed weights of the direct kernels, the flat
+/// parameters (Winograd reads its biases there), and, where `choice` may pick Winograd, the
+/// transformed filters and their scratch.
+pub struct Convs<'a> {
+    pub packed: &'a [wgpu::Buffer],
+    pub params: &'a wgpu::Buffer,
+    pub winograd: Option<(&'a WinogradSet, &'a WinogradScratch)>,
+    pub choice: ConvChoice,
+}
+
+impl<'a> Convs<'a> {
+    /// The direct kernels only.
+    pub fn direct(packed: &'a [wgpu::Buffer], params: &'a wgpu::Buffer) -> Convs<'a> {
+        Convs { packed, params, winograd: None, choice: ConvChoice::Direct }
+    }
+}
+
+/// Records layer `i` of the forward pass: `acts[i]` -> `acts[i + 1]`, by the algorithm
+/// [`algo`] picks for its shape.
+pub fn forward_layer(rec: &mut Recorder, c: &Convs, acts: &[GpuTensor], i: usize) -> Result<()> {
+    let (l, x, y, p) = match (TEN.get(i), acts.get(i), acts.get(i + 1), c.packed.get(i)) {
         (Some(l), Some(x), Some(y), Some(p)) => (l, x, y, p),
         _ => return Err(Error::Shape(format!("forward: no layer {i} among {} activations", acts.len()))),
     };
-    conv2d(rec, x, p, l.f.k, l.relu, y)
+    let shape = Conv2dShape::new(x.layout.n, x.layout.h, x.layout.w, l.f);
+    match (algo(rec.caps(), c.choice, &shape), c.winograd) {
+        (Algo::Direct, _) => conv2d(rec, x, p, l.f.k, l.relu, y),
+        (Algo::Winograd(m), Some((set, scratch))) => {
+            let wf = set.get(i, m).ok_or_else(|| Error::Shape(format!("forward: no Winograd F({m}, {}) filters for layer {i}", l.f.k)))?;
+            winograd(rec, x, wf, c.params, slots()[i].offset + l.f.weights(), l.relu, y, scratch)
+        }
+        (Algo::Winograd(_), None) => Err(Error::Shape(format!("forward: Winograd asked for layer {i} without its filters"))),
+    }
 }
 
 /// Records the whole forward pass, `acts[0]` -> `acts[LAYERS]`, keeping every activation (the
 /// training step reads them back through its backward pass). The one GPU forward pass: tiles
 /// and training steps both record it.
-pub fn forward(rec: &mut Recorder, packed: &[wgpu::Buffer], acts: &[GpuTensor]) -> Result<()> {
-    (0..LAYERS).try_for_each(|i| forward_layer(rec, packed, acts, i))
+pub fn forward(rec: &mut Recorder, c: &Convs, acts: &[GpuTensor]) -> Result<()> {
+    (0..LAYERS).try_for_each(|i| forward_layer(rec, c, acts, i))
+}
+
+/// Tiles of one chunk of the Winograd scratch a model keeps ([`GpuNet`]): 512 tiles of F(4x4,
+/// 5x5) on C2 hold 12 MiB of transformed inputs and products, outside `--memory-budget`.
+pub const SCRATCH_TILES: usize = 512;
+
+/// The Winograd scratch for chunks of `tiles` tiles of any of TEN's Winograd layers.
+pub fn winograd_scratch(engine: &Engine, tiles: usize) -> Result<WinogradScratch> {
+    let w = TEN.iter().filter(|l| winograd_kernels(l.f.k));
+    let (cin, cout) = w.fold((1, 1), |(a, b), l| (a.max(l.f.cin), b.max(l.f.cout)));
+    WinogradScratch::new(engine, tiles, cin, cout)
 }
 
 /// The forward pass on the CPU reference over `n` plain h x w inputs: every activation, input
@@ -66,6 +105,11 @@ pub fn forward_cpu(params: &[f32], input: Vec<f32>, n: usize, h: usize, w: usize
 /// (`flat_correct`, see [`crate::net::flat`]).
 pub struct GpuNet {
     pub scale: usize,
+    /// How the convolutions run ([`GpuNet::with_conv`]; default auto).
+    pub conv: ConvChoice,
+    /// The filters transformed for Winograd, and the scratch of its chunks (none for `direct`).
+    pub winograd: WinogradSet,
+    scratch: Option<WinogradScratch>,
     /// The factors the model was trained for ([`Weights::factors`]).
     pub factors: crate::image::factor::FactorRange,
     pub params: wgpu::Buffer,
@@ -87,7 +131,27 @@ impl GpuNet {
         engine.run("packing weights", |rec| pack(rec, &params, &packed))?;
         let flat = engine.upload("flat table", &table.values)?;
         let flat_shape = TableShape { len: table.values.len(), lo: table.lo, step: table.step };
-        Ok(GpuNet { scale: w.scale as usize, factors: w.factors(), params, packed, flat, flat_shape })
+        let winograd = WinogradSet::new(engine, &w.params)?;
+        let scratch = Some(winograd_scratch(engine, SCRATCH_TILES)?);
+        let (scale, factors) = (w.scale as usize, w.factors());
+        Ok(GpuNet { scale, conv: ConvChoice::Auto, winograd, scratch, factors, params, packed, flat, flat_shape })
+    }
+
+    /// The same model running its convolutions as `choice` says (`--conv`); `direct` frees the
+    /// Winograd scratch.
+    pub fn with_conv(self, choice: ConvChoice) -> GpuNet {
+        let scratch = if choice == ConvChoice::Direct { None } else { self.scratch };
+        GpuNet { conv: choice, scratch, ..self }
+    }
+
+    /// What the forward pass convolves with.
+    pub fn convs(&self) -> Convs<'_> {
+        Convs {
+            packed: &self.packed,
+            params: &self.params,
+            winograd: self.scratch.as_ref().map(|s| (&self.winograd, s)),
+            choice: self.conv,
+        }
     }
 
     /// The same model without its flat-input correction (a table of zeros of the same shape):
@@ -201,7 +265,7 @@ impl Workspace {
             }
             bicubic(rec, &self.lr, &BicubicShape { crop, dst, ..whole }, &t[0])?;
             if convs {
-                forward(rec, &net.packed, &t)?;
+                forward(rec, &net.convs(), &t)?;
                 flat_correct(rec, &t[0], &net.flat, net.flat_shape, &t[LAYERS])?;
             }
             Ok(())

@@ -81,6 +81,8 @@ pub struct Runner {
     exact: bool,
 }
 
+// One per runner, never in bulk: the GPU variant's size (two models' buffers inline) costs nothing.
+#[allow(clippy::large_enum_variant)]
 enum Backend {
     Gpu {
         engine: Box<Engine>,
@@ -136,6 +138,19 @@ impl Runner {
             cpu => cpu,
         };
         Ok(Runner { backend, exact: true, ..self })
+    }
+
+    /// The runner running its convolutions as `choice` says (`--conv`). The CPU reference has
+    /// one algorithm (direct) whatever is asked.
+    pub fn with_conv(self, choice: crate::net::conv::ConvChoice) -> Runner {
+        let backend = match self.backend {
+            Backend::Gpu { engine, net, ws, noisy } => {
+                let noisy = noisy.map(|(n, f)| (n.with_conv(choice), f));
+                Backend::Gpu { engine, net: net.with_conv(choice), ws, noisy }
+            }
+            cpu => cpu,
+        };
+        Runner { backend, ..self }
     }
 
     /// The runner enhancing to `target` instead of by its model's scale.

@@ -1,5 +1,6 @@
 //! Autotuning: times every variant of the tunable kernels (conv2d's register blockings and row
-//! counts, the weight gradient's mappings and workgroup sizes) on the shapes a run will use, keeps
+//! counts, direct against Winograd per forward layer, the weight gradient's mappings and
+//! workgroup sizes) on the shapes a run will use, keeps
 //! the fastest per (kernel, shape, size), installs the picks into the [`Engine`] (the launchers
 //! read them, falling back to their rules where none is stored) and keeps them in a per-adapter
 //! JSON cache, as MIOpen's find-db does.
@@ -21,6 +22,8 @@ use crate::error::{Error, Result};
 use crate::kernels::conv2d::{conv2d_variant, Variant};
 use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
 use crate::kernels::op::Conv2dShape;
+use crate::kernels::winograd::{winograd, WinogradFilters};
+use crate::net::conv::{winograd_kernels, Algo};
 use crate::net::model::{LayerSlot, TEN};
 use crate::util::hash::Fnv1a;
 
@@ -109,7 +112,7 @@ pub fn prepare(engine: &Engine, work: Workload, mode: Mode, cache_dir: Option<&P
             _ => {
                 changed = true;
                 out.timed += 1;
-                time_job(engine, &job)?
+                time_job(engine, &job, &out.entries)?
             }
         };
         out.entries.push(entry);
@@ -200,8 +203,8 @@ pub fn entry_json(e: &Entry) -> Value {
     json!({"kernel": e.kernel, "shape": e.shape, "size": e.size, "role": e.role, "times": times, "pick": e.pick})
 }
 
-/// One shape to time: a conv2d call (its candidates are variants) or a weight gradient (its
-/// candidates are mappings).
+/// One shape to time: a conv2d call (its candidates are variants), a convolution's algorithm
+/// (`conv`: direct or Winograd) or a weight gradient (its candidates are mappings).
 struct Job {
     kernel: &'static str,
     shape: String,
@@ -227,6 +230,13 @@ fn jobs(work: Workload) -> Vec<Job> {
         for l in TEN {
             // Keyed by the size timed: every frame of at least PROXY x PROXY shares one tuning.
             v.push(conv(format!("forward {} {w}x{h}{at}", l.name), Conv2dShape::new(1, th, tw, l.f), tw * th, l.relu));
+        }
+        // The algorithm of each layer Winograd can run, after its direct variants (whose best
+        // time is the `direct` candidate's).
+        for l in TEN.iter().filter(|l| winograd_kernels(l.f.k)) {
+            let s = Conv2dShape::new(1, th, tw, l.f);
+            let role = format!("forward {} {w}x{h}{at}", l.name);
+            v.push(Job { kernel: "conv", shape: crate::net::conv::tune_key(&s), size: (tw * th) as u64, role, conv: s, relu: l.relu });
         }
     }
     if let Some((n, p)) = work.train {
@@ -259,7 +269,7 @@ fn fill(n: usize, seed: usize) -> Vec<f32> {
     (0..n).map(|i| ((i * 7919 + seed * 104_729) % 1000) as f32 * 1e-3 - 0.5).collect()
 }
 
-fn time_job(engine: &Engine, job: &Job) -> Result<Entry> {
+fn time_job(engine: &Engine, job: &Job, so_far: &[Entry]) -> Result<Entry> {
     let s = job.conv;
     let f = s.f;
     let tensor = |l: crate::engine::tensor::Layout, seed: usize| -> Result<GpuTensor> {
@@ -267,7 +277,9 @@ fn time_job(engine: &Engine, job: &Job) -> Result<Entry> {
     };
     let x = tensor(s.input(), 1)?;
     let mut times = Vec::new();
-    if job.kernel == "conv2d" {
+    if job.kernel == "conv" {
+        times = time_algos(engine, job, &x, so_far)?;
+    } else if job.kernel == "conv2d" {
         let y = GpuTensor { buffer: engine.storage("tune out", s.output().bytes())?, layout: s.output() };
         let packed = engine.upload("tune packed", &fill(f.packed_len() * 4, 2))?;
         // The rule's pick first, so that the cut applies to the others at once.
@@ -293,6 +305,32 @@ fn time_job(engine: &Engine, job: &Job) -> Result<Entry> {
     }
     let pick = times.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map(|t| t.0.clone()).unwrap_or_default();
     Ok(Entry { kernel: job.kernel.into(), shape: job.shape.clone(), size: job.size, role: job.role.clone(), times, pick })
+}
+
+/// The candidates of a `conv` job: `direct` at its best variant's time (the conv2d entry of the
+/// same shape and size, timed or cached before this job), then Winograd at each tile size.
+fn time_algos(engine: &Engine, job: &Job, x: &GpuTensor, so_far: &[Entry]) -> Result<Vec<(String, f64)>> {
+    let s = job.conv;
+    let f = s.f;
+    let y = GpuTensor { buffer: engine.storage("tune out", s.output().bytes())?, layout: s.output() };
+    let direct = so_far.iter().find(|e| e.kernel == "conv2d" && e.shape == job.shape && e.size == job.size);
+    let direct = match direct.and_then(|e| e.times.iter().map(|t| t.1).min_by(f64::total_cmp)) {
+        Some(t) => t,
+        None => {
+            let packed = engine.upload("tune packed", &fill(f.packed_len() * 4, 2))?;
+            best_time(&[], || engine.run("tuning", |rec| crate::kernels::conv2d::conv2d(rec, x, &packed, f.k, job.relu, &y)))?
+        }
+    };
+    let mut times = vec![(Algo::Direct.name(f.k), direct)];
+    let params = engine.upload("tune params", &fill(f.len(), 4))?;
+    let scratch = crate::net::network::winograd_scratch(engine, crate::net::network::SCRATCH_TILES)?;
+    for algo in Algo::candidates(f.k) {
+        let Algo::Winograd(m) = algo else { continue };
+        let wf = WinogradFilters::new(engine, &fill(f.weights(), 5), f, m)?;
+        let t = best_time(&times, || engine.run("tuning", |rec| winograd(rec, x, &wf, &params, f.weights(), job.relu, &y, &scratch)))?;
+        times.push((algo.name(f.k), t));
+    }
+    Ok(times)
 }
 
 /// The best of [`RUNS`] timed runs (one only when the first is [`CUT`] times slower than the

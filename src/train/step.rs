@@ -13,7 +13,7 @@ use crate::kernels::op::{AdamStep, Conv2dShape, LossOp, SgdStep};
 use crate::kernels::relu_backward::relu_backward;
 use crate::kernels::sgd::sgd;
 use crate::net::model::{channels, param_count, slots, LAYERS, TEN};
-use crate::net::network::{activations, forward_layer, pack, packed_buffers};
+use crate::net::network::{activations, forward_layer, pack, packed_buffers, Convs};
 
 /// The optimizer of a step.
 #[derive(Clone, Copy, Debug)]
@@ -147,7 +147,7 @@ impl Trainer {
             }
             _ if fwd.contains(&i) => {
                 let l = TEN[i - 1];
-                forward_layer(rec, &self.packed, &self.acts, i - 1)?;
+                forward_layer(rec, &Convs::direct(&self.packed, &self.params), &self.acts, i - 1)?;
                 let f = l.f;
                 (format!("forward {} {}->{} {}x{}", l.name, f.cin, f.cout, f.k, f.k), Conv2dShape::new(n, p, p, f).flops())
             }

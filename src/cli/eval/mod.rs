@@ -100,6 +100,11 @@ pub struct Args {
     /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
     #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
     pub(super) tune: ten::tune::Mode,
+    /// Convolution algorithm: auto (per layer, what `ten tune` measured on this adapter, else
+    /// Winograd for C2 and direct elsewhere), direct, or winograd (every 3x3 and 5x5 layer).
+    /// Outputs agree to within one 8-bit level (docs/kernels.md).
+    #[arg(long, value_enum, env = "TEN_CONV", default_value_t = ten::ConvChoice::Auto)]
+    pub(super) conv: ten::ConvChoice,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -124,7 +129,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     for &f in &a.scale {
         let weights = super::enhance::load_models(&a.weights, Need::Factor(f), &a.model)?;
         let runner = super::runner(a.device, &a.adapter, &weights, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
-        let runner = super::finish_runner(runner, Target::Factor(f), a.paper_exact)?;
+        let runner = super::finish_runner(runner, Target::Factor(f), a.paper_exact, a.conv)?;
         errln!("ten: {} ({}, x{f})", runner.describe(), weights.main_name);
         let (w, h) = files.iter().find_map(|p| image::image_dimensions(p).ok()).map_or((256, 256), |(w, h)| (w as usize, h as usize));
         super::report_tune(runner.tune(a.tune, w, h)?, a.quiet);

@@ -1,0 +1,140 @@
+//! Which algorithm runs each of the network's convolutions (`--conv direct|winograd|auto`): the
+//! direct kernels (`kernels::conv2d`) or Winograd's minimal filtering (`kernels::winograd`), per
+//! layer and adapter. `auto` takes what `ten tune` measured for the layer's shape on this adapter
+//! (kernel `conv` in the tuning cache, see [`crate::net::tune`]) and, where nothing was measured,
+//! [`default_algo`]. Owns the transformed filters of a model ([`WinogradSet`]); the forward pass
+//! (`net::network`) asks [`algo`] per layer and call.
+
+use crate::engine::{Caps, Engine};
+use crate::error::Result;
+use crate::kernels::op::{Conv2dShape, Filter};
+use crate::kernels::winograd::{WinogradFilters, TILES};
+use crate::net::model::{slots, TEN};
+
+/// `--conv`: how the convolutions run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum ConvChoice {
+    /// Per layer, the faster of the two as `ten tune` measured it on this adapter; without a
+    /// measurement, Winograd F(4x4, 5x5) for C2 and direct elsewhere (lavapipe's figures).
+    #[default]
+    Auto,
+    /// The direct kernels everywhere.
+    Direct,
+    /// Winograd F(4x4, r x r) on every layer it has kernels for (3x3 and 5x5: C2, C3, C4); C1
+    /// (7x7) stays direct.
+    Winograd,
+}
+
+impl ConvChoice {
+    pub fn name(self) -> &'static str {
+        match self {
+            ConvChoice::Auto => "auto",
+            ConvChoice::Direct => "direct",
+            ConvChoice::Winograd => "winograd",
+        }
+    }
+}
+
+/// How one convolution runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Algo {
+    Direct,
+    /// Winograd with output tiles of m x m.
+    Winograd(usize),
+}
+
+impl Algo {
+    /// The name the tuning cache and `ten bench` use: `direct`, `winograd F(4,5)`.
+    pub fn name(self, k: usize) -> String {
+        match self {
+            Algo::Direct => "direct".into(),
+            Algo::Winograd(m) => format!("winograd F({m},{k})"),
+        }
+    }
+
+    /// The algorithm [`Algo::name`] names for a k x k filter, if it is one there are kernels for.
+    pub fn from_name(name: &str, k: usize) -> Option<Algo> {
+        if name == "direct" {
+            return Some(Algo::Direct);
+        }
+        Self::candidates(k).into_iter().find(|a| a.name(k) == name)
+    }
+
+    /// Every algorithm for a k x k filter: direct, and Winograd at each tile size where there
+    /// are kernels for k.
+    pub fn candidates(k: usize) -> Vec<Algo> {
+        let mut v = vec![Algo::Direct];
+        if winograd_kernels(k) {
+            v.extend(TILES.iter().map(|&m| Algo::Winograd(m)));
+        }
+        v
+    }
+}
+
+/// Whether there are Winograd kernels for k x k filters.
+pub fn winograd_kernels(k: usize) -> bool {
+    k == 3 || k == 5
+}
+
+/// The tuning cache's key for the algorithm of a convolution of `shape` (as conv2d's).
+pub fn tune_key(shape: &Conv2dShape) -> String {
+    crate::kernels::conv2d::tune_key(shape)
+}
+
+/// The algorithm without a measurement: Winograd F(4x4, 5x5) for 5x5 filters of at least 16 input
+/// and output channels (C2: 1.4x faster than the direct kernel on lavapipe, docs/performance.md),
+/// direct elsewhere (C3's 3x3 measured even, C4's single output channel leaves Winograd's
+/// products no work to share).
+pub fn default_algo(f: Filter) -> Algo {
+    if f.k == 5 && f.cin >= 16 && f.cout >= 16 {
+        Algo::Winograd(4)
+    } else {
+        Algo::Direct
+    }
+}
+
+/// The algorithm `choice` runs a convolution of `shape` with on `engine`.
+pub fn algo<'a>(engine: impl Into<Caps<'a>>, choice: ConvChoice, shape: &Conv2dShape) -> Algo {
+    if !winograd_kernels(shape.f.k) {
+        return Algo::Direct;
+    }
+    match choice {
+        ConvChoice::Direct => Algo::Direct,
+        ConvChoice::Winograd => Algo::Winograd(4),
+        ConvChoice::Auto => engine
+            .into()
+            .choice("conv", &tune_key(shape), (shape.h * shape.w) as u64)
+            .and_then(|p| Algo::from_name(&p, shape.f.k))
+            .unwrap_or_else(|| default_algo(shape.f)),
+    }
+}
+
+/// A model's filters transformed for Winograd, every layer with kernels and every tile size:
+/// made once when the model is loaded (`GpuNet`), a few hundred KiB.
+pub struct WinogradSet {
+    filters: Vec<Vec<WinogradFilters>>,
+}
+
+impl WinogradSet {
+    /// The filters of the flat parameters `params` (TEN's layout) transformed on the host.
+    pub fn new(engine: &Engine, params: &[f32]) -> Result<WinogradSet> {
+        let mut filters = Vec::new();
+        for (l, s) in TEN.iter().zip(slots()) {
+            let mut per = Vec::new();
+            if winograd_kernels(l.f.k) {
+                let w = &params[s.offset..s.offset + l.f.weights()];
+                for m in TILES {
+                    per.push(WinogradFilters::new(engine, w, l.f, m)?);
+                }
+            }
+            filters.push(per);
+        }
+        Ok(WinogradSet { filters })
+    }
+
+    /// Layer `i`'s filters for tiles of m x m, if it has them.
+    pub fn get(&self, i: usize, m: usize) -> Option<&WinogradFilters> {
+        self.filters.get(i)?.iter().find(|f| f.m == m)
+    }
+}
