@@ -24,7 +24,7 @@ struct Params {
     w: u32,
     pitch: u32,
     rows: u32,
-    _pad0: u32,
+    bias: u32,
     tiles_x: u32,
     tiles_y: u32,
     tiles: u32,

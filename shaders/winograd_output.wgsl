@@ -1,7 +1,8 @@
 // winograd_output: the output transform of Winograd's F(m x m, r x r) with the bias and the
-// ReLU fused: Y = A^T M A + b (then max(0, .) when relu) for each tile t of the chunk and
-// output channel co, written into the padded activation layout where the tile lies inside the
-// image (tiles overhang the right and bottom edges).
+// ReLU fused: Y = A^T M A + b (then max(0, .) when relu; b = 0 when Params.bias is 0, as for the
+// input gradient) for each tile t of the chunk and output channel co, written into the padded
+// activation layout where the tile lies inside the image (tiles overhang the right and bottom
+// edges).
 //
 // M: [alpha^2][cout][tc] (winograd_gemm); bias: cout floats at bias_offset of the flat parameter
 // buffer. PAD, ALPHA, MT and apply_at (A^T times one column) are generated per variant and appended,
@@ -16,7 +17,7 @@ struct Params {
     w: u32,
     pitch: u32,
     rows: u32,
-    _pad0: u32,
+    bias: u32,
     tiles_x: u32,
     tiles_y: u32,
     tiles: u32,
@@ -61,7 +62,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     let tx = tg % P.tiles_x;
     let ty = (tg / P.tiles_x) % P.tiles_y;
     let n = tg / (P.tiles_x * P.tiles_y);
-    let b = params[P.bias_offset + co];
+    var b = 0.0;
+    if (P.bias != 0u) {
+        b = params[P.bias_offset + co];
+    }
     let plane = (n * P.channels + co) * P.rows;
     for (var i = 0u; i < m; i++) {
         let yy = ty * m + i;

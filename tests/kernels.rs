@@ -330,7 +330,7 @@ fn check_winograd(s: Conv2dShape, m: usize, relu: bool, chunk_tiles: usize, seed
     let mut worst = 0.0f32;
     for sg in [true, false] {
         let yt = dirty(s.output());
-        e.run("test", |rec| winograd_variant(rec, (&xt, &yt), &wf, (&params, 5 + s.f.weights()), relu, &scratch, sg)).unwrap();
+        e.run("test", |rec| winograd_variant(rec, (&xt, &yt), &wf, (&params, Some(5 + s.f.weights())), relu, &scratch, sg)).unwrap();
         let got = read(&yt);
         assert_close(&format!("winograd F({m},{}) sg {sg} {s:?} relu {relu}", s.f.k), &expected, &got, atol, 0.0);
         assert_close(&format!("winograd F({m},{}) sg {sg} vs conv2d {s:?}", s.f.k), &direct, &got, atol, 0.0);
@@ -361,6 +361,47 @@ fn winograd_matches_cpu_on_the_ten_layers() {
         check_winograd(sh(32, 1, 3), 2, false, 64, 82),
     ];
     eprintln!("winograd worst relative errors on c2 F(4,5), c3 F(4,3), c4 F(2,3): {worst:?}");
+}
+
+/// `winograd_filter` on the device against `cpu::winograd_filter`, the layer's own filters and
+/// the input gradient's (flipped, transposed); then the input gradient by Winograd through the
+/// flipped filters, without a bias, against `cpu::conv2d_backward_input`.
+fn check_winograd_filter(s: Conv2dShape, m: usize, seed: u64) {
+    use ten::kernels::winograd::{winograd_filter, winograd_variant, WinogradFilters, WinogradScratch};
+    let e = engine();
+    let (slot, flat, w, _) = layer_params(seed, s, 7);
+    let params = upload("params", &flat);
+    let alpha = m + s.f.k - 1;
+    for flip in [false, true] {
+        let f = if flip { s.f.transposed() } else { s.f };
+        let len = alpha * alpha * f.cin * f.cout;
+        let wf = WinogradFilters { m, f, alpha, u: upload("u", &vec![POISON; len + 64]) };
+        e.run("test", |rec| winograd_filter(rec, &params, slot, flip, &wf)).unwrap();
+        let got = read_flat(&wf.u, len + 64);
+        let expected = cpu::winograd_filter(&flat, slot, m, flip);
+        let scale = expected.iter().fold(1.0f32, |a, v| a.max(v.abs()));
+        assert_close(&format!("winograd_filter F({m},{}) flip {flip} {:?}", s.f.k, s.f), &expected, &got[..len], 1e-6 * scale, 0.0);
+        assert!(got[len..].iter().all(|v| v.to_bits() == POISON.to_bits()), "winograd_filter wrote past its filters");
+        if flip {
+            let dy = rand_vec(seed + 3, s.output().count(), -1.0, 1.0);
+            let expected = cpu::conv2d_backward_input(&dy, &w, s);
+            let (dyt, dxt) = (tensor(s.output(), &dy), dirty(s.input()));
+            let scratch = WinogradScratch::new(e, 64, f.cin, f.cout).unwrap();
+            let sg = e.subgroups();
+            e.run("test", |rec| winograd_variant(rec, (&dyt, &dxt), &wf, (&params, None), false, &scratch, sg)).unwrap();
+            let scale = expected.iter().fold(1.0f32, |a, v| a.max(v.abs()));
+            let atol = WINOGRAD_TOL[if m == 4 && s.f.k == 5 { 1 } else { 0 }] * scale;
+            assert_close(&format!("winograd input gradient F({m},{}) {s:?}", s.f.k), &expected, &read(&dxt), atol, 0.0);
+        }
+    }
+}
+
+#[test]
+fn winograd_filter_matches_cpu_every_variant_and_the_input_gradient() {
+    for (m, k) in [(2, 3), (4, 3), (2, 5), (4, 5)] {
+        check_winograd_filter(sh(2, 5, 3, 11, 9, k), m, 90 + (m * k) as u64);
+    }
+    check_winograd_filter(sh(1, 64, 32, 12, 17, 5), 4, 99);
 }
 
 fn check_backward_input(s: Conv2dShape, seed: u64) {

@@ -32,21 +32,27 @@ fn gpu_training_step_matches_cpu_reference_step() {
         (Loss::L1, 0, adam),
         (Loss::L1, 3, Opt::Sgd(SgdStep { lr: 1e-3, momentum: 0.9, wd: 0.0 })),
     ];
-    for (loss, margin, opt) in cases {
-        let mut tr = Trainer::new(e, &w.params, n, p).unwrap();
+    // Every loss case by the direct kernels; then one case by each other --conv choice (Winograd
+    // on the forward layers and input gradients: 13-px patches, tiles overhanging every edge).
+    let convs = cases
+        .iter()
+        .map(|&c| (c, ten::ConvChoice::Direct))
+        .chain([ten::ConvChoice::Winograd, ten::ConvChoice::Auto].map(|v| (cases[1], v)));
+    for ((loss, margin, opt), conv) in convs {
+        let mut tr = Trainer::with_conv(e, &w.params, n, p, conv).unwrap();
         tr.margin = margin;
         let gl = tr.step(e, &x, &g, loss, opt).unwrap();
         let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
         let (cl, cg, cw) = reference::step(&w.params, &mut m, &mut v, reference::Batch { input: &x, gt: &g, n, p, margin }, loss, opt);
-        assert!((gl - cl).abs() <= 1e-5 * cl, "{loss:?} margin {margin}: loss GPU {gl} vs CPU {cl}");
+        assert!((gl - cl).abs() <= 1e-5 * cl, "{loss:?} margin {margin} {conv:?}: loss GPU {gl} vs CPU {cl}");
         let gg = tr.read_grad(e).unwrap();
         let gmax = cg.iter().fold(0.0f32, |a, b| a.max(b.abs()));
         // Gradients are sums over 507 pixels through four f32 layers: 1e-4 of the largest
         // gradient absolute plus 1e-3 relative.
-        assert_close(&format!("{loss:?} margin {margin} gradient"), &cg, &gg, 1e-4 * gmax, 1e-3);
+        assert_close(&format!("{loss:?} margin {margin} {conv:?} gradient"), &cg, &gg, 1e-4 * gmax, 1e-3);
         // Adam's first step moves each weight by ~lr whatever the gradient size, so near-zero
         // gradients may differ in sign between f32 paths: compare to 1e-5 absolute.
-        assert_close(&format!("{loss:?} margin {margin} updated params"), &cw, &tr.read_params(e).unwrap(), 2e-5, 1e-5);
+        assert_close(&format!("{loss:?} margin {margin} {conv:?} updated params"), &cw, &tr.read_params(e).unwrap(), 2e-5, 1e-5);
     }
 }
 
@@ -114,6 +120,7 @@ fn config(root: &Path, out: &str, epochs: u64, max_steps: Option<u64>, resume: b
         max_steps,
         resume,
         command: "test".into(),
+        conv: ten::ConvChoice::Auto,
     }
 }
 
@@ -137,6 +144,26 @@ fn short_training_run_lowers_loss_and_beats_bicubic() {
     let gain = log[7]["val_gain_db"].as_f64().unwrap();
     assert!(gain > 0.3, "validation gain over bicubic after 200 steps: {gain} dB");
     assert!(train::best_path(&cfg.out).exists());
+}
+
+/// Training by Winograd is training: the same seeded run by the direct kernels and by Winograd
+/// ends at the same validation gain, to rounding.
+#[test]
+fn a_training_run_by_winograd_validates_as_the_direct_run() {
+    let root = tempfile::tempdir().unwrap();
+    write_images(&root.path().join("train"), 6, 1, 96);
+    write_images(&root.path().join("val"), 2, 2, 96);
+    let gains: Vec<f64> = [ten::ConvChoice::Direct, ten::ConvChoice::Winograd]
+        .iter()
+        .map(|&conv| {
+            let cfg = Config { conv, ..config(root.path(), &format!("{conv:?}"), 4, None, false) };
+            train::run(engine(), &cfg).unwrap();
+            log_lines(&cfg.out)[3]["val_gain_db"].as_f64().unwrap()
+        })
+        .collect();
+    eprintln!("validation gain after 100 steps: direct {:.4} dB, winograd {:.4} dB", gains[0], gains[1]);
+    assert!(gains[0] > 0.1, "the direct run did not learn: {gains:?}");
+    assert!((gains[0] - gains[1]).abs() < 0.05, "direct {:.4} dB vs winograd {:.4} dB", gains[0], gains[1]);
 }
 
 /// Runs `cfg` and returns where it stopped and its `Resumed` event's recipe change (`None`

@@ -37,10 +37,11 @@ fn tuned_engine_matches_cpu_and_the_cache_round_trips() {
     let o = prepare(&e, WORK, Mode::Force, Some(dir.path())).unwrap();
     // 4 forward layers, 3 input gradients and 4 weight gradients of the training step (c3's
     // input gradient has c3's own shape, timed once), the 4 forward layers of the frame and the
-    // algorithm (direct or Winograd) of its 3 layers with Winograd kernels.
-    assert_eq!(o.timed, 4 + 4 + 2 + 4 + 3, "{:#?}", o.entries);
+    // algorithm (direct or Winograd) of its 3 layers with Winograd kernels, and of the step's
+    // 3 forward layers and 2 input gradients with them (c3's dX is c3's shape again).
+    assert_eq!(o.timed, 4 + 4 + 2 + 4 + 3 + 5, "{:#?}", o.entries);
     let algos: Vec<_> = o.entries.iter().filter(|e| e.kernel == "conv").collect();
-    assert_eq!(algos.len(), 3, "{algos:#?}");
+    assert_eq!(algos.len(), 3 + 5, "{algos:#?}");
     for a in algos {
         assert!(a.times.iter().any(|(n, _)| n == "direct") && a.times.iter().any(|(n, _)| n.starts_with("winograd F(4,")), "{a:?}");
     }

@@ -195,7 +195,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 let wf = net.winograd.get(i, m).ok_or_else(|| ten::Error::Internal(format!("no F({m}) filters for {}", l.name)))?;
                 let bias = ten::model::slots()[i].offset + lf.weights();
                 let tl = median(&engine, a.runs, |rec| {
-                    ten::kernels::winograd::winograd(rec, &t[i], wf, &net.params, bias, l.relu, &t[i + 1], &scratch)
+                    ten::kernels::winograd::winograd(rec, &t[i], wf, &net.params, Some(bias), l.relu, &t[i + 1], &scratch)
                 })?;
                 let star = if picked == Algo::Winograd(m) { "*" } else { "" };
                 let name = format!("winograd {} {}->{} {}x{} F({m},{}){star}", l.name, lf.cin, lf.cout, lf.k, lf.k, lf.k);
@@ -223,7 +223,7 @@ fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {
     use ten::train::step::{Loss, Opt, Trainer};
     let (n, p) = (a.batch, 36usize);
     let w = Weights::he_init(a.scale, 1);
-    let tr = Trainer::new(engine, &w.params, n, p)?;
+    let tr = Trainer::with_conv(engine, &w.params, n, p, a.conv)?;
     let x: Vec<f32> = (0..n * p * p).map(|i| ((i * 7919) % 256) as f32 / 255.0).collect();
     let g: Vec<f32> = x.iter().map(|v| (v * 0.9 + 0.05).min(1.0)).collect();
     let opt = Opt::Sgd(SgdStep { lr: 1e-4, momentum: 0.9, wd: 5e-4 });

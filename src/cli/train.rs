@@ -123,6 +123,11 @@ pub struct Args {
     /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
     #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
     tune: ten::tune::Mode,
+    /// Convolution algorithm of the training step's forward layers and input gradients (the
+    /// weight gradients stay direct): auto (what `ten tune` measured for the step's shapes,
+    /// else Winograd for C2), direct, or winograd. Validation runs as `enhance`'s default.
+    #[arg(long, value_enum, env = "TEN_CONV", default_value_t = ten::ConvChoice::Auto)]
+    conv: ten::ConvChoice,
 }
 
 pub fn config(a: &Args) -> Config {
@@ -173,6 +178,7 @@ pub fn config(a: &Args) -> Config {
     c.patch = a.patch;
     c.seed = a.seed;
     c.checkpoint_every = a.checkpoint_every;
+    c.conv = a.conv;
     c.val_crop = a.val_crop;
     c.init = a.init.clone();
     c.max_steps = a.max_steps;

@@ -17,4 +17,4 @@ pub use flat::{flat_correct, flat_lookup};
 pub use fma_peak::fma_peak;
 pub use loss::mse;
 pub use optim::{adam, sgd};
-pub use winograd::winograd;
+pub use winograd::{winograd, winograd_filter};

@@ -74,3 +74,26 @@ fn sandwich(l: &[f64], x: &[f64], rows: usize, cols: usize) -> Vec<f64> {
     }
     o
 }
+
+/// The CPU twin of `kernels::winograd::winograd_filter`: layer `slot`'s filters in the flat
+/// `params` transformed for F(m x m, k x k), `[alpha^2][outs][ins]`, in f64 then rounded: the
+/// layer's own, or with `flip` its input gradient's (flipped by 180 degrees and transposed, so
+/// outs = cin and ins = cout).
+pub fn winograd_filter(params: &[f32], slot: crate::kernels::op::LayerSlot, m: usize, flip: bool) -> Vec<f32> {
+    let f = slot.f;
+    let (k, kk) = (f.k, f.k * f.k);
+    let w = &params[slot.offset..slot.offset + f.weights()];
+    if !flip {
+        return Transform::new(m, k).filters(w, f);
+    }
+    let t = f.transposed();
+    let mut flipped = vec![0.0f32; f.weights()];
+    for co in 0..f.cout {
+        for ci in 0..f.cin {
+            for i in 0..kk {
+                flipped[(ci * f.cout + co) * kk + i] = w[(co * f.cin + ci) * kk + kk - 1 - i];
+            }
+        }
+    }
+    Transform::new(m, k).filters(&flipped, t)
+}

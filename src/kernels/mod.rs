@@ -81,6 +81,10 @@ pub static ALL: &[&KernelSpec] = &[
     &winograd::SPEC_OUTPUT_2_3,
     &winograd::SPEC_OUTPUT_4_3,
     &winograd::SPEC_OUTPUT_2_5,
+    &winograd::SPEC_FILTER,
+    &winograd::SPEC_FILTER_2_3,
+    &winograd::SPEC_FILTER_4_3,
+    &winograd::SPEC_FILTER_2_5,
 ];
 
 pub(crate) fn groups(n: usize, per: usize) -> u32 {

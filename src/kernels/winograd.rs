@@ -14,7 +14,7 @@ use crate::engine::tensor::GpuTensor;
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::cook_toom::Transform;
-use crate::kernels::op::{Conv2dShape, Filter};
+use crate::kernels::op::{Conv2dShape, Filter, LayerSlot};
 
 /// The params of `winograd_input.wgsl` and `winograd_output.wgsl` (one layout for both):
 /// `channels` is cin for the input transform and cout for the output transform.
@@ -26,7 +26,7 @@ pub struct WinogradTileParams {
     pub w: u32,
     pub pitch: u32,
     pub rows: u32,
-    pub _pad0: u32,
+    pub bias: u32,
     pub tiles_x: u32,
     pub tiles_y: u32,
     pub tiles: u32,
@@ -37,6 +37,17 @@ pub struct WinogradTileParams {
     pub half: u32,
     pub relu: u32,
     pub bias_offset: u32,
+}
+
+/// The params of `winograd_filter.wgsl`: the layer's channels, its weights' offset in the flat
+/// parameters, and whether to transform the input gradient's flipped, transposed filters.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct WinogradFilterParams {
+    pub cin: u32,
+    pub cout: u32,
+    pub offset: u32,
+    pub flip: u32,
 }
 
 #[repr(C)]
@@ -109,6 +120,32 @@ pub static SPEC_OUTPUT_2_3: KernelSpec = KernelSpec { name: "winograd_output_2_3
 pub static SPEC_OUTPUT_4_3: KernelSpec = KernelSpec { name: "winograd_output_4_3", prelude: Some(prelude::<4, 3>), ..SPEC_OUTPUT };
 pub static SPEC_OUTPUT_2_5: KernelSpec = KernelSpec { name: "winograd_output_2_5", prelude: Some(prelude::<2, 5>), ..SPEC_OUTPUT };
 
+/// `winograd_filter.wgsl` for F(4, 5); the other variants below differ in their generated
+/// transform.
+pub static SPEC_FILTER: KernelSpec = KernelSpec {
+    name: "winograd_filter_4_5",
+    file: "winograd_filter.wgsl",
+    source: include_str!("../../shaders/winograd_filter.wgsl"),
+    bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
+    params_size: std::mem::size_of::<WinogradFilterParams>(),
+    constants: &[],
+    subgroups: false,
+    prelude: Some(prelude::<4, 5>),
+};
+pub static SPEC_FILTER_2_3: KernelSpec = KernelSpec { name: "winograd_filter_2_3", prelude: Some(prelude::<2, 3>), ..SPEC_FILTER };
+pub static SPEC_FILTER_4_3: KernelSpec = KernelSpec { name: "winograd_filter_4_3", prelude: Some(prelude::<4, 3>), ..SPEC_FILTER };
+pub static SPEC_FILTER_2_5: KernelSpec = KernelSpec { name: "winograd_filter_2_5", prelude: Some(prelude::<2, 5>), ..SPEC_FILTER };
+
+fn filter_spec(m: usize, k: usize) -> Option<&'static KernelSpec> {
+    match (m, k) {
+        (2, 3) => Some(&SPEC_FILTER_2_3),
+        (4, 3) => Some(&SPEC_FILTER_4_3),
+        (2, 5) => Some(&SPEC_FILTER_2_5),
+        (4, 5) => Some(&SPEC_FILTER),
+        _ => None,
+    }
+}
+
 /// The input and output pipelines of F(m, k).
 fn specs(m: usize, k: usize) -> Option<(&'static KernelSpec, &'static KernelSpec)> {
     match (m, k) {
@@ -142,6 +179,31 @@ impl WinogradFilters {
         let u = engine.upload("winograd filters", &t.filters(w, f))?;
         Ok(WinogradFilters { m, f, alpha: t.alpha, u })
     }
+
+    /// Room for the transformed filters of a convolution with filters `f` (zeros until
+    /// [`winograd_filter`] writes them).
+    pub fn storage(engine: &Engine, f: Filter, m: usize) -> Result<WinogradFilters> {
+        if specs(m, f.k).is_none() {
+            return Err(Error::Shape(format!("winograd: no kernels for F({m}, {})", f.k)));
+        }
+        let alpha = m + f.k - 1;
+        let u = engine.storage("winograd filters", (alpha * alpha * f.cout * f.cin * 4) as u64)?;
+        Ok(WinogradFilters { m, f, alpha, u })
+    }
+}
+
+/// Records the transform of layer `slot`'s filters in the flat `params` into `wf` on the device:
+/// the layer's own (`flip` false; `wf.f` is the layer's filter) or, with `flip`, those of its
+/// input gradient, the filters flipped and transposed (`wf.f` is the layer's filter transposed).
+pub fn winograd_filter(rec: &mut Recorder, params: &wgpu::Buffer, slot: LayerSlot, flip: bool, wf: &WinogradFilters) -> Result<()> {
+    let want = if flip { slot.f.transposed() } else { slot.f };
+    let spec =
+        filter_spec(wf.m, slot.f.k).ok_or_else(|| Error::Shape(format!("winograd_filter: no kernels for F({}, {})", wf.m, slot.f.k)))?;
+    if wf.f != want {
+        return Err(Error::Shape(format!("winograd_filter: filters {:?} for {slot:?} (flip {flip})", wf.f)));
+    }
+    let p = WinogradFilterParams { cin: slot.f.cin as u32, cout: slot.f.cout as u32, offset: slot.offset as u32, flip: flip as u32 };
+    rec.dispatch(spec, &p, &[params, &wf.u], [groups(slot.f.cin * slot.f.cout, 64), 1, 1])
 }
 
 /// V and M of one chunk of tiles, sized for layers of up to `cin` and `cout` channels and
@@ -171,8 +233,8 @@ impl WinogradScratch {
     }
 }
 
-/// `conv2d` of `x` through the transformed filters `wf` (bias at `bias_offset` of `params`,
-/// ReLU if asked) into `y`, by Winograd, chunk by chunk; the products by `winograd_gemm_sg`
+/// `conv2d` of `x` through the transformed filters `wf` (plus the bias at `bias` of `params`,
+/// if any; ReLU if asked) into `y`, by Winograd, chunk by chunk; the products by `winograd_gemm_sg`
 /// where the engine has subgroups, else `winograd_gemm`.
 #[allow(clippy::too_many_arguments)]
 pub fn winograd(
@@ -180,13 +242,13 @@ pub fn winograd(
     x: &GpuTensor,
     wf: &WinogradFilters,
     params: &wgpu::Buffer,
-    bias_offset: usize,
+    bias: Option<usize>,
     relu: bool,
     y: &GpuTensor,
     scratch: &WinogradScratch,
 ) -> Result<()> {
     let sg = rec.caps().subgroups();
-    winograd_variant(rec, (x, y), wf, (params, bias_offset), relu, scratch, sg)
+    winograd_variant(rec, (x, y), wf, (params, bias), relu, scratch, sg)
 }
 
 /// [`winograd`] with the products' kernel chosen by the caller (`subgroups`: the broadcast one,
@@ -195,7 +257,7 @@ pub fn winograd_variant(
     rec: &mut Recorder,
     (x, y): (&GpuTensor, &GpuTensor),
     wf: &WinogradFilters,
-    (params, bias_offset): (&wgpu::Buffer, usize),
+    (params, bias): (&wgpu::Buffer, Option<usize>),
     relu: bool,
     scratch: &WinogradScratch,
     sg: bool,
@@ -225,7 +287,7 @@ pub fn winograd_variant(
             w: s.w as u32,
             pitch: l.pitch() as u32,
             rows: l.rows() as u32,
-            _pad0: 0,
+            bias: bias.is_some() as u32,
             tiles_x: tiles_x as u32,
             tiles_y: tiles_y as u32,
             tiles: tiles as u32,
@@ -235,7 +297,7 @@ pub fn winograd_variant(
             alpha: a as u32,
             half: (s.f.k / 2) as u32,
             relu: relu as u32,
-            bias_offset: bias_offset as u32,
+            bias_offset: bias.unwrap_or(0) as u32,
         };
         let pi = at(xl, s.f.cin);
         rec.dispatch(input, &pi, &[&x.buffer, &scratch.v], [groups(tc, 64), s.f.cin as u32, 1])?;

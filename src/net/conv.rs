@@ -110,31 +110,52 @@ pub fn algo<'a>(engine: impl Into<Caps<'a>>, choice: ConvChoice, shape: &Conv2dS
     }
 }
 
-/// A model's filters transformed for Winograd, every layer with kernels and every tile size:
-/// made once when the model is loaded (`GpuNet`), a few hundred KiB.
+/// A model's filters transformed for Winograd, per layer and tile size: on the host once when
+/// the model is loaded (`GpuNet`, [`WinogradSet::new`]: every layer with kernels, every tile
+/// size, a few hundred KiB), or on the device after every optimizer step (the training step,
+/// [`WinogradSet::on_device`] and [`WinogradSet::record`]: what its algorithms use).
 pub struct WinogradSet {
-    filters: Vec<Vec<WinogradFilters>>,
+    /// (layer, its filters for one tile size).
+    filters: Vec<(usize, WinogradFilters)>,
+    /// The input gradient's filters (flipped and transposed), not the layer's own.
+    flip: bool,
 }
 
 impl WinogradSet {
     /// The filters of the flat parameters `params` (TEN's layout) transformed on the host.
     pub fn new(engine: &Engine, params: &[f32]) -> Result<WinogradSet> {
         let mut filters = Vec::new();
-        for (l, s) in TEN.iter().zip(slots()) {
-            let mut per = Vec::new();
-            if winograd_kernels(l.f.k) {
-                let w = &params[s.offset..s.offset + l.f.weights()];
-                for m in TILES {
-                    per.push(WinogradFilters::new(engine, w, l.f, m)?);
-                }
+        for (i, (l, s)) in TEN.iter().zip(slots()).enumerate().filter(|(_, (l, _))| winograd_kernels(l.f.k)) {
+            let w = &params[s.offset..s.offset + l.f.weights()];
+            for m in TILES {
+                filters.push((i, WinogradFilters::new(engine, w, l.f, m)?));
             }
-            filters.push(per);
         }
-        Ok(WinogradSet { filters })
+        Ok(WinogradSet { filters, flip: false })
+    }
+
+    /// Room on the device for the filters of the layers where `tile` (given the convolution's
+    /// filter: the layer's, or with `flip` its input gradient's) names a tile size; filled by
+    /// [`WinogradSet::record`].
+    pub fn on_device(engine: &Engine, flip: bool, tile: impl Fn(usize, Filter) -> Option<usize>) -> Result<WinogradSet> {
+        let mut filters = Vec::new();
+        for (i, l) in TEN.iter().enumerate() {
+            let f = if flip { l.f.transposed() } else { l.f };
+            if let Some(m) = tile(i, f).filter(|_| winograd_kernels(f.k)) {
+                filters.push((i, WinogradFilters::storage(engine, f, m)?));
+            }
+        }
+        Ok(WinogradSet { filters, flip })
+    }
+
+    /// Records the transform of every filter set from the flat parameters `params` on the device.
+    pub fn record(&self, rec: &mut crate::engine::Recorder, params: &wgpu::Buffer) -> Result<()> {
+        let ss = slots();
+        self.filters.iter().try_for_each(|(i, wf)| crate::kernels::winograd::winograd_filter(rec, params, ss[*i], self.flip, wf))
     }
 
     /// Layer `i`'s filters for tiles of m x m, if it has them.
     pub fn get(&self, i: usize, m: usize) -> Option<&WinogradFilters> {
-        self.filters.get(i)?.iter().find(|f| f.m == m)
+        self.filters.iter().find(|(l, f)| *l == i && f.m == m).map(|(_, f)| f)
     }
 }

@@ -65,7 +65,7 @@ pub fn forward_layer(rec: &mut Recorder, c: &Convs, acts: &[GpuTensor], i: usize
         (Algo::Direct, _) => conv2d(rec, x, p, l.f.k, l.relu, y),
         (Algo::Winograd(m), Some((set, scratch))) => {
             let wf = set.get(i, m).ok_or_else(|| Error::Shape(format!("forward: no Winograd F({m}, {}) filters for layer {i}", l.f.k)))?;
-            winograd(rec, x, wf, c.params, slots()[i].offset + l.f.weights(), l.relu, y, scratch)
+            winograd(rec, x, wf, c.params, Some(slots()[i].offset + l.f.weights()), l.relu, y, scratch)
         }
         (Algo::Winograd(_), None) => Err(Error::Shape(format!("forward: Winograd asked for layer {i} without its filters"))),
     }

@@ -246,6 +246,14 @@ fn jobs(work: Workload) -> Vec<Job> {
         for l in TEN.iter().skip(1) {
             v.push(conv(format!("train dX {} batch {n}", l.name), Conv2dShape::new(n, p, p, l.f.transposed()), p * p, false));
         }
+        // The algorithms of the step's forward layers and input gradients (after their direct
+        // variants, whose best time is the `direct` candidate's).
+        let fwd = TEN.iter().map(|l| (format!("train forward {} batch {n}", l.name), l.f, l.relu));
+        let dx = TEN.iter().skip(1).map(|l| (format!("train dX {} batch {n}", l.name), l.f.transposed(), false));
+        for (role, f, relu) in fwd.chain(dx).filter(|(_, f, _)| winograd_kernels(f.k)) {
+            let s = Conv2dShape::new(n, p, p, f);
+            v.push(Job { kernel: "conv", shape: crate::net::conv::tune_key(&s), size: (p * p) as u64, role, conv: s, relu });
+        }
         for l in TEN {
             let s = Conv2dShape::new(n, p, p, l.f);
             v.push(Job {
@@ -327,7 +335,8 @@ fn time_algos(engine: &Engine, job: &Job, x: &GpuTensor, so_far: &[Entry]) -> Re
     for algo in Algo::candidates(f.k) {
         let Algo::Winograd(m) = algo else { continue };
         let wf = WinogradFilters::new(engine, &fill(f.weights(), 5), f, m)?;
-        let t = best_time(&times, || engine.run("tuning", |rec| winograd(rec, x, &wf, &params, f.weights(), job.relu, &y, &scratch)))?;
+        let t =
+            best_time(&times, || engine.run("tuning", |rec| winograd(rec, x, &wf, &params, Some(f.weights()), job.relu, &y, &scratch)))?;
         times.push((algo.name(f.k), t));
     }
     Ok(times)

@@ -90,6 +90,9 @@ pub struct Config {
     pub max_steps: Option<u64>,
     pub resume: bool,
     pub command: String,
+    /// How the convolutions run (`--conv`); not part of the recipe: a run may resume under
+    /// another choice (the results agree to rounding).
+    pub conv: crate::net::conv::ConvChoice,
 }
 
 impl Config {
@@ -441,7 +444,7 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
     });
 
     let Checkpoint { mut weights, progress: mut prog, m, v } = start(cfg, on)?;
-    let mut trainer = Trainer::new(engine, &weights.params, cfg.batch, cfg.patch)?;
+    let mut trainer = Trainer::with_conv(engine, &weights.params, cfg.batch, cfg.patch, cfg.conv)?;
     trainer.margin = cfg.loss_margin;
     if let (Some(m), Some(v)) = (m, v) {
         trainer.set_opt_state(engine, &m, &v);

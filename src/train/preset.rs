@@ -90,6 +90,7 @@ impl Config {
             max_steps: None,
             resume: false,
             command: String::new(),
+            conv: crate::net::conv::ConvChoice::Auto,
         }
     }
 }

@@ -12,8 +12,10 @@ use crate::kernels::mse::{self, mse};
 use crate::kernels::op::{AdamStep, Conv2dShape, LossOp, SgdStep};
 use crate::kernels::relu_backward::relu_backward;
 use crate::kernels::sgd::sgd;
+use crate::kernels::winograd::{winograd, WinogradScratch, TILES};
+use crate::net::conv::{algo, Algo, ConvChoice, WinogradSet};
 use crate::net::model::{channels, param_count, slots, LAYERS, TEN};
-use crate::net::network::{activations, forward_layer, pack, packed_buffers, Convs};
+use crate::net::network::{activations, forward_layer, pack, packed_buffers, winograd_scratch, Convs, SCRATCH_TILES};
 
 /// The optimizer of a step.
 #[derive(Clone, Copy, Debug)]
@@ -65,6 +67,12 @@ pub struct Trainer {
     pub v: wgpu::Buffer,
     packed: Vec<wgpu::Buffer>,
     scratch: wgpu::Buffer,
+    /// How the convolutions run; the Winograd filters of the forward layers and of the input
+    /// gradients that take Winograd, transformed on the device every step, and their scratch.
+    conv: ConvChoice,
+    fwd_wino: WinogradSet,
+    dx_wino: WinogradSet,
+    wino_scratch: Option<WinogradScratch>,
     part: wgpu::Buffer,
     loss_part: wgpu::Buffer,
     /// x, then each layer's output (the forward pass's activations).
@@ -82,7 +90,14 @@ pub struct StageTime {
 }
 
 impl Trainer {
+    /// A trainer whose convolutions run as `--conv auto` picks them.
     pub fn new(engine: &Engine, params: &[f32], batch: usize, patch: usize) -> Result<Trainer> {
+        Self::with_conv(engine, params, batch, patch, ConvChoice::Auto)
+    }
+
+    /// A trainer whose convolutions (forward and input gradients; the weight gradients stay
+    /// direct) run as `conv` says, the algorithms fixed for its shapes now (tune first).
+    pub fn with_conv(engine: &Engine, params: &[f32], batch: usize, patch: usize, conv: ConvChoice) -> Result<Trainer> {
         if params.len() != param_count() {
             return Err(Error::Shape(format!("trainer: {} parameters, TEN has {}", params.len(), param_count())));
         }
@@ -96,7 +111,20 @@ impl Trainer {
         let ss = slots();
         let scratch_v = ss.iter().map(|s| scratch_len(*s)).max().unwrap_or(0);
         let part_v = ss.iter().map(|s| partial_len(batch, s.f)).max().unwrap_or(0);
+        let tile = |f| match algo(engine, conv, &Conv2dShape::new(batch, patch, patch, f)) {
+            Algo::Winograd(m) => Some(m),
+            Algo::Direct => None,
+        };
+        let fwd_wino = WinogradSet::on_device(engine, false, |_, f| tile(f))?;
+        // C1's input needs no gradient.
+        let dx_wino = WinogradSet::on_device(engine, true, |i, f| tile(f).filter(|_| i > 0))?;
+        let uses = (0..LAYERS).any(|i| TILES.iter().any(|&m| fwd_wino.get(i, m).is_some() || dx_wino.get(i, m).is_some()));
+        let wino_scratch = if uses { Some(winograd_scratch(engine, SCRATCH_TILES)?) } else { None };
         Ok(Trainer {
+            conv,
+            fwd_wino,
+            dx_wino,
+            wino_scratch,
             batch,
             patch,
             margin: 0,
@@ -143,11 +171,19 @@ impl Trainer {
         Ok(match i {
             0 => {
                 pack(rec, &self.params, &self.packed)?;
+                self.fwd_wino.record(rec, &self.params)?;
+                self.dx_wino.record(rec, &self.params)?;
                 ("pack weights".into(), 0.0)
             }
             _ if fwd.contains(&i) => {
                 let l = TEN[i - 1];
-                forward_layer(rec, &Convs::direct(&self.packed, &self.params), &self.acts, i - 1)?;
+                let convs = Convs {
+                    packed: &self.packed,
+                    params: &self.params,
+                    winograd: self.wino_scratch.as_ref().map(|s| (&self.fwd_wino, s)),
+                    choice: self.conv,
+                };
+                forward_layer(rec, &convs, &self.acts, i - 1)?;
                 let f = l.f;
                 (format!("forward {} {}->{} {}x{}", l.name, f.cin, f.cout, f.k, f.k), Conv2dShape::new(n, p, p, f).flops())
             }
@@ -166,7 +202,17 @@ impl Trainer {
                 let mut f = Conv2dShape::new(n, p, p, l.f).flops();
                 if li > 0 {
                     let dx = &self.grads[LAYERS - li];
-                    conv2d_backward_input(rec, dy, &self.params, ss[li], &self.scratch, dx)?;
+                    let shape = Conv2dShape::new(n, p, p, l.f.transposed());
+                    match (algo(rec.caps(), self.conv, &shape), &self.wino_scratch) {
+                        (Algo::Winograd(m), Some(scratch)) => {
+                            let wf = self
+                                .dx_wino
+                                .get(li, m)
+                                .ok_or_else(|| Error::Shape(format!("trainer: no dX filters of F({m}) for {}", l.name)))?;
+                            winograd(rec, dy, wf, &self.params, None, false, dx, scratch)?;
+                        }
+                        _ => conv2d_backward_input(rec, dy, &self.params, ss[li], &self.scratch, dx)?,
+                    }
                     relu_backward(rec, &self.acts[li], dx)?;
                     f *= 2.0;
                 }
