@@ -39,6 +39,12 @@ section() {
 section "Adapters" "$ten" devices
 section "Tuning (640x512 and the training step)" "$ten" tune --size 640x512 --train "${adapter[@]}"
 section "Forward pass, $size" "$ten" bench --size "$size" --runs "$runs" "${adapter[@]}"
-section "Training step, batch 64" "$ten" bench --train --runs "$runs" "${adapter[@]}"
+# The whole forward and a training step by each convolution algorithm: the table that sets
+# `--conv auto`'s default on this GPU (the per-layer rows above time direct and Winograd alike).
+for conv in direct winograd; do
+  section "Forward pass, $size, --conv $conv" "$ten" bench --size "$size" --runs "$runs" --layer c4 --conv "$conv" "${adapter[@]}"
+  section "Training step, batch 64, --conv $conv" "$ten" bench --train --batch 64 --runs "$runs" --conv "$conv" "${adapter[@]}"
+done
+section "Training step, batch 64" "$ten" bench --train --batch 64 --runs "$runs" "${adapter[@]}"
 section "Batch pipeline, $frames frames 320x256 -> 640x512" "$ten" bench --frames "$frames" "${adapter[@]}"
 echo "wrote $out"
