@@ -202,3 +202,12 @@ fn readme_stays_within_200_lines() {
     let n = text.lines().count();
     assert!(n <= 200, "README.md has {n} lines (at most 200): move reference material into docs/");
 }
+
+/// weights/README.md is the shipped models' card (what each is, its figures, which runs when):
+/// at most 150 lines; how they were made, run by run, lives in docs/training.md.
+#[test]
+fn model_card_stays_within_150_lines() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/README.md")).unwrap();
+    let n = text.lines().count();
+    assert!(n <= 150, "weights/README.md has {n} lines (at most 150): move the history into docs/training.md");
+}

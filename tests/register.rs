@@ -5,7 +5,7 @@
 mod common;
 
 use glam::{DMat3, DVec2};
-use ten::register::{self, homography, Method, Options};
+use ten::register::{self, homography, Options, View};
 use ten::Plane;
 
 fn camera() -> Plane {
@@ -62,7 +62,7 @@ fn ransac_ignores_outliers() {
 #[test]
 fn identity_pair_every_match_an_inlier_and_no_corner_error() {
     let g = camera();
-    let o = register::register(&g, &g, Some(&DMat3::IDENTITY), Method::Truth, &Options::default());
+    let o = register::register(&g, &g, Some(&DMat3::IDENTITY), View::Truth, &Options::default());
     assert!(o.matches >= 50, "{} matches", o.matches);
     assert_eq!(o.inliers, o.matches, "every match of an image with itself is an inlier");
     let e = o.corner_error.unwrap();
@@ -79,7 +79,7 @@ fn translation_by_7_3_is_found_within_half_a_pixel() {
     let a = g.crop(7, 3, w - 7, h - 3);
     let b = g.crop(0, 0, w - 7, h - 3);
     let truth = homography::translation(7.0, 3.0);
-    let o = register::register(&a, &b, Some(&truth), Method::Truth, &Options::default());
+    let o = register::register(&a, &b, Some(&truth), View::Truth, &Options::default());
     let e = o.corner_error.unwrap_or(f64::INFINITY);
     assert!(e < 0.5, "corner error {e} px ({} keypoints, {} matches, {} inliers)", o.keypoints[0], o.matches, o.inliers);
 }
@@ -88,7 +88,7 @@ fn translation_by_7_3_is_found_within_half_a_pixel() {
 fn random_homography_on_a_textured_image_registers_within_a_pixel() {
     let g = camera();
     let (a, b, truth) = register::homography_views(&g, 0.08, 5).unwrap();
-    let o = register::register(&a, &b, Some(&truth), Method::Truth, &Options::default());
+    let o = register::register(&a, &b, Some(&truth), View::Truth, &Options::default());
     let e = o.corner_error.unwrap_or(f64::INFINITY);
     assert!(e < 1.0, "corner error {e} px ({} keypoints, {} matches, {} inliers)", o.keypoints[0], o.matches, o.inliers);
     let j = o.json();
@@ -112,7 +112,7 @@ fn random_homography_on_a_textured_image_registers_within_a_pixel() {
 #[test]
 fn flat_image_has_no_keypoints_and_is_not_registered() {
     let flat = Plane::new(160, 120, vec![0.5; 160 * 120]);
-    let o = register::register(&flat, &flat, Some(&DMat3::IDENTITY), Method::Truth, &Options::default());
+    let o = register::register(&flat, &flat, Some(&DMat3::IDENTITY), View::Truth, &Options::default());
     assert_eq!((o.keypoints, o.matches, o.inliers), ([0, 0], 0, 0));
     assert!(!o.registered && o.corner_error.is_none() && o.inlier_ratio() == 0.0 && o.spread == 0.0 && o.residual.is_none());
     let s = register::summarise(&[register::PairResult { name: "flat".into(), views: vec![], outcomes: vec![o] }]);

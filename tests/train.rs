@@ -39,8 +39,7 @@ fn gpu_training_step_matches_cpu_reference_step() {
         .map(|&c| (c, ten::ConvChoice::Direct))
         .chain([ten::ConvChoice::Winograd, ten::ConvChoice::Auto].map(|v| (cases[1], v)));
     for ((loss, margin, opt), conv) in convs {
-        let mut tr = Trainer::with_conv(e, &w.params, n, p, conv).unwrap();
-        tr.margin = margin;
+        let tr = Trainer::with_conv(e, &w.params, n, p, conv).unwrap().with_margin(margin);
         let gl = tr.step(e, &x, &g, loss, opt).unwrap();
         let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
         let (cl, cg, cw) = reference::step(&w.params, &mut m, &mut v, reference::Batch { input: &x, gt: &g, n, p, margin }, loss, opt);

@@ -5,7 +5,7 @@
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use ten::register::{PairResult, METHODS};
+use ten::register::{PairResult, VIEWS};
 
 const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 const COLORS: [RGBColor; 3] = [RGBColor(120, 120, 120), RGBColor(220, 90, 30), RGBColor(40, 110, 200)];
@@ -148,7 +148,7 @@ fn histogram(
                 Rectangle::new([(x0, 0.0), (x0 + width * 0.8 / k, n as f64)], color.filled())
             }))
             .map_err(s)?
-            .label(METHODS[m].name())
+            .label(VIEWS[m].name())
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
     }
     chart
@@ -166,7 +166,7 @@ fn histogram(
 /// method (bicubic, TEN, ground truth), over the pairs.
 pub fn plot_registration(pairs: &[PairResult], title: &str, path: &std::path::Path, overwrite: bool) -> ten::Result<()> {
     let per = |f: &dyn Fn(&ten::register::Outcome) -> f64| -> Vec<Vec<f64>> {
-        (0..METHODS.len()).map(|k| pairs.iter().filter_map(|p| p.outcomes.get(k)).map(f).collect()).collect()
+        (0..VIEWS.len()).map(|k| pairs.iter().filter_map(|p| p.outcomes.get(k)).map(f).collect()).collect()
     };
     let kps = per(&|o| (o.keypoints[0] + o.keypoints[1]) as f64 / 2.0);
     let ratio = per(&|o| o.inlier_ratio());

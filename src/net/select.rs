@@ -2,9 +2,9 @@
 //! by name), shared by `enhance`, `eval` and `bench`. The library states what is missing in its
 //! own terms; the CLI adds the flag names.
 //!
-//! The clean model for a factor f: the per-scale model `x<s>` where f is a whole s listed in
-//! [`PER_SCALE_DEFAULT`] and one is shipped; else the multi-scale model `multi` where f lies in
-//! its trained range; else the per-scale model of f if there is one; else, for f of at least 2,
+//! The clean model for a factor f of at least [`CLEAN_FROM`]: the per-scale model `x<s>` where f
+//! is a whole s listed in [`PER_SCALE_DEFAULT`] and one is shipped; else the multi-scale model
+//! `multi` where f lies in its trained range; else the per-scale model of f if there is one; else
 //! the per-scale model of floor(f) (on `val/` the x2 model gains +0.86 dB at x2.5 and the x3
 //! model +0.87 at x3.5, where the next model up gains +0.62 and +0.11, docs/usage.md). The model
 //! for noisy frames: `x<s>-noisy` at a whole s that has one, else `multi-noisy` within its range,
@@ -133,10 +133,19 @@ fn pick(need: Need, kind: &str, prefer_own: bool) -> Option<Result<(String, Weig
 }
 
 /// The clean model: its own per-scale model first at the whole factors of
-/// [`PER_SCALE_DEFAULT`].
+/// [`PER_SCALE_DEFAULT`]; none below [`CLEAN_FROM`].
 fn pick_clean(need: Need) -> Option<Result<(String, Weights)>> {
+    if matches!(need, Need::Factor(f) if f.value() < CLEAN_FROM) {
+        return None;
+    }
     pick(need, "", need.whole().is_some_and(|s| PER_SCALE_DEFAULT.contains(&s)))
 }
+
+/// The smallest factor a shipped clean model serves by default: below it every one of them
+/// loses to bicubic on `val/` (at x1.5 the multi-scale model -0.79 dB, x2 -2.60, x3 -8.15;
+/// weights/README.md), so `--model auto|clean` refuses and points at `--method bicubic`
+/// (`--model multi` still runs it).
+pub const CLEAN_FROM: f64 = 2.0;
 
 /// The model for noisy frames: its own per-scale model first at every whole factor.
 fn pick_noisy(need: Need) -> Option<Result<(String, Weights)>> {
@@ -169,7 +178,13 @@ pub fn select(path: Option<&Path>, need: Need, choice: &ModelChoice) -> Result<M
         ModelChoice::Named(n) => (shipped(n).ok_or_else(|| missing(format!("no model {n} is shipped")))??, None),
         ModelChoice::Noisy => (pick_noisy(need).ok_or_else(|| missing(format!("no model for noisy frames is shipped for {need}")))??, None),
         ModelChoice::Clean | ModelChoice::Auto => {
-            let main = pick_clean(need).ok_or_else(|| missing(format!("no model for {need} is shipped")))??;
+            let none = match need {
+                Need::Factor(f) if f.value() < CLEAN_FROM => {
+                    format!("no shipped clean model serves {need}: below x{CLEAN_FROM} each loses to bicubic")
+                }
+                _ => format!("no model for {need} is shipped"),
+            };
+            let main = pick_clean(need).ok_or_else(|| missing(none))??;
             let noisy = match choice {
                 ModelChoice::Auto => pick_noisy(need).transpose()?,
                 _ => None,

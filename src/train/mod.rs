@@ -444,8 +444,7 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
     });
 
     let Checkpoint { mut weights, progress: mut prog, m, v } = start(cfg, on)?;
-    let mut trainer = Trainer::with_conv(engine, &weights.params, cfg.batch, cfg.patch, cfg.conv)?;
-    trainer.margin = cfg.loss_margin;
+    let trainer = Trainer::with_conv(engine, &weights.params, cfg.batch, cfg.patch, cfg.conv)?.with_margin(cfg.loss_margin);
     if let (Some(m), Some(v)) = (m, v) {
         trainer.set_opt_state(engine, &m, &v);
     }

@@ -28,7 +28,7 @@ pub enum Opt {
 /// `Caffe` = Caffe's EuclideanLoss, the paper's eq. (4) averaged over the batch:
 /// 1/(2N) sum ||Y-G||^2 (gradient (Y-G)/N); `L1` = mean absolute error (gradient
 /// sign(Y-G)/count). The reported loss is the per-pixel mean of the squared error (`Mean`,
-/// `Caffe`) or of the absolute error (`L1`) over the counted pixels (see [`Trainer::margin`]).
+/// `Caffe`) or of the absolute error (`L1`) over the counted pixels (see [`Trainer::with_margin`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Loss {
@@ -57,8 +57,8 @@ pub struct Trainer {
     pub batch: usize,
     pub patch: usize,
     /// Pixels within `margin` of a patch's edge carry no loss (0: every pixel; the network's
-    /// radius, 7: only pixels whose receptive field lies inside the patch).
-    pub margin: usize,
+    /// radius, 7: only pixels whose receptive field lies inside the patch); [`Trainer::with_margin`].
+    margin: usize,
     pub params: wgpu::Buffer,
     grad: wgpu::Buffer,
     /// Momentum (SGD) or first moment (Adam).
@@ -140,6 +140,11 @@ impl Trainer {
             grads,
             gt,
         })
+    }
+
+    /// The same trainer with a loss margin of `margin` pixels (see its field).
+    pub fn with_margin(self, margin: usize) -> Trainer {
+        Trainer { margin, ..self }
     }
 
     pub fn set_opt_state(&self, engine: &Engine, m: &[f32], v: &[f32]) {

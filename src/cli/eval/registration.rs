@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use ten::register::{self, Method, Options, Pairs};
+use ten::register::{self, Options, Pairs, View};
 use ten::{Error, Result, Runner};
 
 pub fn run(
@@ -41,7 +41,7 @@ pub fn run(
     if let Some(d) = &a.draw {
         for (i, r) in results.iter().enumerate() {
             let path = d.join(format!("pair{:03}.png", i + 1));
-            let img = register::draw::matches(r, &[Method::Bicubic, Method::Ten]);
+            let img = register::draw::matches(r, &[View::Bicubic, View::Ten]);
             ten::imageio::save_png(&path, &image::DynamicImage::ImageRgb8(img), a.overwrite, Default::default())?;
         }
     }

@@ -5,13 +5,13 @@
 use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_hollow_circle_mut, draw_line_segment_mut};
 
-use super::{Method, PairResult};
+use super::{PairResult, View};
 use crate::image::render::{label, Colormap};
 
 const GAP: u32 = 4;
 
 /// The rows of `methods` (in that order) for `pair`, stacked top to bottom.
-pub fn matches(pair: &PairResult, methods: &[Method]) -> RgbImage {
+pub fn matches(pair: &PairResult, methods: &[View]) -> RgbImage {
     let rows: Vec<RgbImage> = methods
         .iter()
         .filter_map(|m| pair.outcomes.iter().position(|o| o.method == *m))
@@ -43,9 +43,9 @@ fn row(views: &(crate::image::plane::Plane, crate::image::plane::Plane), o: &sup
         draw_hollow_circle_mut(&mut img, (q.0 as i32, q.1 as i32), 3, Rgb(c));
     }
     let name = match o.method {
-        Method::Bicubic => "BICUBIC",
-        Method::Ten => "TEN",
-        Method::Truth => "GROUND TRUTH",
+        View::Bicubic => "BICUBIC",
+        View::Ten => "TEN",
+        View::Truth => "GROUND TRUTH",
     };
     label(&mut img, 0, name);
     img

@@ -39,23 +39,24 @@ pub enum Pairs {
     Sequence,
 }
 
-/// The upscalers compared, in report order.
+/// The views registration compares, in report order: bicubic upscales, TEN's and the ground
+/// truth (`runner::Method` is what upscales; this adds the truth as the upper bound).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method {
+pub enum View {
     Bicubic,
     Ten,
     /// The ground-truth views themselves: the upper bound.
     Truth,
 }
 
-pub const METHODS: [Method; 3] = [Method::Bicubic, Method::Ten, Method::Truth];
+pub const VIEWS: [View; 3] = [View::Bicubic, View::Ten, View::Truth];
 
-impl Method {
+impl View {
     pub fn name(self) -> &'static str {
         match self {
-            Method::Bicubic => "bicubic",
-            Method::Ten => "ten",
-            Method::Truth => "ground truth",
+            View::Bicubic => "bicubic",
+            View::Ten => "ten",
+            View::Truth => "ground truth",
         }
     }
 }
@@ -73,7 +74,7 @@ pub struct Options {
     /// RANSAC inlier threshold, px at full resolution.
     pub threshold: f64,
     pub iterations: usize,
-    /// How the TEN views are made: `Method::Ten` or its self-ensemble `Method::TenX8`.
+    /// How the TEN views are made: `runner::Method::Ten` or its self-ensemble `Method::TenX8`.
     pub ten: crate::net::runner::Method,
 }
 
@@ -101,7 +102,7 @@ pub const REGISTERED_PX: f64 = 3.0;
 /// One method on one pair.
 #[derive(Clone, Debug)]
 pub struct Outcome {
-    pub method: Method,
+    pub method: View,
     pub keypoints: [usize; 2],
     pub matches: usize,
     pub inliers: usize,
@@ -144,7 +145,7 @@ pub struct PairResult {
 }
 
 /// Registers one pair of views, `truth` (A -> B) if known.
-pub fn register(a: &Plane, b: &Plane, truth: Option<&DMat3>, method: Method, o: &Options) -> Outcome {
+pub fn register(a: &Plane, b: &Plane, truth: Option<&DMat3>, method: View, o: &Options) -> Outcome {
     let pairs = features::test_pairs();
     let (fa, fb) = (detect(a, &o.detector, &pairs), detect(b, &o.detector, &pairs));
     let m = match_features(&fa, &fb, o.detector.ratio);
@@ -251,7 +252,7 @@ pub fn evaluate(runner: &Runner, files: &[PathBuf], f: Factor, o: &Options, prog
             }
         };
         let views = methods(runner, &a, &b, f, o, o.noise.seed.wrapping_add(i as u64))?;
-        let outcomes = METHODS.iter().zip(&views).map(|(&m, (va, vb))| register(va, vb, truth.as_ref(), m, o)).collect();
+        let outcomes = VIEWS.iter().zip(&views).map(|(&m, (va, vb))| register(va, vb, truth.as_ref(), m, o)).collect();
         Ok(PairResult { name: label, views, outcomes })
     };
     let mut ev = Evaluation { pairs: Vec::new(), failed: Vec::new() };
@@ -275,7 +276,7 @@ pub fn evaluate(runner: &Runner, files: &[PathBuf], f: Factor, o: &Options, prog
 /// corner error over the pairs with an estimate, and the share registered.
 #[derive(Clone, Debug)]
 pub struct Summary {
-    pub method: Method,
+    pub method: View,
     pub keypoints: f64,
     pub matches: f64,
     pub inliers: f64,
@@ -301,7 +302,7 @@ impl Summary {
 }
 
 pub fn summarise(results: &[PairResult]) -> Vec<Summary> {
-    METHODS
+    VIEWS
         .iter()
         .enumerate()
         .map(|(k, &method)| {
