@@ -192,3 +192,43 @@ fn the_multi_scale_noisy_model_serves_noisy_frames_at_every_factor() {
     }
     assert_eq!(noisy_name(Need::Factor(ten::Factor::int(2))).as_deref(), Some("x2_noisy"), "x2 keeps its own");
 }
+
+/// The clean multi-scale model: `--model auto|clean` gives it the factors between the whole ones
+/// (where it beats the per-scale model below on `val/`), the per-scale models keep x2, x3 and
+/// x4, and below x2 no clean model runs by default; on the photo it beats bicubic by the margin
+/// at x2.5 and x3.5, GPU and CPU reference.
+#[test]
+fn the_multi_scale_model_serves_the_factors_between_and_none_runs_below_x2() {
+    use ten::net::select::{clean_name, select, ModelChoice, Need};
+    let need = |f: &str| Need::Factor(f.parse().unwrap());
+    for f in ["2.5", "8/3", "3.5"] {
+        assert_eq!(clean_name(need(f)).as_deref(), Some("multi"), "x{f}");
+    }
+    for s in ["2", "3", "4"] {
+        assert_eq!(clean_name(need(s)), Some(format!("x{s}")), "x{s}");
+    }
+    assert_eq!(clean_name(need("4.5")).as_deref(), Some("x4"), "past the range: the model below");
+    assert_eq!(clean_name(need("1.5")), None);
+    let err = select(None, need("1.5"), &ModelChoice::Auto).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(err.contains("loses to bicubic"), "{err}");
+    assert!(select(None, need("1.5"), &ModelChoice::Named("multi".into())).is_ok(), "by name it still runs");
+    let multi = Weights::shipped_named("multi").expect("ten_multi.safetensors is shipped").unwrap();
+    let e = common::engine();
+    let ws = Workspace::new(e, 400).unwrap();
+    let net = GpuNet::new(e, &multi).unwrap();
+    for f in ["2.5", "3.5"] {
+        let factor: ten::Factor = f.parse().unwrap();
+        let (gt, low) = ten::degrade::degrade_by(&camera(), factor, Degrade::Bicubic);
+        let border = factor.value().ceil() as usize;
+        let pb = psnr(&low.resize(gt.w, gt.h), &gt, border);
+        let outs = [
+            ("GPU", ten::network::enhance_to(e, &net, &ws, &low, (gt.w, gt.h)).unwrap()),
+            ("CPU reference", ten::network::enhance_cpu_to(&multi, &low, (gt.w, gt.h))),
+        ];
+        for (dev, out) in outs {
+            let pm = psnr(&out, &gt, border);
+            eprintln!("x{f} {dev}: bicubic {pb:.2} dB, multi-scale model {pm:.2}");
+            assert!(pm - pb >= MARGIN_DB, "x{f} on {dev}: {pm:.2} dB vs bicubic {pb:.2}");
+        }
+    }
+}

@@ -5,8 +5,8 @@
 //! The clean model for a factor f of at least [`CLEAN_FROM`]: the per-scale model `x<s>` where f
 //! is a whole s listed in [`PER_SCALE_DEFAULT`] and one is shipped; else the multi-scale model
 //! `multi` where f lies in its trained range; else the per-scale model of f if there is one; else
-//! the per-scale model of floor(f) (on `val/` the x2 model gains +0.86 dB at x2.5 and the x3
-//! model +0.87 at x3.5, where the next model up gains +0.62 and +0.11, docs/usage.md). The model
+//! the per-scale model of floor(f) (on `val/` the multi-scale model gains +0.99 dB at x2.5 and
+//! at x3.5, where the x2 model gains +0.86 and the x3 model +0.87, docs/usage.md). The model
 //! for noisy frames: `x<s>-noisy` at a whole s that has one, else `multi-noisy` within its range,
 //! else `x<floor(f)>-noisy`. Output sizes (`--size`, `--width`, `--height`) without a factor to go
 //! by: the multi-scale models serve them.
