@@ -33,7 +33,8 @@ struct Params {
     _pad1: u32,
 }
 
-const PAD: u32 = 3u;
+// PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
+// (`KernelSpec::prelude`).
 const A: f32 = -0.75;
 
 @group(0) @binding(0) var<uniform> P: Params;

@@ -39,7 +39,8 @@ struct Params {
     tiles_x: u32,
 }
 
-const PAD: u32 = 3u;
+// PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
+// (`KernelSpec::prelude`).
 override COB2: bool = false;
 
 @group(0) @binding(0) var<uniform> P: Params;

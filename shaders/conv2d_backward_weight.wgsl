@@ -40,7 +40,8 @@ struct Params {
     jcount: u32,
 }
 
-const PAD: u32 = 3u;
+// PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
+// (`KernelSpec::prelude`).
 // Taps per row = the layer's k (3, 5 or 7).
 override KT: u32 = 5u;
 override UCO: bool = true;

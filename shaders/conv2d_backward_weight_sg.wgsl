@@ -38,7 +38,8 @@ struct Params {
     jcount: u32,
 }
 
-const PAD: u32 = 3u;
+// PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
+// (`KernelSpec::prelude`).
 override K: u32 = 5u;
 // Invocations per workgroup: 64, or 8 for layers with at most 8 (ci, ky) rows (TEN's C1 has 7),
 // where 64 would leave 57 lanes computing clamped duplicates.

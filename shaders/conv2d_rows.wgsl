@@ -47,7 +47,8 @@ struct Params {
     tiles_x: u32,
 }
 
-const PAD: u32 = 3u;
+// PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
+// (`KernelSpec::prelude`).
 const PX: u32 = 16u;
 override R: u32 = 4u;
 override K: u32 = 3u;

@@ -45,7 +45,8 @@ struct Params {
     tiles_x: u32,
 }
 
-const PAD: u32 = 3u;
+// PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
+// (`KernelSpec::prelude`).
 const PX: u32 = 8u;
 override K: u32 = 3u;
 // Aligned vec4s that hold a block's input row: the window is v[PAD - p, PAD + PX + p), so 3 for

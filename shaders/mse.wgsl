@@ -27,7 +27,8 @@ struct Params {
     _pad2: u32,
 }
 
-const PAD: u32 = 3u;
+// PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
+// (`KernelSpec::prelude`).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> yv: array<f32>;

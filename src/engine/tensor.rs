@@ -6,6 +6,13 @@
 /// kernel (7x7), so no conv kernel needs bounds checks in its inner loop.
 pub const PAD: usize = 3;
 
+/// The WGSL declaration of [`PAD`] that every shader reading the padded layout is built with
+/// (appended to its text, `KernelSpec::prelude`): the one source of the border, never copied
+/// into shader text by hand.
+pub fn layout_wgsl() -> String {
+    format!("\n// Generated from engine::tensor::PAD.\nconst PAD: u32 = {PAD}u;\n")
+}
+
 /// Padded layout of an N x C x H x W tensor: plane rows = H + 6, pitch = align8(W) + 8 (room for
 /// the 8-pixel register blocks of conv2d and the right border).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -39,7 +39,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<BicubicParams>(),
     constants: &[],
     subgroups: false,
-    prelude: None,
+    prelude: Some(crate::engine::tensor::layout_wgsl),
 };
 
 /// Source samples [lo, hi) that bicubic needs to produce destination [d0, d1) of a resize from

@@ -33,7 +33,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<Conv2dParams>(),
     constants: &[],
     subgroups: false,
-    prelude: None,
+    prelude: Some(crate::engine::tensor::layout_wgsl),
 };
 
 /// The same shader with COB2: 8 output channels per invocation.
@@ -49,7 +49,7 @@ pub static SPEC_SG: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<Conv2dParams>(),
     constants: &[("K", 3.0)],
     subgroups: true,
-    prelude: None,
+    prelude: Some(crate::engine::tensor::layout_wgsl),
 };
 pub static SPEC_SG_K1: KernelSpec = KernelSpec { name: "conv2d_sg_k1", constants: &[("K", 1.0)], ..SPEC_SG };
 pub static SPEC_SG_K3: KernelSpec = KernelSpec { name: "conv2d_sg_k3", ..SPEC_SG };
@@ -67,7 +67,7 @@ pub static SPEC_ROWS: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<Conv2dParams>(),
     constants: &[("K", 3.0)],
     subgroups: false,
-    prelude: None,
+    prelude: Some(crate::engine::tensor::layout_wgsl),
 };
 pub static SPEC_ROWS_K1: KernelSpec = KernelSpec { name: "conv2d_rows_k1", constants: &[("K", 1.0)], ..SPEC_ROWS };
 pub static SPEC_ROWS_K3: KernelSpec = KernelSpec { name: "conv2d_rows_k3", ..SPEC_ROWS };

@@ -52,7 +52,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<Conv2dBackwardWeightParams>(),
     constants: &[],
     subgroups: false,
-    prelude: None,
+    prelude: Some(crate::engine::tensor::layout_wgsl),
 };
 pub static SPEC_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_k3", constants: &[("KT", 3.0)], ..SPEC };
 pub static SPEC_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_k7", constants: &[("KT", 7.0)], ..SPEC };
@@ -73,7 +73,7 @@ pub static SPEC_SG: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<Conv2dBackwardWeightParams>(),
     constants: &[("K", 5.0)],
     subgroups: true,
-    prelude: None,
+    prelude: Some(crate::engine::tensor::layout_wgsl),
 };
 pub static SPEC_SG_K1: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k1", constants: &[("K", 1.0)], ..SPEC_SG };
 pub static SPEC_SG_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k3", constants: &[("K", 3.0)], ..SPEC_SG };

@@ -34,7 +34,7 @@ pub static SPEC: KernelSpec = KernelSpec {
     params_size: std::mem::size_of::<MseParams>(),
     constants: &[],
     subgroups: false,
-    prelude: None,
+    prelude: Some(crate::engine::tensor::layout_wgsl),
 };
 
 /// Number of partial sums (f32) `mse` writes on `engine` for a tensor of `count` interior
