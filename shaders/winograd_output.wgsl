@@ -23,9 +23,9 @@ struct Params {
     tiles: u32,
     t0: u32,
     tc: u32,
-    m: u32,
-    alpha: u32,
-    half: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
     relu: u32,
     bias_offset: u32,
 }

@@ -85,7 +85,7 @@ fn each_choice_picks_its_algorithm_and_auto_follows_the_tuning_cache() {
     assert_eq!(algo(&e, ConvChoice::Auto, &c2), default_algo(c2.f));
     assert_eq!(algo(&e, ConvChoice::Auto, &c4), Algo::Direct);
     for (pick, want) in [("direct", Algo::Direct), ("winograd F(2,5)", Algo::Winograd(2)), ("no such", default_algo(c2.f))] {
-        let key = ten::net::conv::tune_key(&c2);
+        let key = ten::kernels::conv2d::tune_key(&c2);
         e.set_choices(vec![Choice { kernel: "conv".into(), shape: key, size: 64 * 64, pick: pick.into() }]);
         assert_eq!(algo(&e, ConvChoice::Auto, &c2), want, "cached pick {pick:?}");
         // What --conv names wins over the cache.
@@ -100,7 +100,7 @@ fn each_choice_picks_its_algorithm_and_auto_follows_the_tuning_cache() {
         .iter()
         .map(|l| Choice {
             kernel: "conv".into(),
-            shape: ten::net::conv::tune_key(&Conv2dShape::new(1, oh, ow, l.f)),
+            shape: ten::kernels::conv2d::tune_key(&Conv2dShape::new(1, oh, ow, l.f)),
             size: (ow * oh) as u64,
             pick: "direct".into(),
         })

@@ -179,10 +179,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
         }
         // Every variant, the one `conv2d` picks marked with *, so before/after compare in one run.
         let lf = l.f;
+        let picked = ten::net::conv::algo(&engine, a.conv, &Conv2dShape::new(1, h, w, lf));
         for v in Variant::candidates(&engine, lf.cout) {
             let tl = median(&engine, a.runs, |rec| conv2d_variant(rec, &t[i], &net.packed[i], lf.k, l.relu, &t[i + 1], v))?;
-            let direct = ten::net::conv::algo(&engine, a.conv, &Conv2dShape::new(1, h, w, lf)) == Algo::Direct;
-            let pick = if direct && Variant::choose(&engine, &Conv2dShape::new(1, h, w, lf)) == v { "*" } else { "" };
+            let pick = if picked == Algo::Direct && Variant::choose(&engine, &Conv2dShape::new(1, h, w, lf)) == v { "*" } else { "" };
             let name = format!("conv2d {} {}->{} {}x{} {}{pick}", l.name, lf.cin, lf.cout, lf.k, lf.k, v.name());
             rep.row(&name, tl, Some(f), Some(ceiling))?;
         }
@@ -190,7 +190,6 @@ pub fn run(a: Args) -> Result<ExitCode> {
         // with the scratch the network runs it with; * marks what --conv picks.
         if ten::net::conv::winograd_kernels(lf.k) {
             let scratch = ten::network::winograd_scratch(&engine, ten::network::SCRATCH_TILES)?;
-            let picked = ten::net::conv::algo(&engine, a.conv, &Conv2dShape::new(1, h, w, lf));
             for m in ten::kernels::winograd::TILES {
                 let wf = net.winograd.get(i, m).ok_or_else(|| ten::Error::Internal(format!("no F({m}) filters for {}", l.name)))?;
                 let bias = ten::model::slots()[i].offset + lf.weights();
@@ -202,10 +201,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 rep.row(&name, tl, Some(f), Some(ceiling))?;
             }
         }
-        picks.insert(
-            l.name.to_string(),
-            serde_json::json!(ten::net::conv::algo(&engine, a.conv, &Conv2dShape::new(1, h, w, lf)).name(lf.k)),
-        );
+        picks.insert(l.name.to_string(), serde_json::json!(picked.name(lf.k)));
     }
     let region = Rect { x: 0, y: 0, w, h };
     ws.forward_region(&engine, &net, &lr, region)?;

@@ -32,9 +32,9 @@ pub struct WinogradTileParams {
     pub tiles: u32,
     pub t0: u32,
     pub tc: u32,
-    pub m: u32,
-    pub alpha: u32,
-    pub half: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
     pub relu: u32,
     pub bias_offset: u32,
 }
@@ -136,25 +136,23 @@ pub static SPEC_FILTER_2_3: KernelSpec = KernelSpec { name: "winograd_filter_2_3
 pub static SPEC_FILTER_4_3: KernelSpec = KernelSpec { name: "winograd_filter_4_3", prelude: Some(prelude::<4, 3>), ..SPEC_FILTER };
 pub static SPEC_FILTER_2_5: KernelSpec = KernelSpec { name: "winograd_filter_2_5", prelude: Some(prelude::<2, 5>), ..SPEC_FILTER };
 
-fn filter_spec(m: usize, k: usize) -> Option<&'static KernelSpec> {
-    match (m, k) {
-        (2, 3) => Some(&SPEC_FILTER_2_3),
-        (4, 3) => Some(&SPEC_FILTER_4_3),
-        (2, 5) => Some(&SPEC_FILTER_2_5),
-        (4, 5) => Some(&SPEC_FILTER),
-        _ => None,
-    }
+/// The pipelines of one F(m, k): its input, output and filter transforms.
+struct Variant {
+    input: &'static KernelSpec,
+    output: &'static KernelSpec,
+    filter: &'static KernelSpec,
 }
 
-/// The input and output pipelines of F(m, k).
-fn specs(m: usize, k: usize) -> Option<(&'static KernelSpec, &'static KernelSpec)> {
-    match (m, k) {
-        (2, 3) => Some((&SPEC_INPUT_2_3, &SPEC_OUTPUT_2_3)),
-        (4, 3) => Some((&SPEC_INPUT_4_3, &SPEC_OUTPUT_4_3)),
-        (2, 5) => Some((&SPEC_INPUT_2_5, &SPEC_OUTPUT_2_5)),
-        (4, 5) => Some((&SPEC_INPUT, &SPEC_OUTPUT)),
-        _ => None,
-    }
+/// The pipelines of F(m, k), if there are kernels for it.
+fn specs(m: usize, k: usize) -> Option<Variant> {
+    let (input, output, filter) = match (m, k) {
+        (2, 3) => (&SPEC_INPUT_2_3, &SPEC_OUTPUT_2_3, &SPEC_FILTER_2_3),
+        (4, 3) => (&SPEC_INPUT_4_3, &SPEC_OUTPUT_4_3, &SPEC_FILTER_4_3),
+        (2, 5) => (&SPEC_INPUT_2_5, &SPEC_OUTPUT_2_5, &SPEC_FILTER_2_5),
+        (4, 5) => (&SPEC_INPUT, &SPEC_OUTPUT, &SPEC_FILTER),
+        _ => return None,
+    };
+    Some(Variant { input, output, filter })
 }
 
 /// The output tile sizes m there are kernels for, with 3x3 and 5x5 filters.
@@ -198,7 +196,7 @@ impl WinogradFilters {
 pub fn winograd_filter(rec: &mut Recorder, params: &wgpu::Buffer, slot: LayerSlot, flip: bool, wf: &WinogradFilters) -> Result<()> {
     let want = if flip { slot.f.transposed() } else { slot.f };
     let spec =
-        filter_spec(wf.m, slot.f.k).ok_or_else(|| Error::Shape(format!("winograd_filter: no kernels for F({}, {})", wf.m, slot.f.k)))?;
+        specs(wf.m, slot.f.k).ok_or_else(|| Error::Shape(format!("winograd_filter: no kernels for F({}, {})", wf.m, slot.f.k)))?.filter;
     if wf.f != want {
         return Err(Error::Shape(format!("winograd_filter: filters {:?} for {slot:?} (flip {flip})", wf.f)));
     }
@@ -270,7 +268,8 @@ pub fn winograd_variant(
         return Err(Error::Shape(format!("winograd: filters {:?} for tensors of {:?}", wf.f, s.f)));
     }
     let (m, a) = (wf.m, wf.alpha);
-    let (input, output) = specs(m, s.f.k).ok_or_else(|| Error::Shape(format!("winograd: no kernels for F({m}, {})", s.f.k)))?;
+    let Variant { input, output, .. } =
+        specs(m, s.f.k).ok_or_else(|| Error::Shape(format!("winograd: no kernels for F({m}, {})", s.f.k)))?;
     let (tiles_x, tiles_y) = (s.w.div_ceil(m), s.h.div_ceil(m));
     let tiles = s.n * tiles_x * tiles_y;
     let chunk = scratch.chunk(a, s.f.cin, s.f.cout);
@@ -293,9 +292,9 @@ pub fn winograd_variant(
             tiles: tiles as u32,
             t0: t0 as u32,
             tc: tc as u32,
-            m: m as u32,
-            alpha: a as u32,
-            half: (s.f.k / 2) as u32,
+            _pad0: 0,
+            _pad1: 0,
+            _pad2: 0,
             relu: relu as u32,
             bias_offset: bias.unwrap_or(0) as u32,
         };

@@ -1,14 +1,15 @@
 //! Which algorithm runs each of the network's convolutions (`--conv direct|winograd|auto`): the
 //! direct kernels (`kernels::conv2d`) or Winograd's minimal filtering (`kernels::winograd`), per
 //! layer and adapter. `auto` takes what `ten tune` measured for the layer's shape on this adapter
-//! (kernel `conv` in the tuning cache, see [`crate::net::tune`]) and, where nothing was measured,
+//! (kernel `conv` in the tuning cache, keyed as conv2d's shapes, see [`crate::net::tune`]) and, where nothing was measured,
 //! [`default_algo`]. Owns the transformed filters of a model ([`WinogradSet`]); the forward pass
 //! (`net::network`) asks [`algo`] per layer and call.
 
+use crate::engine::tensor::GpuTensor;
 use crate::engine::{Caps, Engine};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::kernels::op::{Conv2dShape, Filter};
-use crate::kernels::winograd::{WinogradFilters, TILES};
+use crate::kernels::winograd::{winograd, WinogradFilters, WinogradScratch, TILES};
 use crate::net::model::{slots, TEN};
 
 /// `--conv`: how the convolutions run.
@@ -77,11 +78,6 @@ pub fn winograd_kernels(k: usize) -> bool {
     k == 3 || k == 5
 }
 
-/// The tuning cache's key for the algorithm of a convolution of `shape` (as conv2d's).
-pub fn tune_key(shape: &Conv2dShape) -> String {
-    crate::kernels::conv2d::tune_key(shape)
-}
-
 /// The algorithm without a measurement: Winograd F(4x4, 5x5) for 5x5 filters of at least 16 input
 /// and output channels (C2: 1.4x faster than the direct kernel on lavapipe, docs/performance.md),
 /// direct elsewhere (C3's 3x3 measured even, C4's single output channel leaves Winograd's
@@ -104,7 +100,7 @@ pub fn algo<'a>(engine: impl Into<Caps<'a>>, choice: ConvChoice, shape: &Conv2dS
         ConvChoice::Winograd => Algo::Winograd(4),
         ConvChoice::Auto => engine
             .into()
-            .choice("conv", &tune_key(shape), (shape.h * shape.w) as u64)
+            .choice("conv", &crate::kernels::conv2d::tune_key(shape), (shape.h * shape.w) as u64)
             .and_then(|p| Algo::from_name(&p, shape.f.k))
             .unwrap_or_else(|| default_algo(shape.f)),
     }
@@ -152,6 +148,29 @@ impl WinogradSet {
     pub fn record(&self, rec: &mut crate::engine::Recorder, params: &wgpu::Buffer) -> Result<()> {
         let ss = slots();
         self.filters.iter().try_for_each(|(i, wf)| crate::kernels::winograd::winograd_filter(rec, params, ss[*i], self.flip, wf))
+    }
+
+    /// Records layer `i`'s convolution of `x` into `y` by F(m x m) through these filters (with
+    /// the bias at `bias` of `params`, if any, and ReLU if asked): the forward layer, or with a
+    /// flipped set the layer's input gradient.
+    #[allow(clippy::too_many_arguments)]
+    pub fn convolve(
+        &self,
+        rec: &mut crate::engine::Recorder,
+        (i, m): (usize, usize),
+        (x, y): (&GpuTensor, &GpuTensor),
+        params: &wgpu::Buffer,
+        bias: Option<usize>,
+        relu: bool,
+        scratch: &WinogradScratch,
+    ) -> Result<()> {
+        let wf = self.get(i, m).ok_or_else(|| Error::Shape(format!("no Winograd F({m}) filters for layer {i} (flip {})", self.flip)))?;
+        winograd(rec, x, wf, params, bias, relu, y, scratch)
+    }
+
+    /// Whether no layer has filters here.
+    pub fn is_empty(&self) -> bool {
+        self.filters.is_empty()
     }
 
     /// Layer `i`'s filters for tiles of m x m, if it has them.

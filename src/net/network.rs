@@ -11,7 +11,7 @@ use crate::kernels::conv2d::conv2d;
 use crate::kernels::conv2d_pack::conv2d_pack;
 use crate::kernels::flat_correct::{flat_correct, TableShape};
 use crate::kernels::op::{BicubicShape, Conv2dShape};
-use crate::kernels::winograd::{winograd, WinogradScratch};
+use crate::kernels::winograd::WinogradScratch;
 use crate::net::conv::{algo, winograd_kernels, Algo, ConvChoice, WinogradSet};
 use crate::net::flat::FlatTable;
 use crate::net::model::{channels, slots, Weights, LAYERS, TEN};
@@ -64,8 +64,7 @@ pub fn forward_layer(rec: &mut Recorder, c: &Convs, acts: &[GpuTensor], i: usize
     match (algo(rec.caps(), c.choice, &shape), c.winograd) {
         (Algo::Direct, _) => conv2d(rec, x, p, l.f.k, l.relu, y),
         (Algo::Winograd(m), Some((set, scratch))) => {
-            let wf = set.get(i, m).ok_or_else(|| Error::Shape(format!("forward: no Winograd F({m}, {}) filters for layer {i}", l.f.k)))?;
-            winograd(rec, x, wf, c.params, Some(slots()[i].offset + l.f.weights()), l.relu, y, scratch)
+            set.convolve(rec, (i, m), (x, y), c.params, Some(slots()[i].offset + l.f.weights()), l.relu, scratch)
         }
         (Algo::Winograd(_), None) => Err(Error::Shape(format!("forward: Winograd asked for layer {i} without its filters"))),
     }

@@ -83,6 +83,11 @@ impl Need {
         }
     }
 
+    /// A factor below [`CLEAN_FROM`], which no clean model serves by default.
+    fn below_clean(self) -> bool {
+        matches!(self, Need::Factor(f) if f.value() < CLEAN_FROM)
+    }
+
     /// Whether `w`, trained for its factors, serves this need: a factor in its range, or a
     /// per-scale model s the factors between s and s + 1 (the fallback above).
     fn served_by(self, w: &Weights) -> bool {
@@ -135,7 +140,7 @@ fn pick(need: Need, kind: &str, prefer_own: bool) -> Option<Result<(String, Weig
 /// The clean model: its own per-scale model first at the whole factors of
 /// [`PER_SCALE_DEFAULT`]; none below [`CLEAN_FROM`].
 fn pick_clean(need: Need) -> Option<Result<(String, Weights)>> {
-    if matches!(need, Need::Factor(f) if f.value() < CLEAN_FROM) {
+    if need.below_clean() {
         return None;
     }
     pick(need, "", need.whole().is_some_and(|s| PER_SCALE_DEFAULT.contains(&s)))
@@ -178,11 +183,10 @@ pub fn select(path: Option<&Path>, need: Need, choice: &ModelChoice) -> Result<M
         ModelChoice::Named(n) => (shipped(n).ok_or_else(|| missing(format!("no model {n} is shipped")))??, None),
         ModelChoice::Noisy => (pick_noisy(need).ok_or_else(|| missing(format!("no model for noisy frames is shipped for {need}")))??, None),
         ModelChoice::Clean | ModelChoice::Auto => {
-            let none = match need {
-                Need::Factor(f) if f.value() < CLEAN_FROM => {
-                    format!("no shipped clean model serves {need}: below x{CLEAN_FROM} each loses to bicubic")
-                }
-                _ => format!("no model for {need} is shipped"),
+            let none = if need.below_clean() {
+                format!("no shipped clean model serves {need}: below x{CLEAN_FROM} each loses to bicubic")
+            } else {
+                format!("no model for {need} is shipped")
             };
             let main = pick_clean(need).ok_or_else(|| missing(none))??;
             let noisy = match choice {

@@ -22,7 +22,7 @@ use crate::error::{Error, Result};
 use crate::kernels::conv2d::{conv2d_variant, Variant};
 use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
 use crate::kernels::op::Conv2dShape;
-use crate::kernels::winograd::{winograd, WinogradFilters};
+use crate::kernels::winograd::{winograd, WinogradFilters, TILES};
 use crate::net::conv::{winograd_kernels, Algo};
 use crate::net::model::{LayerSlot, TEN};
 use crate::util::hash::Fnv1a;
@@ -205,6 +205,7 @@ pub fn entry_json(e: &Entry) -> Value {
 
 /// One shape to time: a conv2d call (its candidates are variants), a convolution's algorithm
 /// (`conv`: direct or Winograd) or a weight gradient (its candidates are mappings).
+#[derive(Clone)]
 struct Job {
     kernel: &'static str,
     shape: String,
@@ -231,13 +232,6 @@ fn jobs(work: Workload) -> Vec<Job> {
             // Keyed by the size timed: every frame of at least PROXY x PROXY shares one tuning.
             v.push(conv(format!("forward {} {w}x{h}{at}", l.name), Conv2dShape::new(1, th, tw, l.f), tw * th, l.relu));
         }
-        // The algorithm of each layer Winograd can run, after its direct variants (whose best
-        // time is the `direct` candidate's).
-        for l in TEN.iter().filter(|l| winograd_kernels(l.f.k)) {
-            let s = Conv2dShape::new(1, th, tw, l.f);
-            let role = format!("forward {} {w}x{h}{at}", l.name);
-            v.push(Job { kernel: "conv", shape: crate::net::conv::tune_key(&s), size: (tw * th) as u64, role, conv: s, relu: l.relu });
-        }
     }
     if let Some((n, p)) = work.train {
         for l in TEN {
@@ -245,14 +239,6 @@ fn jobs(work: Workload) -> Vec<Job> {
         }
         for l in TEN.iter().skip(1) {
             v.push(conv(format!("train dX {} batch {n}", l.name), Conv2dShape::new(n, p, p, l.f.transposed()), p * p, false));
-        }
-        // The algorithms of the step's forward layers and input gradients (after their direct
-        // variants, whose best time is the `direct` candidate's).
-        let fwd = TEN.iter().map(|l| (format!("train forward {} batch {n}", l.name), l.f, l.relu));
-        let dx = TEN.iter().skip(1).map(|l| (format!("train dX {} batch {n}", l.name), l.f.transposed(), false));
-        for (role, f, relu) in fwd.chain(dx).filter(|(_, f, _)| winograd_kernels(f.k)) {
-            let s = Conv2dShape::new(n, p, p, f);
-            v.push(Job { kernel: "conv", shape: crate::net::conv::tune_key(&s), size: (p * p) as u64, role, conv: s, relu });
         }
         for l in TEN {
             let s = Conv2dShape::new(n, p, p, l.f);
@@ -266,6 +252,11 @@ fn jobs(work: Workload) -> Vec<Job> {
             });
         }
     }
+    // The algorithm (direct or Winograd) of every convolution Winograd can run, after all the
+    // direct variants (the best of which is the `direct` candidate's time).
+    let algos: Vec<Job> =
+        v.iter().filter(|j| j.kernel == "conv2d" && winograd_kernels(j.conv.f.k)).map(|j| Job { kernel: "conv", ..j.clone() }).collect();
+    v.extend(algos);
     // One job per (kernel, shape, size): the training step's c3 dX is c3's own shape, say.
     let mut seen = std::collections::HashSet::new();
     v.retain(|j| seen.insert((j.kernel, j.shape.clone(), j.size)));
@@ -332,8 +323,8 @@ fn time_algos(engine: &Engine, job: &Job, x: &GpuTensor, so_far: &[Entry]) -> Re
     let mut times = vec![(Algo::Direct.name(f.k), direct)];
     let params = engine.upload("tune params", &fill(f.len(), 4))?;
     let scratch = crate::net::network::winograd_scratch(engine, crate::net::network::SCRATCH_TILES)?;
-    for algo in Algo::candidates(f.k) {
-        let Algo::Winograd(m) = algo else { continue };
+    for m in TILES {
+        let algo = Algo::Winograd(m);
         let wf = WinogradFilters::new(engine, &fill(f.weights(), 5), f, m)?;
         let t =
             best_time(&times, || engine.run("tuning", |rec| winograd(rec, x, &wf, &params, Some(f.weights()), job.relu, &y, &scratch)))?;

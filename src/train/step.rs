@@ -12,7 +12,7 @@ use crate::kernels::mse::{self, mse};
 use crate::kernels::op::{AdamStep, Conv2dShape, LossOp, SgdStep};
 use crate::kernels::relu_backward::relu_backward;
 use crate::kernels::sgd::sgd;
-use crate::kernels::winograd::{winograd, WinogradScratch, TILES};
+use crate::kernels::winograd::WinogradScratch;
 use crate::net::conv::{algo, Algo, ConvChoice, WinogradSet};
 use crate::net::model::{channels, param_count, slots, LAYERS, TEN};
 use crate::net::network::{activations, forward_layer, pack, packed_buffers, winograd_scratch, Convs, SCRATCH_TILES};
@@ -118,8 +118,7 @@ impl Trainer {
         let fwd_wino = WinogradSet::on_device(engine, false, |_, f| tile(f))?;
         // C1's input needs no gradient.
         let dx_wino = WinogradSet::on_device(engine, true, |i, f| tile(f).filter(|_| i > 0))?;
-        let uses = (0..LAYERS).any(|i| TILES.iter().any(|&m| fwd_wino.get(i, m).is_some() || dx_wino.get(i, m).is_some()));
-        let wino_scratch = if uses { Some(winograd_scratch(engine, SCRATCH_TILES)?) } else { None };
+        let wino_scratch = if !(fwd_wino.is_empty() && dx_wino.is_empty()) { Some(winograd_scratch(engine, SCRATCH_TILES)?) } else { None };
         Ok(Trainer {
             conv,
             fwd_wino,
@@ -210,11 +209,7 @@ impl Trainer {
                     let shape = Conv2dShape::new(n, p, p, l.f.transposed());
                     match (algo(rec.caps(), self.conv, &shape), &self.wino_scratch) {
                         (Algo::Winograd(m), Some(scratch)) => {
-                            let wf = self
-                                .dx_wino
-                                .get(li, m)
-                                .ok_or_else(|| Error::Shape(format!("trainer: no dX filters of F({m}) for {}", l.name)))?;
-                            winograd(rec, dy, wf, &self.params, None, false, dx, scratch)?;
+                            self.dx_wino.convolve(rec, (li, m), (dy, dx), &self.params, None, false, scratch)?
                         }
                         _ => conv2d_backward_input(rec, dy, &self.params, ss[li], &self.scratch, dx)?,
                     }
