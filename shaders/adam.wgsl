@@ -3,25 +3,8 @@
 //   w <- w - lr * (m / bc1) / (sqrt(v / bc2) + eps),  bc1 = 1 - b1^t, bc2 = 1 - b2^t (host computes)
 // Flat f32 buffers of `count` parameters. One element per invocation.
 // Grid: ceil(count/256) x 1 x 1, workgroup 256.
-// Bindings: 0 uniform Params, 1 storage read_write w, 2 storage read g, 3 storage read_write m,
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read_write w, 2 storage read g, 3 storage read_write m,
 // 4 storage read_write v.
-
-struct Params {
-    count: u32,
-    lr: f32,
-    beta1: f32,
-    beta2: f32,
-    eps: f32,
-    wd: f32,
-    bc1: f32,
-    bc2: f32,
-}
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read_write> w: array<f32>;
-@group(0) @binding(2) var<storage, read> g: array<f32>;
-@group(0) @binding(3) var<storage, read_write> m: array<f32>;
-@group(0) @binding(4) var<storage, read_write> v: array<f32>;
 
 @compute @workgroup_size(256, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {

@@ -12,34 +12,11 @@
 // the whole-image result; the host guarantees every clamped tap lies inside the crop.
 //
 // Grid: ceil(out_w/8) x ceil(out_h/8) x planes, workgroup (8, 8, 1), one output pixel each.
-// Bindings: 0 uniform Params, 1 storage read src, 2 storage read_write dst.
-
-struct Params {
-    src_w: u32,
-    src_h: u32,
-    crop_x0: u32,
-    crop_y0: u32,
-    crop_w: u32,
-    crop_h: u32,
-    dst_x0: i32,
-    dst_y0: i32,
-    out_w: u32,
-    out_h: u32,
-    pitch: u32,
-    rows: u32,
-    ratio_x: f32,
-    ratio_y: f32,
-    _pad0: u32,
-    _pad1: u32,
-}
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read src, 2 storage read_write dst.
 
 // PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
 // (`KernelSpec::prelude`).
 const A: f32 = -0.75;
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> src: array<f32>;
-@group(0) @binding(2) var<storage, read_write> dst: array<f32>;
 
 fn weights(t: f32) -> vec4<f32> {
     let w0 = ((A * (t + 1.0) - 5.0 * A) * (t + 1.0) + 8.0 * A) * (t + 1.0) - 4.0 * A;

@@ -22,31 +22,11 @@
 // n and cob come from workgroup_id so the weight loads are uniform across the workgroup (one
 // load, broadcast).
 //
-// Bindings: 0 uniform Params, 1 storage read X, 2 storage read wt, 3 storage read_write Y.
-
-struct Params {
-    n: u32,
-    cin: u32,
-    cout: u32,
-    h: u32,
-    w: u32,
-    k: u32,
-    pitch: u32,
-    rows: u32,
-    relu: u32,
-    cobs: u32,
-    xblocks: u32,
-    tiles_x: u32,
-}
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read X, 2 storage read wt, 3 storage read_write Y.
 
 // PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
 // (`KernelSpec::prelude`).
 override COB2: bool = false;
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> x: array<f32>;
-@group(0) @binding(2) var<storage, read> wt: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> y: array<f32>;
 
 fn finish(v: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
     let o = v + b;

@@ -22,34 +22,14 @@
 // Partials (vec4 over co): part[((chunk*cobs + cob)*jcount + j)*8 + kx] with j = ci*k + ky,
 // then the bias partials at part[bias_base + chunk*cobs + cob], bias_base = chunks*cobs*jcount*8.
 // Grid: UCO 1: ceil(jcount/64) x cobs x chunks; UCO 0: ceil(cobs*jcount/64) x chunks x 1.
-// Workgroup 64. Bindings: 0 uniform Params, 1 storage read X, 2 storage read dY,
+// Workgroup 64. Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read X, 2 storage read dY,
 // 3 storage read_write part.
-
-struct Params {
-    n: u32,
-    cin: u32,
-    cout: u32,
-    h: u32,
-    w: u32,
-    k: u32,
-    pitch: u32,
-    rows: u32,
-    cobs: u32,
-    chunks: u32,
-    per_chunk: u32,
-    jcount: u32,
-}
 
 // PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
 // (`KernelSpec::prelude`).
 // Taps per row = the layer's k (3, 5 or 7).
 override KT: u32 = 5u;
 override UCO: bool = true;
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> x: array<f32>;
-@group(0) @binding(2) var<storage, read> dy: array<f32>;
-@group(0) @binding(3) var<storage, read_write> part: array<vec4<f32>>;
 
 @compute @workgroup_size(64, 1, 1)
 fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) l: u32) {

@@ -3,22 +3,7 @@
 // layout [co][ci][ky][kx]) followed by db[co] into the flat gradient buffer at g_off, the same
 // place the layer's weights have in the flat parameter buffer.
 // Grid: ceil(total/64) x 1 x 1, workgroup 64, total = cout*cin*k*k + cout, one element each.
-// Bindings: 0 uniform Params, 1 storage read part (vec4), 2 storage read_write grad (f32).
-
-struct Params {
-    cin: u32,
-    cout: u32,
-    k: u32,
-    chunks: u32,
-    cobs: u32,
-    jcount: u32,
-    g_off: u32,
-    total: u32,
-}
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> part: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read_write> grad: array<f32>;
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read part (vec4), 2 storage read_write grad (f32).
 
 @compute @workgroup_size(64, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {

@@ -20,23 +20,8 @@
 // clamped duplicate (they must reach every broadcast) and do not write.
 // Partials as stage 1 of conv2d_backward_weight.wgsl: part[((chunk*cobs + cob)*jcount + j)*8 + kx]
 // (vec4 over co), bias partials at part[chunks*cobs*jcount*8 + chunk*cobs + cob].
-// Bindings: 0 uniform Params, 1 storage read X (vec4), 2 storage read dY (vec4),
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read X (vec4), 2 storage read dY (vec4),
 // 3 storage read_write part.
-
-struct Params {
-    n: u32,
-    cin: u32,
-    cout: u32,
-    h: u32,
-    w: u32,
-    k: u32,
-    pitch: u32,
-    rows: u32,
-    cobs: u32,
-    chunks: u32,
-    per_chunk: u32,
-    jcount: u32,
-}
 
 // PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
 // (`KernelSpec::prelude`).
@@ -44,11 +29,6 @@ override K: u32 = 5u;
 // Invocations per workgroup: 64, or 8 for layers with at most 8 (ci, ky) rows (TEN's C1 has 7),
 // where 64 would leave 57 lanes computing clamped duplicates.
 override WG: u32 = 64u;
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> x4: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> dy4: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> part: array<vec4<f32>>;
 
 // v of lanes 0..3 and of lanes 4..7.
 fn bcast_lo(v: f32) -> vec4<f32> {

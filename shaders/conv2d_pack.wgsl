@@ -8,22 +8,7 @@
 //
 // Grid: ceil(total/64) x 1 x 1, workgroup 64, one invocation per output vec4,
 // total = cobs*cin_p*k*k + cobs (cin_p, cobs of the packed conv).
-// Bindings: 0 uniform Params, 1 storage read params (flat f32), 2 storage read_write out (vec4).
-
-struct Params {
-    cin: u32,
-    cout: u32,
-    k: u32,
-    flip: u32,
-    w_off: u32,
-    b_off: u32,
-    total: u32,
-    _pad0: u32,
-}
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> src: array<f32>;
-@group(0) @binding(2) var<storage, read_write> dst: array<vec4<f32>>;
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read params (flat f32), 2 storage read_write out (vec4).
 
 @compute @workgroup_size(64, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {

@@ -29,34 +29,14 @@
 // all N images (small training patches). `xblocks` holds the number of 16-px units per row.
 // Invocations past the last unit or image compute on robust reads and store nothing.
 //
-// Bindings: 0 uniform Params, 1 storage read X (as vec4), 2 storage read wt (as f32),
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read X (as vec4), 2 storage read wt (as f32),
 // 3 storage read_write Y.
-
-struct Params {
-    n: u32,
-    cin: u32,
-    cout: u32,
-    h: u32,
-    w: u32,
-    k: u32,
-    pitch: u32,
-    rows: u32,
-    relu: u32,
-    cobs: u32,
-    xblocks: u32,
-    tiles_x: u32,
-}
 
 // PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
 // (`KernelSpec::prelude`).
 const PX: u32 = 16u;
 override R: u32 = 4u;
 override K: u32 = 3u;
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> x4: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> wt: array<f32>;
-@group(0) @binding(3) var<storage, read_write> y: array<f32>;
 
 @compute @workgroup_size(64, 1, 1)
 fn main(

@@ -27,23 +27,8 @@
 // tiles_x > 0: 8x8 tiles of (block, row); tiles_x = 0: blocks numbered row after row.
 // n and cob come from workgroup_id, so the weights are the same for the whole subgroup.
 //
-// Bindings: 0 uniform Params, 1 storage read X (as vec4), 2 storage read wt (as f32),
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read X (as vec4), 2 storage read wt (as f32),
 // 3 storage read_write Y.
-
-struct Params {
-    n: u32,
-    cin: u32,
-    cout: u32,
-    h: u32,
-    w: u32,
-    k: u32,
-    pitch: u32,
-    rows: u32,
-    relu: u32,
-    cobs: u32,
-    xblocks: u32,
-    tiles_x: u32,
-}
 
 // PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
 // (`KernelSpec::prelude`).
@@ -52,11 +37,6 @@ override K: u32 = 3u;
 // Aligned vec4s that hold a block's input row: the window is v[PAD - p, PAD + PX + p), so 3 for
 // K <= 3 (the 4th would be loaded for nothing) and 4 for K = 5, 7.
 override NV: u32 = (PAD - (K - 1u) / 2u + PX + K - 1u + 3u) / 4u;
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> x4: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> wt: array<f32>;
-@group(0) @binding(3) var<storage, read_write> y: array<f32>;
 
 // Tap kx of one row: wl is this lane's weight (channel cob*4 + lane of the two groups); the
 // broadcasts give every lane all 8, and 8 pixels x 8 channels take their multiply-add.

@@ -4,23 +4,7 @@
 // single-channel padded layout; the whole buffer is processed flat (borders included: x's are
 // zero and y's are never read).
 // Grid: gx x gy x 1 with workgroup 256; element i = gid.y * row + gid.x (row = gx*256).
-// Bindings: 0 uniform Params, 1 storage read x, 2 storage read table, 3 storage read_write y.
-
-struct Params {
-    count: u32,
-    row: u32,
-    len: u32,
-    _pad0: u32,
-    lo: f32,
-    step: f32,
-    _pad1: u32,
-    _pad2: u32,
-}
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> x: array<f32>;
-@group(0) @binding(2) var<storage, read> table: array<f32>;
-@group(0) @binding(3) var<storage, read_write> y: array<f32>;
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read x, 2 storage read table, 3 storage read_write y.
 
 @compute @workgroup_size(256, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {

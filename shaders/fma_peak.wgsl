@@ -1,17 +1,7 @@
 // fma_peak: the FMA-bound ceiling that `ten bench` reports beside each layer. Each invocation runs
 // 8 independent vec4 FMA chains for `iters` iterations (8 chains x 4 lanes x
 // 2 FLOPs = 64 FLOPs per iteration) and writes one value so the work cannot be optimised away.
-// Grid: groups x 1 x 1, workgroup 256. Bindings: 0 uniform Params, 1 storage read_write out.
-
-struct Params {
-    iters: u32,
-    seed: f32,
-    _pad0: u32,
-    _pad1: u32,
-}
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read_write> out: array<f32>;
+// Grid: groups x 1 x 1, workgroup 256. Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read_write out.
 
 @compute @workgroup_size(256, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {

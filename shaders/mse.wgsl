@@ -9,32 +9,11 @@
 // Layout: Y, G and dY in the padded activation layout (PAD 3, pitch, rows), `planes` = N*C planes
 // of h x w; only interior elements are read and written (dY's border stays zero).
 // Grid: gx x gy x 1, workgroup 256; element i = (wid.y*gx + wid.x)*256 + local index.
-// Bindings: 0 uniform Params, 1 storage read Y, 2 storage read G, 3 storage read_write dY,
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read Y, 2 storage read G, 3 storage read_write dY,
 // 4 storage read_write part (one f32 per workgroup).
-
-struct Params {
-    h: u32,
-    w: u32,
-    pitch: u32,
-    rows: u32,
-    count: u32,
-    gx: u32,
-    grad_scale: f32,
-    margin: u32,
-    l1: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
 
 // PAD (the activation layout's zero border) is appended from `engine::tensor::PAD`
 // (`KernelSpec::prelude`).
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> yv: array<f32>;
-@group(0) @binding(2) var<storage, read> gv: array<f32>;
-@group(0) @binding(3) var<storage, read_write> dy: array<f32>;
-@group(0) @binding(4) var<storage, read_write> part: array<f32>;
 
 var<workgroup> sums: array<f32, 256>;
 

@@ -3,18 +3,7 @@
 // so the whole buffer is processed flat, 4 floats per invocation.
 // Grid: gx x gy x 1 with workgroup 256; element i = gid.y * row + gid.x (row = gx*256), so more
 // than 65535 workgroups' worth of data fits one dispatch.
-// Bindings: 0 uniform Params, 1 storage read A (vec4), 2 storage read_write dA (vec4).
-
-struct Params {
-    count4: u32,
-    row: u32,
-    _pad0: u32,
-    _pad1: u32,
-}
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> act: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read_write> grad: array<vec4<f32>>;
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read A (vec4), 2 storage read_write dA (vec4).
 
 @compute @workgroup_size(256, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {

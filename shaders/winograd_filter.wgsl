@@ -11,18 +11,7 @@
 // The transform: ALPHA, R and apply_g (G times one column of R floats, alpha results) are
 // generated per variant by `kernels::cook_toom::Transform::wgsl` and appended to this text.
 // Grid: ceil(cin * cout / 64) x 1 x 1, workgroup (64, 1, 1), one filter per invocation.
-// Bindings: 0 uniform Params, 1 storage read params, 2 storage read_write u.
-
-struct Params {
-    cin: u32,
-    cout: u32,
-    offset: u32,
-    flip: u32,
-}
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> params: array<f32>;
-@group(0) @binding(2) var<storage, read_write> u: array<f32>;
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read params, 2 storage read_write u.
 
 @compute @workgroup_size(64, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {

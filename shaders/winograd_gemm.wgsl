@@ -11,19 +11,7 @@
 // Grid: ceil(cout / 8) x ceil(tc / 4 / 64) x alpha^2, workgroup (64, 1, 1): the output channel
 // block varies fastest, so consecutive workgroups read the same block of V (from cache); the
 // block and the position come from the workgroup id.
-// Bindings: 0 uniform Params, 1 storage read u, 2 storage read v (vec4), 3 storage read_write m (vec4).
-
-struct Params {
-    cin: u32,
-    cout: u32,
-    tc: u32,
-    _pad0: u32,
-}
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> u: array<f32>;
-@group(0) @binding(2) var<storage, read> v: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> m: array<vec4<f32>>;
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read u, 2 storage read v (vec4), 3 storage read_write m (vec4).
 
 @compute @workgroup_size(64, 1, 1)
 fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {

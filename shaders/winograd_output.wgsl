@@ -9,31 +9,7 @@
 // as in winograd_input.
 // Grid: ceil(tc / 64) x cout x 1, workgroup (64, 1, 1), one (tile, channel) per invocation.
 // Params: the layout winograd_input shares (`WinogradTileParams`; channels = cout here).
-// Bindings: 0 uniform Params, 1 storage read m, 2 storage read params, 3 storage read_write y.
-
-struct Params {
-    channels: u32,
-    h: u32,
-    w: u32,
-    pitch: u32,
-    rows: u32,
-    bias: u32,
-    tiles_x: u32,
-    tiles_y: u32,
-    tiles: u32,
-    t0: u32,
-    tc: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
-    relu: u32,
-    bias_offset: u32,
-}
-
-@group(0) @binding(0) var<uniform> P: Params;
-@group(0) @binding(1) var<storage, read> mm: array<f32>;
-@group(0) @binding(2) var<storage, read> params: array<f32>;
-@group(0) @binding(3) var<storage, read_write> y: array<f32>;
+// Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read m, 2 storage read params, 3 storage read_write y.
 
 @compute @workgroup_size(64, 1, 1)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {

@@ -1,5 +1,6 @@
 //! Every shader parses and validates with naga, and its `struct Params` size and bindings match
-//! the Rust launcher's `#[repr(C)]` struct and binding table.
+//! the Rust launcher's `#[repr(C)]` struct and binding table; the shaders leave both to the
+//! launcher's generated interface (`kernels::params!`, `spec!`).
 
 use ten::kernels::{Binding, ALL};
 
@@ -40,6 +41,12 @@ fn shaders_parse_validate_and_match_their_launchers() {
         }
         assert!(seen.iter().all(Option::is_some), "{}: launcher declares bindings the shader lacks: {seen:?}", spec.name);
         assert!(spec.source.starts_with("// "), "{}: shader must open with its header comment", spec.name);
+        // One source for the interface: the launcher's `params!` struct and `spec!` buffers.
+        let interface = spec.interface.unwrap_or_else(|| panic!("{}: no generated interface (use kernels::spec!)", spec.name));
+        assert_eq!(interface.buffers.len() + 1, spec.bindings.len(), "{}: buffer names against the binding table", spec.name);
+        for own in ["struct Params", "@binding("] {
+            assert!(!spec.source.contains(own), "{}: the shader declares `{own}` itself; the launcher's interface does", spec.name);
+        }
         // The file name is what the TEN_SHADER_DIR hook reads: it must name the embedded text.
         let on_disk = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders").join(spec.file))
             .unwrap_or_else(|e| panic!("{}: shaders/{}: {e}", spec.name, spec.file));

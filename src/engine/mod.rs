@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 pub use choices::Choice;
 use choices::Choices;
 use pipeline::Pipeline;
-pub use pipeline::{Binding, KernelSpec};
+pub use pipeline::{Binding, Interface, KernelSpec};
 pub use recorder::Recorder;
 use recorder::Submissions;
 

@@ -1,7 +1,7 @@
 //! What the engine builds: a kernel's [`KernelSpec`] (shader source, binding table, params size,
-//! pipeline constants) and the compute pipeline made from it. Binding 0 is always the params
-//! uniform, bound with a dynamic offset into the submission's params arena so that one bind
-//! group serves every dispatch with the same buffers.
+//! pipeline constants, the generated [`Interface`]) and the compute pipeline made from it.
+//! Binding 0 is always the params uniform, bound with a dynamic offset into the submission's
+//! params arena so that one bind group serves every dispatch with the same buffers.
 
 /// One binding of a kernel's group 0, in binding order (0 is always the params uniform).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -9,6 +9,35 @@ pub enum Binding {
     Uniform,
     Read,
     ReadWrite,
+}
+
+/// A kernel's WGSL interface, written once on the Rust side: the shader's `struct Params` (made
+/// from the launcher's `#[repr(C)]` struct by `kernels::params!`, so the two layouts cannot
+/// drift apart) and each storage buffer's name and element type. [`KernelSpec::text`] appends
+/// the declarations (`P` at binding 0, then the buffers in binding order, their access from
+/// [`KernelSpec::bindings`]); a shader with an interface declares neither.
+#[derive(Clone, Copy, Debug)]
+pub struct Interface {
+    /// `struct Params { ... }` in WGSL.
+    pub params: &'static str,
+    /// Bindings 1.. : (name, array element type), e.g. `("x", "f32")`, `("wt", "vec4<f32>")`.
+    pub buffers: &'static [(&'static str, &'static str)],
+}
+
+impl Interface {
+    /// The declarations, with each buffer's access taken from `bindings` (index 0 is the
+    /// params uniform).
+    pub fn wgsl(&self, bindings: &[Binding]) -> String {
+        let mut s = format!("{}\n@group(0) @binding(0) var<uniform> P: Params;\n", self.params);
+        for (i, (name, ty)) in self.buffers.iter().enumerate() {
+            let access = match bindings.get(i + 1) {
+                Some(Binding::ReadWrite) => "read_write",
+                _ => "read",
+            };
+            s.push_str(&format!("@group(0) @binding({}) var<storage, {access}> {name}: array<{ty}>;\n", i + 1));
+        }
+        s
+    }
 }
 
 /// Everything the engine needs to build a kernel's pipeline, and the contract tests check
@@ -31,16 +60,43 @@ pub struct KernelSpec {
     /// transforms, from `kernels::cook_toom`: constants with one source that cannot be pipeline
     /// overrides, which are scalars); `None` for most kernels.
     pub prelude: Option<fn() -> String>,
+    /// The params struct and buffer declarations, generated ([`Interface`]); `None` for a shader
+    /// that declares its own (a library user's kernel).
+    pub interface: Option<Interface>,
 }
 
 impl KernelSpec {
+    /// A spec with no shader, for `..KernelSpec::BLANK` in the launchers' statics.
+    pub const BLANK: KernelSpec = KernelSpec {
+        name: "",
+        file: "",
+        source: "",
+        bindings: &[],
+        params_size: 0,
+        constants: &[],
+        subgroups: false,
+        prelude: None,
+        interface: None,
+    };
+
     /// The WGSL the pipeline is built from: `source` (the embedded text or the development
-    /// hook's copy) with the generated [`KernelSpec::prelude`], if any, appended.
+    /// hook's copy) with the generated [`KernelSpec::interface`] and [`KernelSpec::prelude`], if
+    /// any, appended (WGSL declarations may follow their use, and the file's line numbers stay
+    /// those of naga's messages).
     pub fn text<'a>(&self, source: &'a str) -> std::borrow::Cow<'a, str> {
-        match self.prelude {
-            Some(p) => std::borrow::Cow::Owned(format!("{source}\n{}", p())),
-            None => std::borrow::Cow::Borrowed(source),
+        if self.interface.is_none() && self.prelude.is_none() {
+            return std::borrow::Cow::Borrowed(source);
         }
+        let mut s = source.to_string();
+        if let Some(i) = &self.interface {
+            s.push('\n');
+            s.push_str(&i.wgsl(self.bindings));
+        }
+        if let Some(p) = self.prelude {
+            s.push('\n');
+            s.push_str(&p());
+        }
+        std::borrow::Cow::Owned(s)
     }
 }
 

@@ -1,35 +1,29 @@
 //! adam launcher: `shaders/adam.wgsl`, Adam with bias correction (PyTorch's form).
 
-use bytemuck::{Pod, Zeroable};
-
-use super::{groups, Binding, KernelSpec};
+use super::{groups, KernelSpec};
 use crate::engine::Recorder;
 use crate::error::Result;
 pub use crate::kernels::op::AdamStep;
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct AdamParams {
-    pub count: u32,
-    pub lr: f32,
-    pub beta1: f32,
-    pub beta2: f32,
-    pub eps: f32,
-    pub wd: f32,
-    pub bc1: f32,
-    pub bc2: f32,
+params! {
+    pub struct AdamParams {
+        pub count: u32,
+        pub lr: f32,
+        pub beta1: f32,
+        pub beta2: f32,
+        pub eps: f32,
+        pub wd: f32,
+        pub bc1: f32,
+        pub bc2: f32,
+    }
 }
 
-pub static SPEC: KernelSpec = KernelSpec {
-    name: "adam",
-    file: "adam.wgsl",
-    source: include_str!("../../shaders/adam.wgsl"),
-    bindings: &[Binding::Uniform, Binding::ReadWrite, Binding::Read, Binding::ReadWrite, Binding::ReadWrite],
-    params_size: std::mem::size_of::<AdamParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: None,
-};
+pub static SPEC: KernelSpec = spec!(
+    "adam",
+    "adam.wgsl",
+    AdamParams,
+    [ReadWrite "w": "f32", Read "g": "f32", ReadWrite "m": "f32", ReadWrite "v": "f32"]
+);
 
 impl AdamParams {
     pub fn new(count: usize, step: &AdamStep) -> AdamParams {

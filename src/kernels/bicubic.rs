@@ -2,45 +2,40 @@
 //! the low-resolution image into one tile of the padded activation layout, by any factor (the
 //! full output size gives the x and y factors).
 
-use bytemuck::{Pod, Zeroable};
-
-use super::{groups, Binding, KernelSpec};
+use super::{groups, KernelSpec};
 use crate::engine::tensor::{GpuTensor, Rect};
 use crate::engine::Recorder;
 use crate::error::{Error, Result};
 use crate::kernels::op::BicubicShape;
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct BicubicParams {
-    pub src_w: u32,
-    pub src_h: u32,
-    pub crop_x0: u32,
-    pub crop_y0: u32,
-    pub crop_w: u32,
-    pub crop_h: u32,
-    pub dst_x0: i32,
-    pub dst_y0: i32,
-    pub out_w: u32,
-    pub out_h: u32,
-    pub pitch: u32,
-    pub rows: u32,
-    pub ratio_x: f32,
-    pub ratio_y: f32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+params! {
+    pub struct BicubicParams {
+        pub src_w: u32,
+        pub src_h: u32,
+        pub crop_x0: u32,
+        pub crop_y0: u32,
+        pub crop_w: u32,
+        pub crop_h: u32,
+        pub dst_x0: i32,
+        pub dst_y0: i32,
+        pub out_w: u32,
+        pub out_h: u32,
+        pub pitch: u32,
+        pub rows: u32,
+        pub ratio_x: f32,
+        pub ratio_y: f32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+    }
 }
 
-pub static SPEC: KernelSpec = KernelSpec {
-    name: "bicubic",
-    file: "bicubic.wgsl",
-    source: include_str!("../../shaders/bicubic.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<BicubicParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: Some(crate::engine::tensor::layout_wgsl),
-};
+pub static SPEC: KernelSpec = spec!(
+    "bicubic",
+    "bicubic.wgsl",
+    BicubicParams,
+    [Read "src": "f32", ReadWrite "dst": "f32"],
+    prelude: Some(crate::engine::tensor::layout_wgsl)
+);
 
 /// Source samples [lo, hi) that bicubic needs to produce destination [d0, d1) of a resize from
 /// `src` to `out` samples (taps floor(f)-1 .. floor(f)+2 of f = (d + 0.5) src / out - 0.5,

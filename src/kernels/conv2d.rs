@@ -1,56 +1,50 @@
 //! conv2d launcher: `shaders/conv2d.wgsl` (register-blocked conv + bias + optional ReLU).
 
-use bytemuck::{Pod, Zeroable};
-
-use super::{Binding, KernelSpec};
+use super::KernelSpec;
 use crate::engine::tensor::GpuTensor;
 use crate::engine::{Caps, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::op::Conv2dShape;
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct Conv2dParams {
-    pub n: u32,
-    pub cin: u32,
-    pub cout: u32,
-    pub h: u32,
-    pub w: u32,
-    pub k: u32,
-    pub pitch: u32,
-    pub rows: u32,
-    pub relu: u32,
-    pub cobs: u32,
-    pub xblocks: u32,
-    pub tiles_x: u32,
+params! {
+    pub struct Conv2dParams {
+        pub n: u32,
+        pub cin: u32,
+        pub cout: u32,
+        pub h: u32,
+        pub w: u32,
+        pub k: u32,
+        pub pitch: u32,
+        pub rows: u32,
+        pub relu: u32,
+        pub cobs: u32,
+        pub xblocks: u32,
+        pub tiles_x: u32,
+    }
 }
 
-pub static SPEC: KernelSpec = KernelSpec {
-    name: "conv2d",
-    file: "conv2d.wgsl",
-    source: include_str!("../../shaders/conv2d.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<Conv2dParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: Some(crate::engine::tensor::layout_wgsl),
-};
+pub static SPEC: KernelSpec = spec!(
+    "conv2d",
+    "conv2d.wgsl",
+    Conv2dParams,
+    [Read "x": "f32", Read "wt": "vec4<f32>", ReadWrite "y": "f32"],
+    prelude: Some(crate::engine::tensor::layout_wgsl)
+);
 
 /// The same shader with COB2: 8 output channels per invocation.
 pub static SPEC_C8: KernelSpec = KernelSpec { name: "conv2d_c8", constants: &[("COB2", 1.0)], ..SPEC };
 
 /// `shaders/conv2d_sg.wgsl`, one pipeline per kernel size (a pipeline constant, so the tap loops
 /// unroll): same params, packed weights and result as `conv2d.wgsl`.
-pub static SPEC_SG: KernelSpec = KernelSpec {
-    name: "conv2d_sg",
-    file: "conv2d_sg.wgsl",
-    source: include_str!("../../shaders/conv2d_sg.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<Conv2dParams>(),
+pub static SPEC_SG: KernelSpec = spec!(
+    "conv2d_sg",
+    "conv2d_sg.wgsl",
+    Conv2dParams,
+    [Read "x4": "vec4<f32>", Read "wt": "f32", ReadWrite "y": "f32"],
     constants: &[("K", 3.0)],
     subgroups: true,
-    prelude: Some(crate::engine::tensor::layout_wgsl),
-};
+    prelude: Some(crate::engine::tensor::layout_wgsl)
+);
 pub static SPEC_SG_K1: KernelSpec = KernelSpec { name: "conv2d_sg_k1", constants: &[("K", 1.0)], ..SPEC_SG };
 pub static SPEC_SG_K3: KernelSpec = KernelSpec { name: "conv2d_sg_k3", ..SPEC_SG };
 pub static SPEC_SG_K5: KernelSpec = KernelSpec { name: "conv2d_sg_k5", constants: &[("K", 5.0)], ..SPEC_SG };
@@ -59,16 +53,14 @@ pub static SPEC_SG_K7: KernelSpec = KernelSpec { name: "conv2d_sg_k7", constants
 /// `shaders/conv2d_rows.wgsl`: one output channel x 16 px x R rows per invocation (for c4's single
 /// output channel), one pipeline per kernel size and R (2, 4 or 8); same params, packed weights
 /// and result.
-pub static SPEC_ROWS: KernelSpec = KernelSpec {
-    name: "conv2d_rows",
-    file: "conv2d_rows.wgsl",
-    source: include_str!("../../shaders/conv2d_rows.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<Conv2dParams>(),
+pub static SPEC_ROWS: KernelSpec = spec!(
+    "conv2d_rows",
+    "conv2d_rows.wgsl",
+    Conv2dParams,
+    [Read "x4": "vec4<f32>", Read "wt": "f32", ReadWrite "y": "f32"],
     constants: &[("K", 3.0)],
-    subgroups: false,
-    prelude: Some(crate::engine::tensor::layout_wgsl),
-};
+    prelude: Some(crate::engine::tensor::layout_wgsl)
+);
 pub static SPEC_ROWS_K1: KernelSpec = KernelSpec { name: "conv2d_rows_k1", constants: &[("K", 1.0)], ..SPEC_ROWS };
 pub static SPEC_ROWS_K3: KernelSpec = KernelSpec { name: "conv2d_rows_k3", ..SPEC_ROWS };
 pub static SPEC_ROWS_K5: KernelSpec = KernelSpec { name: "conv2d_rows_k5", constants: &[("K", 5.0)], ..SPEC_ROWS };

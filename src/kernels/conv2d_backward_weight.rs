@@ -2,58 +2,53 @@
 //! sums) then `shaders/conv2d_backward_weight_reduce.wgsl` (fixed-order sum into the flat
 //! gradient buffer at the layer's slot). Deterministic: no atomics.
 
-use bytemuck::{Pod, Zeroable};
-
-use super::{groups, Binding, KernelSpec};
+use super::{groups, KernelSpec};
 use crate::engine::tensor::GpuTensor;
 use crate::engine::{Caps, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::op::LayerSlot;
 use crate::kernels::op::{Conv2dShape, Filter};
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct Conv2dBackwardWeightParams {
-    pub n: u32,
-    pub cin: u32,
-    pub cout: u32,
-    pub h: u32,
-    pub w: u32,
-    pub k: u32,
-    pub pitch: u32,
-    pub rows: u32,
-    pub cobs: u32,
-    pub chunks: u32,
-    pub per_chunk: u32,
-    pub jcount: u32,
+params! {
+    pub struct Conv2dBackwardWeightParams {
+        pub n: u32,
+        pub cin: u32,
+        pub cout: u32,
+        pub h: u32,
+        pub w: u32,
+        pub k: u32,
+        pub pitch: u32,
+        pub rows: u32,
+        pub cobs: u32,
+        pub chunks: u32,
+        pub per_chunk: u32,
+        pub jcount: u32,
+    }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct Conv2dBackwardWeightReduceParams {
-    pub cin: u32,
-    pub cout: u32,
-    pub k: u32,
-    pub chunks: u32,
-    pub cobs: u32,
-    pub jcount: u32,
-    pub g_off: u32,
-    pub total: u32,
+params! {
+    pub struct Conv2dBackwardWeightReduceParams {
+        pub cin: u32,
+        pub cout: u32,
+        pub k: u32,
+        pub chunks: u32,
+        pub cobs: u32,
+        pub jcount: u32,
+        pub g_off: u32,
+        pub total: u32,
+    }
 }
 
 /// Stage 1 for k = 5 with the uniform-channel mapping (the shader's defaults); the other
 /// pipelines are the same shader with its tap count KT and mapping UCO overridden, so each layer
 /// runs exactly k taps per row (see the shader's header for the two mappings).
-pub static SPEC: KernelSpec = KernelSpec {
-    name: "conv2d_backward_weight",
-    file: "conv2d_backward_weight.wgsl",
-    source: include_str!("../../shaders/conv2d_backward_weight.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<Conv2dBackwardWeightParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: Some(crate::engine::tensor::layout_wgsl),
-};
+pub static SPEC: KernelSpec = spec!(
+    "conv2d_backward_weight",
+    "conv2d_backward_weight.wgsl",
+    Conv2dBackwardWeightParams,
+    [Read "x": "f32", Read "dy": "f32", ReadWrite "part": "vec4<f32>"],
+    prelude: Some(crate::engine::tensor::layout_wgsl)
+);
 pub static SPEC_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_k3", constants: &[("KT", 3.0)], ..SPEC };
 pub static SPEC_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_k7", constants: &[("KT", 7.0)], ..SPEC };
 pub static SPEC_K3_PACKED: KernelSpec =
@@ -65,16 +60,15 @@ pub static SPEC_K7_PACKED: KernelSpec =
 
 /// `shaders/conv2d_backward_weight_sg.wgsl`: 8 output channels per invocation, dY shared by
 /// subgroup broadcasts; one pipeline per kernel size. Same params and partials.
-pub static SPEC_SG: KernelSpec = KernelSpec {
-    name: "conv2d_backward_weight_sg",
-    file: "conv2d_backward_weight_sg.wgsl",
-    source: include_str!("../../shaders/conv2d_backward_weight_sg.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<Conv2dBackwardWeightParams>(),
+pub static SPEC_SG: KernelSpec = spec!(
+    "conv2d_backward_weight_sg",
+    "conv2d_backward_weight_sg.wgsl",
+    Conv2dBackwardWeightParams,
+    [Read "x4": "vec4<f32>", Read "dy4": "vec4<f32>", ReadWrite "part": "vec4<f32>"],
     constants: &[("K", 5.0)],
     subgroups: true,
-    prelude: Some(crate::engine::tensor::layout_wgsl),
-};
+    prelude: Some(crate::engine::tensor::layout_wgsl)
+);
 pub static SPEC_SG_K1: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k1", constants: &[("K", 1.0)], ..SPEC_SG };
 pub static SPEC_SG_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k3", constants: &[("K", 3.0)], ..SPEC_SG };
 pub static SPEC_SG_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k7", constants: &[("K", 7.0)], ..SPEC_SG };
@@ -205,16 +199,12 @@ fn spec_for(f: Filter, m: Mapping) -> &'static KernelSpec {
     }
 }
 
-pub static REDUCE_SPEC: KernelSpec = KernelSpec {
-    name: "conv2d_backward_weight_reduce",
-    file: "conv2d_backward_weight_reduce.wgsl",
-    source: include_str!("../../shaders/conv2d_backward_weight_reduce.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<Conv2dBackwardWeightReduceParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: None,
-};
+pub static REDUCE_SPEC: KernelSpec = spec!(
+    "conv2d_backward_weight_reduce",
+    "conv2d_backward_weight_reduce.wgsl",
+    Conv2dBackwardWeightReduceParams,
+    [Read "part": "vec4<f32>", ReadWrite "grad": "f32"]
+);
 
 /// Number of image chunks for a layer: enough workgroups to fill the device (about 256), never
 /// more than the batch. Depends on shapes only, so the summation order is fixed.

@@ -1,36 +1,30 @@
 //! conv2d_pack launcher: `shaders/conv2d_pack.wgsl`, standard weights -> conv2d's vec4 layout,
 //! plain (forward) or flipped and transposed (backward input).
 
-use bytemuck::{Pod, Zeroable};
-
-use super::{groups, Binding, KernelSpec};
+use super::{groups, KernelSpec};
 use crate::engine::Recorder;
 use crate::error::{Error, Result};
 use crate::kernels::op::LayerSlot;
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct Conv2dPackParams {
-    pub cin: u32,
-    pub cout: u32,
-    pub k: u32,
-    pub flip: u32,
-    pub w_off: u32,
-    pub b_off: u32,
-    pub total: u32,
-    pub _pad0: u32,
+params! {
+    pub struct Conv2dPackParams {
+        pub cin: u32,
+        pub cout: u32,
+        pub k: u32,
+        pub flip: u32,
+        pub w_off: u32,
+        pub b_off: u32,
+        pub total: u32,
+        pub _pad0: u32,
+    }
 }
 
-pub static SPEC: KernelSpec = KernelSpec {
-    name: "conv2d_pack",
-    file: "conv2d_pack.wgsl",
-    source: include_str!("../../shaders/conv2d_pack.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<Conv2dPackParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: None,
-};
+pub static SPEC: KernelSpec = spec!(
+    "conv2d_pack",
+    "conv2d_pack.wgsl",
+    Conv2dPackParams,
+    [Read "src": "f32", ReadWrite "dst": "vec4<f32>"]
+);
 
 /// Packs the layer at `slot` of the flat `params` into `dst`: for `conv2d` over its filters, or
 /// with `flip` for the input gradient (`slot.f.transposed()`, taps reversed).

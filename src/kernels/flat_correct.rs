@@ -1,36 +1,30 @@
 //! flat_correct launcher: `shaders/flat_correct.wgsl`, `y <- y - h(x)` with h the model's
 //! flat-input offset table ([`crate::net::flat::FlatTable`], uploaded once per model).
 
-use bytemuck::{Pod, Zeroable};
-
-use super::{fold, groups, Binding, KernelSpec};
+use super::{fold, groups, KernelSpec};
 use crate::engine::tensor::GpuTensor;
 use crate::engine::Recorder;
 use crate::error::{Error, Result};
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct FlatCorrectParams {
-    pub count: u32,
-    pub row: u32,
-    pub len: u32,
-    pub _pad0: u32,
-    pub lo: f32,
-    pub step: f32,
-    pub _pad1: u32,
-    pub _pad2: u32,
+params! {
+    pub struct FlatCorrectParams {
+        pub count: u32,
+        pub row: u32,
+        pub len: u32,
+        pub _pad0: u32,
+        pub lo: f32,
+        pub step: f32,
+        pub _pad1: u32,
+        pub _pad2: u32,
+    }
 }
 
-pub static SPEC: KernelSpec = KernelSpec {
-    name: "flat_correct",
-    file: "flat_correct.wgsl",
-    source: include_str!("../../shaders/flat_correct.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<FlatCorrectParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: None,
-};
+pub static SPEC: KernelSpec = spec!(
+    "flat_correct",
+    "flat_correct.wgsl",
+    FlatCorrectParams,
+    [Read "x": "f32", Read "table": "f32", ReadWrite "y": "f32"]
+);
 
 /// The table as the kernel reads it: `len` values from `lo` in steps of `step`.
 #[derive(Clone, Copy, Debug)]

@@ -1,30 +1,24 @@
 //! fma_peak launcher: `shaders/fma_peak.wgsl`, the FMA-bound ceiling `ten bench` reports.
 
-use bytemuck::{Pod, Zeroable};
-
-use super::{Binding, KernelSpec};
+use super::KernelSpec;
 use crate::engine::Recorder;
 use crate::error::Result;
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct FmaPeakParams {
-    pub iters: u32,
-    pub seed: f32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+params! {
+    pub struct FmaPeakParams {
+        pub iters: u32,
+        pub seed: f32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+    }
 }
 
-pub static SPEC: KernelSpec = KernelSpec {
-    name: "fma_peak",
-    file: "fma_peak.wgsl",
-    source: include_str!("../../shaders/fma_peak.wgsl"),
-    bindings: &[Binding::Uniform, Binding::ReadWrite],
-    params_size: std::mem::size_of::<FmaPeakParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: None,
-};
+pub static SPEC: KernelSpec = spec!(
+    "fma_peak",
+    "fma_peak.wgsl",
+    FmaPeakParams,
+    [ReadWrite "out": "f32"]
+);
 
 /// Records `groups` workgroups of 256 invocations x `iters` iterations; returns its FLOPs.
 pub fn fma_peak(rec: &mut Recorder, groups: u32, iters: u32, out: &wgpu::Buffer) -> Result<f64> {

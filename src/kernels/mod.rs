@@ -1,7 +1,45 @@
-//! GPU kernels: for each shader in `shaders/`, its `#[repr(C)]` params struct (mirroring the
-//! shader's `struct Params` field by field), its binding table and its launcher, which checks the
-//! op's shape (`crate::kernels::op`), fills the params and computes the grid. Launchers only record into
-//! a [`Recorder`](crate::engine::Recorder). [`ALL`] is the registry `Engine::new` is given.
+//! GPU kernels: for each shader in `shaders/`, its `#[repr(C)]` params struct, its binding table
+//! and its launcher, which checks the op's shape (`crate::kernels::op`), fills the params and
+//! computes the grid. Launchers only record into a [`Recorder`](crate::engine::Recorder).
+//! [`ALL`] is the registry `Engine::new` is given.
+//!
+//! The shaders do not declare their `struct Params` nor their bindings: `params!` writes the
+//! WGSL struct from the same field list as the Rust one, and `spec!` names each buffer once, so
+//! a layout has one source ([`Interface`]).
+
+/// A launcher's params: the `#[repr(C)]` struct (fields of 4-byte scalars, `u32`, `i32` or `f32`,
+/// padded to 16 bytes) and, from the same field list, `WGSL`, the shader's `struct Params`.
+macro_rules! params {
+    ($(#[$m:meta])* pub struct $name:ident { $($(#[$fm:meta])* pub $f:ident: $t:ident,)* }) => {
+        $(#[$m])*
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+        pub struct $name { $($(#[$fm])* pub $f: $t,)* }
+
+        impl $name {
+            /// The shader's `struct Params`, field for field.
+            pub const WGSL: &'static str = concat!("struct Params {\n", $("    ", stringify!($f), ": ", stringify!($t), ",\n",)* "}\n");
+        }
+    };
+}
+
+/// A [`KernelSpec`] for `shaders/<file>`: its text embedded, binding 0 the params uniform of
+/// `$params`, then each buffer `Access "name": "element type"` in binding order; any other field
+/// (`constants`, `subgroups`, `prelude`) after the list.
+macro_rules! spec {
+    ($name:literal, $file:literal, $params:ty, [$($acc:ident $buf:literal: $ty:literal),* $(,)?] $(, $field:ident: $val:expr)* $(,)?) => {
+        $crate::engine::KernelSpec {
+            name: $name,
+            file: $file,
+            source: include_str!(concat!("../../shaders/", $file)),
+            bindings: &[$crate::engine::Binding::Uniform, $($crate::engine::Binding::$acc),*],
+            params_size: std::mem::size_of::<$params>(),
+            interface: Some($crate::engine::Interface { params: <$params>::WGSL, buffers: &[$(($buf, $ty)),*] }),
+            $($field: $val,)*
+            ..$crate::engine::KernelSpec::BLANK
+        }
+    };
+}
 
 pub mod adam;
 pub mod bicubic;
@@ -18,7 +56,7 @@ pub mod relu_backward;
 pub mod sgd;
 pub mod winograd;
 
-pub use crate::engine::{Binding, KernelSpec};
+pub use crate::engine::{Binding, Interface, KernelSpec};
 
 /// Every kernel; `Engine::new(choice, ALL)` builds all of them once.
 pub static ALL: &[&KernelSpec] = &[

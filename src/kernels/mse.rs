@@ -1,41 +1,36 @@
 //! mse launcher: `shaders/mse.wgsl`, the loss of a [`LossOp`] (squared or absolute error inside a
 //! margin): per-workgroup partial sums and dL/dY.
 
-use bytemuck::{Pod, Zeroable};
-
-use super::{fold, groups, Binding, KernelSpec};
+use super::{fold, groups, KernelSpec};
 use crate::engine::tensor::GpuTensor;
 use crate::engine::{Caps, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::op::LossOp;
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct MseParams {
-    pub h: u32,
-    pub w: u32,
-    pub pitch: u32,
-    pub rows: u32,
-    pub count: u32,
-    pub gx: u32,
-    pub grad_scale: f32,
-    pub margin: u32,
-    pub l1: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
-    pub _pad2: u32,
+params! {
+    pub struct MseParams {
+        pub h: u32,
+        pub w: u32,
+        pub pitch: u32,
+        pub rows: u32,
+        pub count: u32,
+        pub gx: u32,
+        pub grad_scale: f32,
+        pub margin: u32,
+        pub l1: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+        pub _pad2: u32,
+    }
 }
 
-pub static SPEC: KernelSpec = KernelSpec {
-    name: "mse",
-    file: "mse.wgsl",
-    source: include_str!("../../shaders/mse.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite, Binding::ReadWrite],
-    params_size: std::mem::size_of::<MseParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: Some(crate::engine::tensor::layout_wgsl),
-};
+pub static SPEC: KernelSpec = spec!(
+    "mse",
+    "mse.wgsl",
+    MseParams,
+    [Read "yv": "f32", Read "gv": "f32", ReadWrite "dy": "f32", ReadWrite "part": "f32"],
+    prelude: Some(crate::engine::tensor::layout_wgsl)
+);
 
 /// Number of partial sums (f32) `mse` writes on `engine` for a tensor of `count` interior
 /// elements (the folded grid's workgroups: the grid depends on the engine's limits).

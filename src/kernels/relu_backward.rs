@@ -1,31 +1,25 @@
 //! relu_backward launcher: `shaders/relu_backward.wgsl`, `dA <- dA * (A > 0)` in place.
 
-use bytemuck::{Pod, Zeroable};
-
-use super::{fold, groups, Binding, KernelSpec};
+use super::{fold, groups, KernelSpec};
 use crate::engine::tensor::GpuTensor;
 use crate::engine::Recorder;
 use crate::error::{Error, Result};
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct ReluBackwardParams {
-    pub count4: u32,
-    pub row: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+params! {
+    pub struct ReluBackwardParams {
+        pub count4: u32,
+        pub row: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+    }
 }
 
-pub static SPEC: KernelSpec = KernelSpec {
-    name: "relu_backward",
-    file: "relu_backward.wgsl",
-    source: include_str!("../../shaders/relu_backward.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<ReluBackwardParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: None,
-};
+pub static SPEC: KernelSpec = spec!(
+    "relu_backward",
+    "relu_backward.wgsl",
+    ReluBackwardParams,
+    [Read "act": "vec4<f32>", ReadWrite "grad": "vec4<f32>"]
+);
 
 pub fn relu_backward(rec: &mut Recorder, act: &GpuTensor, grad: &GpuTensor) -> Result<()> {
     if act.layout != grad.layout {

@@ -1,31 +1,25 @@
 //! sgd launcher: `shaders/sgd.wgsl`, momentum SGD with coupled weight decay (Caffe's form).
 
-use bytemuck::{Pod, Zeroable};
-
-use super::{groups, Binding, KernelSpec};
+use super::{groups, KernelSpec};
 use crate::engine::Recorder;
 use crate::error::Result;
 use crate::kernels::op::SgdStep;
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct SgdParams {
-    pub count: u32,
-    pub lr: f32,
-    pub momentum: f32,
-    pub wd: f32,
+params! {
+    pub struct SgdParams {
+        pub count: u32,
+        pub lr: f32,
+        pub momentum: f32,
+        pub wd: f32,
+    }
 }
 
-pub static SPEC: KernelSpec = KernelSpec {
-    name: "sgd",
-    file: "sgd.wgsl",
-    source: include_str!("../../shaders/sgd.wgsl"),
-    bindings: &[Binding::Uniform, Binding::ReadWrite, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<SgdParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: None,
-};
+pub static SPEC: KernelSpec = spec!(
+    "sgd",
+    "sgd.wgsl",
+    SgdParams,
+    [ReadWrite "w": "f32", Read "g": "f32", ReadWrite "v": "f32"]
+);
 
 /// One step on `count` weights `w` with gradient `g` and momentum `v`.
 pub fn sgd(rec: &mut Recorder, count: usize, step: SgdStep, w: &wgpu::Buffer, g: &wgpu::Buffer, v: &wgpu::Buffer) -> Result<()> {

@@ -7,56 +7,54 @@
 //! The same result as `conv2d` within the tolerance the transforms' conditioning sets
 //! (docs/kernels.md); CPU twin: `cpu::winograd`.
 
-use bytemuck::{Pod, Zeroable};
-
-use super::{groups, Binding, KernelSpec};
+use super::{groups, KernelSpec};
 use crate::engine::tensor::GpuTensor;
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
 use crate::kernels::cook_toom::Transform;
 use crate::kernels::op::{Conv2dShape, Filter, LayerSlot};
 
-/// The params of `winograd_input.wgsl` and `winograd_output.wgsl` (one layout for both):
-/// `channels` is cin for the input transform and cout for the output transform.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct WinogradTileParams {
-    pub channels: u32,
-    pub h: u32,
-    pub w: u32,
-    pub pitch: u32,
-    pub rows: u32,
-    pub bias: u32,
-    pub tiles_x: u32,
-    pub tiles_y: u32,
-    pub tiles: u32,
-    pub t0: u32,
-    pub tc: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
-    pub _pad2: u32,
-    pub relu: u32,
-    pub bias_offset: u32,
+params! {
+    /// The params of `winograd_input.wgsl` and `winograd_output.wgsl` (one layout for both):
+    /// `channels` is cin for the input transform and cout for the output transform.
+    pub struct WinogradTileParams {
+        pub channels: u32,
+        pub h: u32,
+        pub w: u32,
+        pub pitch: u32,
+        pub rows: u32,
+        pub bias: u32,
+        pub tiles_x: u32,
+        pub tiles_y: u32,
+        pub tiles: u32,
+        pub t0: u32,
+        pub tc: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+        pub _pad2: u32,
+        pub relu: u32,
+        pub bias_offset: u32,
+    }
 }
 
-/// The params of `winograd_filter.wgsl`: the layer's channels, its weights' offset in the flat
-/// parameters, and whether to transform the input gradient's flipped, transposed filters.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct WinogradFilterParams {
-    pub cin: u32,
-    pub cout: u32,
-    pub offset: u32,
-    pub flip: u32,
+params! {
+    /// The params of `winograd_filter.wgsl`: the layer's channels, its weights' offset in the flat
+    /// parameters, and whether to transform the input gradient's flipped, transposed filters.
+    pub struct WinogradFilterParams {
+        pub cin: u32,
+        pub cout: u32,
+        pub offset: u32,
+        pub flip: u32,
+    }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct WinogradGemmParams {
-    pub cin: u32,
-    pub cout: u32,
-    pub tc: u32,
-    pub _pad0: u32,
+params! {
+    pub struct WinogradGemmParams {
+        pub cin: u32,
+        pub cout: u32,
+        pub tc: u32,
+        pub _pad0: u32,
+    }
 }
 
 /// The generated part of the transform kernels of F(m, r) ([`Transform::wgsl`]).
@@ -66,72 +64,56 @@ fn prelude<const M: usize, const R: usize>() -> String {
 
 /// `winograd_input.wgsl` for F(4, 5); the other variants below differ in their generated
 /// transform.
-pub static SPEC_INPUT: KernelSpec = KernelSpec {
-    name: "winograd_input_4_5",
-    file: "winograd_input.wgsl",
-    source: include_str!("../../shaders/winograd_input.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<WinogradTileParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: Some(prelude::<4, 5>),
-};
+pub static SPEC_INPUT: KernelSpec = spec!(
+    "winograd_input_4_5",
+    "winograd_input.wgsl",
+    WinogradTileParams,
+    [Read "x": "vec4<f32>", ReadWrite "v": "f32"],
+    prelude: Some(prelude::<4, 5>)
+);
 pub static SPEC_INPUT_2_3: KernelSpec = KernelSpec { name: "winograd_input_2_3", prelude: Some(prelude::<2, 3>), ..SPEC_INPUT };
 pub static SPEC_INPUT_4_3: KernelSpec = KernelSpec { name: "winograd_input_4_3", prelude: Some(prelude::<4, 3>), ..SPEC_INPUT };
 pub static SPEC_INPUT_2_5: KernelSpec = KernelSpec { name: "winograd_input_2_5", prelude: Some(prelude::<2, 5>), ..SPEC_INPUT };
 
-pub static SPEC_GEMM: KernelSpec = KernelSpec {
-    name: "winograd_gemm",
-    file: "winograd_gemm.wgsl",
-    source: include_str!("../../shaders/winograd_gemm.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<WinogradGemmParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: None,
-};
+pub static SPEC_GEMM: KernelSpec = spec!(
+    "winograd_gemm",
+    "winograd_gemm.wgsl",
+    WinogradGemmParams,
+    [Read "u": "f32", Read "v": "vec4<f32>", ReadWrite "m": "vec4<f32>"]
+);
 
 /// `winograd_gemm_sg.wgsl`: the same products with the weights broadcast across the subgroup
 /// (engines with subgroups).
-pub static SPEC_GEMM_SG: KernelSpec = KernelSpec {
-    name: "winograd_gemm_sg",
-    file: "winograd_gemm_sg.wgsl",
-    source: include_str!("../../shaders/winograd_gemm_sg.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<WinogradGemmParams>(),
-    constants: &[],
-    subgroups: true,
-    prelude: None,
-};
+pub static SPEC_GEMM_SG: KernelSpec = spec!(
+    "winograd_gemm_sg",
+    "winograd_gemm_sg.wgsl",
+    WinogradGemmParams,
+    [Read "u": "f32", Read "v": "vec4<f32>", ReadWrite "m": "f32"],
+    subgroups: true
+);
 
 /// `winograd_output.wgsl` for F(4, 5); the other variants below differ in their generated
 /// transform.
-pub static SPEC_OUTPUT: KernelSpec = KernelSpec {
-    name: "winograd_output_4_5",
-    file: "winograd_output.wgsl",
-    source: include_str!("../../shaders/winograd_output.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<WinogradTileParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: Some(prelude::<4, 5>),
-};
+pub static SPEC_OUTPUT: KernelSpec = spec!(
+    "winograd_output_4_5",
+    "winograd_output.wgsl",
+    WinogradTileParams,
+    [Read "mm": "f32", Read "params": "f32", ReadWrite "y": "f32"],
+    prelude: Some(prelude::<4, 5>)
+);
 pub static SPEC_OUTPUT_2_3: KernelSpec = KernelSpec { name: "winograd_output_2_3", prelude: Some(prelude::<2, 3>), ..SPEC_OUTPUT };
 pub static SPEC_OUTPUT_4_3: KernelSpec = KernelSpec { name: "winograd_output_4_3", prelude: Some(prelude::<4, 3>), ..SPEC_OUTPUT };
 pub static SPEC_OUTPUT_2_5: KernelSpec = KernelSpec { name: "winograd_output_2_5", prelude: Some(prelude::<2, 5>), ..SPEC_OUTPUT };
 
 /// `winograd_filter.wgsl` for F(4, 5); the other variants below differ in their generated
 /// transform.
-pub static SPEC_FILTER: KernelSpec = KernelSpec {
-    name: "winograd_filter_4_5",
-    file: "winograd_filter.wgsl",
-    source: include_str!("../../shaders/winograd_filter.wgsl"),
-    bindings: &[Binding::Uniform, Binding::Read, Binding::ReadWrite],
-    params_size: std::mem::size_of::<WinogradFilterParams>(),
-    constants: &[],
-    subgroups: false,
-    prelude: Some(prelude::<4, 5>),
-};
+pub static SPEC_FILTER: KernelSpec = spec!(
+    "winograd_filter_4_5",
+    "winograd_filter.wgsl",
+    WinogradFilterParams,
+    [Read "params": "f32", ReadWrite "u": "f32"],
+    prelude: Some(prelude::<4, 5>)
+);
 pub static SPEC_FILTER_2_3: KernelSpec = KernelSpec { name: "winograd_filter_2_3", prelude: Some(prelude::<2, 3>), ..SPEC_FILTER };
 pub static SPEC_FILTER_4_3: KernelSpec = KernelSpec { name: "winograd_filter_4_3", prelude: Some(prelude::<4, 3>), ..SPEC_FILTER };
 pub static SPEC_FILTER_2_5: KernelSpec = KernelSpec { name: "winograd_filter_2_5", prelude: Some(prelude::<2, 5>), ..SPEC_FILTER };
