@@ -37,7 +37,7 @@ fn run(input: &Path, output: &Path, scale: &str) -> ten::Result<bool> {
     let scale: u32 = scale.parse().map_err(|_| ten::Error::Usage(format!("scale {scale:?} is not a whole number")))?;
     let model = Weights::shipped(scale).ok_or_else(|| ten::Error::Usage(format!("no shipped model for x{scale}")))??;
     // One engine for the adapter (built once: its pipelines compile here), passed to the runner.
-    let engine = Engine::new(&AdapterChoice::default(), ten::kernels::ALL)?;
+    let engine = Engine::new(&AdapterChoice::default(), ten::kernels::all())?;
     eprintln!("adapter: {}", engine.describe());
     let runner = Runner::on(Box::new(engine), model, DEFAULT_BUDGET_MIB << 20)?;
     std::fs::create_dir_all(output).map_err(|e| ten::Error::io(output, e))?;

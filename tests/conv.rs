@@ -73,7 +73,7 @@ fn winograd_through_tiles_matches_the_whole_image() {
 #[test]
 fn each_choice_picks_its_algorithm_and_auto_follows_the_tuning_cache() {
     // An engine of its own: the tuning choices are the engine's, and other tests share theirs.
-    let e = Engine::new(&Default::default(), ten::kernels::ALL).unwrap();
+    let e = Engine::new(&Default::default(), ten::kernels::all()).unwrap();
     let c2 = Conv2dShape::new(1, 64, 64, Filter::new(64, 32, 5));
     let c1 = Conv2dShape::new(1, 64, 64, Filter::new(1, 64, 7));
     let c4 = Conv2dShape::new(1, 64, 64, Filter::new(32, 1, 3));

@@ -2,11 +2,11 @@
 //! the Rust launcher's `#[repr(C)]` struct and binding table; the shaders leave both to the
 //! launcher's generated interface (`kernels::params!`, `spec!`).
 
-use ten::kernels::{Binding, ALL};
+use ten::kernels::{all, Binding};
 
 #[test]
 fn shaders_parse_validate_and_match_their_launchers() {
-    for spec in ALL {
+    for spec in all() {
         // What the pipeline is built from: the file's text and any generated prelude.
         let text = spec.text(spec.source);
         let module = naga::front::wgsl::parse_str(&text).unwrap_or_else(|e| panic!("{}: {}", spec.name, e.emit_to_string(&text)));
@@ -64,7 +64,7 @@ fn shader_directory_parses_and_validates() {
     let dir = ten::engine::EngineOptions::from_env()
         .shader_dir
         .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders"));
-    for spec in ALL {
+    for spec in all() {
         let p = dir.join(spec.file);
         let file = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         let src = spec.text(&file);

@@ -21,7 +21,7 @@ use ten::{AdapterChoice, Plane, Weights};
 /// An engine of this test's own: tuning changes an engine's choices, and the other tests' shared
 /// engine must keep the rules.
 fn own_engine() -> Engine {
-    Engine::new(&AdapterChoice::default(), ten::kernels::ALL).expect("GPU tests need an adapter (lavapipe in CI)")
+    Engine::new(&AdapterChoice::default(), ten::kernels::all()).expect("GPU tests need an adapter (lavapipe in CI)")
 }
 
 const WORK: Workload = Workload { frame: Some((40, 24)), train: Some((2, 16)) };

@@ -17,7 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (size, shapes) = args.split_first().ok_or("usage: conv_probe WxH CIN:COUT:K ...")?;
     let (w, h) = size.split_once('x').ok_or("size: WxH")?;
     let (w, h): (usize, usize) = (w.parse()?, h.parse()?);
-    let e = Engine::new(&AdapterChoice::default(), ten::kernels::ALL)?;
+    let e = Engine::new(&AdapterChoice::default(), ten::kernels::all())?;
     println!("{}\n{w}x{h}, best of 5 runs", e.describe());
     println!("{:<20} {:>6} {:>10} {:>10}", "shape", "var", "ms", "GFLOP/s");
     for s in shapes {

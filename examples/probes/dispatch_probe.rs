@@ -12,7 +12,7 @@ use ten::{AdapterChoice, Engine};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n: usize = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(2000);
-    let e = Engine::new(&AdapterChoice::default(), ten::kernels::ALL)?;
+    let e = Engine::new(&AdapterChoice::default(), ten::kernels::all())?;
     let count = 64;
     let (w, g, v) = (e.upload("w", &vec![0.5; count])?, e.upload("g", &vec![0.1; count])?, e.upload("v", &vec![0.0; count])?);
     let (mut rec_best, mut run_best) = (f64::MAX, f64::MAX);

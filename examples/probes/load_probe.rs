@@ -22,7 +22,7 @@ const ITERS: u32 = 256;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let groups: u32 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(2048);
-    let e = Engine::new(&AdapterChoice::default(), ten::kernels::ALL)?;
+    let e = Engine::new(&AdapterChoice::default(), ten::kernels::all())?;
     println!("{}", e.describe());
     let d = e.device();
     let xs = e.upload("xs", &(0..65536).map(|i| i as f32 * 1e-3).collect::<Vec<_>>())?;

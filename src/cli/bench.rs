@@ -136,7 +136,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if let Some(n) = a.frames {
         return bench_frames(&a, n, w.div_ceil(s), h.div_ceil(s));
     }
-    let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::ALL)?;
+    let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::all())?;
     let mut rep = Report { json: a.json, rows: Vec::new() };
     errln!("ten: {}", engine.describe());
     let (lw, lh) = (w.div_ceil(s), h.div_ceil(s));
@@ -255,25 +255,9 @@ fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {
 /// Frames per second of the whole batch path (decode, upload, network, read back, encode,
 /// atomic write) on `n` synthetic frames, and where the time went.
 fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
-    use ten::batch::{self, Job, Options};
-    use ten::{Device, Error};
-    // As `enhance --model auto` runs (`ten::net::select`): each frame's noise is measured to pick
-    // the model; an untrained model at a scale with none shipped.
-    use ten::net::select::{select, ModelChoice, Models, Need};
-    let need = Need::Factor(ten::Factor::int(a.scale as usize));
-    let models = match select(None, need, &ModelChoice::Auto) {
-        Ok(m) => m,
-        Err(Error::Usage(_)) => Models { main: Weights::he_init(a.scale, 1), noisy: None, main_name: "he-init".into(), noisy_name: None },
-        Err(e) => return Err(e),
-    };
-    // One runner per adapter of --adapter (`0,1`, `all`; the raw stream uses the first).
-    let runners = super::runners(Device::Gpu, &a.adapter, &models, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
-    let runners: Vec<ten::Runner> = runners.into_iter().map(|r| r.with_conv(a.conv)).collect();
-    if a.method.uses_network() {
-        for r in &runners {
-            super::report_tune(r.tune(a.tune, lw * a.scale as usize, lh * a.scale as usize)?, a.json);
-        }
-    }
+    use ten::batch::{self, Options};
+    use ten::Error;
+    let runners = frame_runners(a, lw, lh)?;
     let runner = runners.first().ok_or_else(|| Error::Internal("no runner".into()))?;
     if ![8, 16].contains(&a.bits) {
         return Err(Error::Usage(format!("--bits {}: expected 8 or 16", a.bits)));
@@ -283,22 +267,7 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
         return bench_stream(a, runner, n, lw, lh, &value);
     }
     let dir = tempfile::tempdir().map_err(|e| Error::io(std::env::temp_dir(), e))?;
-    let out = dir.path().join("out");
-    std::fs::create_dir(&out).map_err(|e| Error::io(&out, e))?;
-    let mut jobs = Vec::new();
-    for i in 0..n.max(1) {
-        let f = dir.path().join(format!("f{i:04}.png"));
-        let saved = if a.bits == 16 {
-            image::ImageBuffer::<image::Luma<u16>, _>::from_fn(lw as u32, lh as u32, |x, y| {
-                image::Luma([(value(i, x, y) * 65535.0) as u16])
-            })
-            .save(&f)
-        } else {
-            image::GrayImage::from_fn(lw as u32, lh as u32, |x, y| image::Luma([(value(i, x, y) * 255.0) as u8])).save(&f)
-        };
-        saved.map_err(|e| Error::image(&f, e.to_string()))?;
-        jobs.push(Job { input: f, output: out.join(format!("f{i:04}.png")) });
-    }
+    let jobs = synthetic_frames(a, dir.path(), n, lw, lh, &value)?;
     let threads = a.jobs.unwrap_or_else(|| ten::batch::default_jobs(std::thread::available_parallelism().map_or(2, |n| n.get())));
     let opts = Options {
         limits: Default::default(),
@@ -327,6 +296,71 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     if let Some(e) = failures.first() {
         return Err(Error::Usage(format!("bench frame failed: {e}")));
     }
+    frames_report(a, &st, &jobs, &runners, threads, (lw, lh))
+}
+
+/// The runners of `bench --frames`, one per adapter of `--adapter` (`0,1`, `all`; the raw
+/// stream uses the first), tuned for the frames' size. Models as `enhance --model auto` picks
+/// them (`ten::net::select`: each frame's noise picks the model), an untrained model at a scale
+/// with none shipped.
+fn frame_runners(a: &Args, lw: usize, lh: usize) -> Result<Vec<ten::Runner>> {
+    use ten::net::select::{select, ModelChoice, Models, Need};
+    use ten::{Device, Error};
+    let need = Need::Factor(ten::Factor::int(a.scale as usize));
+    let models = match select(None, need, &ModelChoice::Auto) {
+        Ok(m) => m,
+        Err(Error::Usage(_)) => Models { main: Weights::he_init(a.scale, 1), noisy: None, main_name: "he-init".into(), noisy_name: None },
+        Err(e) => return Err(e),
+    };
+    let runners = super::runners(Device::Gpu, &a.adapter, &models, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
+    let runners: Vec<ten::Runner> = runners.into_iter().map(|r| r.with_conv(a.conv)).collect();
+    if a.method.uses_network() {
+        for r in &runners {
+            super::report_tune(r.tune(a.tune, lw * a.scale as usize, lh * a.scale as usize)?, a.json);
+        }
+    }
+    Ok(runners)
+}
+
+/// `n` synthetic `--bits` PNG frames in `dir` and their jobs (outputs in `dir/out`).
+fn synthetic_frames(
+    a: &Args,
+    dir: &std::path::Path,
+    n: usize,
+    lw: usize,
+    lh: usize,
+    value: &dyn Fn(usize, u32, u32) -> f32,
+) -> Result<Vec<ten::batch::Job>> {
+    use ten::Error;
+    let out = dir.join("out");
+    std::fs::create_dir(&out).map_err(|e| Error::io(&out, e))?;
+    let mut jobs = Vec::new();
+    for i in 0..n.max(1) {
+        let f = dir.join(format!("f{i:04}.png"));
+        let saved = if a.bits == 16 {
+            image::ImageBuffer::<image::Luma<u16>, _>::from_fn(lw as u32, lh as u32, |x, y| {
+                image::Luma([(value(i, x, y) * 65535.0) as u16])
+            })
+            .save(&f)
+        } else {
+            image::GrayImage::from_fn(lw as u32, lh as u32, |x, y| image::Luma([(value(i, x, y) * 255.0) as u8])).save(&f)
+        };
+        saved.map_err(|e| Error::image(&f, e.to_string()))?;
+        jobs.push(ten::batch::Job { input: f, output: out.join(format!("f{i:04}.png")) });
+    }
+    Ok(jobs)
+}
+
+/// The table and JSON of `bench --frames`: per-frame stage times, rates, output size, devices.
+fn frames_report(
+    a: &Args,
+    st: &ten::batch::Stats,
+    jobs: &[ten::batch::Job],
+    runners: &[ten::Runner],
+    threads: (usize, usize),
+    (lw, lh): (usize, usize),
+) -> Result<ExitCode> {
+    let runner = runners.first().ok_or_else(|| ten::Error::Internal("no runner".into()))?;
     let mut rep = Report { json: a.json, rows: Vec::new() };
     let k = jobs.len() as f64;
     let (ow, oh) = runner.out_size(lw, lh);

@@ -190,7 +190,7 @@ pub fn config(a: &Args) -> Config {
 pub fn run(a: Args) -> Result<ExitCode> {
     let cfg = config(&a);
     super::signals::install();
-    let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::ALL)?;
+    let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::all())?;
     errln!("ten: {}", engine.describe());
     errln!("recipe: {}", cfg.recipe());
     // The training step's shapes, and validation's tiles (centre crops of --val-crop px).

@@ -27,7 +27,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::ALL)?;
+    let engine = Engine::new(&AdapterChoice { name: a.adapter.clone() }, ten::kernels::all())?;
     errln!("ten: {}", engine.describe());
     let work = Workload { frame: Some(a.size), train: a.train.then_some((a.batch, 36)) };
     let o = tune::prepare(&engine, work, Mode::Force, None)?;

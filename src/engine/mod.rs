@@ -2,7 +2,7 @@
 //! specs it is given, built once and passed to all work. Owns buffer creation, submission
 //! ([`Engine::run`] lends a [`Recorder`] to a closure, submits and checks) and the one function
 //! that maps buffers back to the host. It knows kernels only as [`KernelSpec`]s: the registry is
-//! `kernels::ALL`, above it.
+//! `kernels::all()`, above it.
 
 mod choices;
 mod pipeline;
@@ -131,7 +131,7 @@ pub fn list_adapters(instance: &wgpu::Instance) -> Vec<wgpu::Adapter> {
 
 impl Engine {
     /// Builds an engine on the chosen adapter with a pipeline for each of `specs` (ten's are
-    /// `kernels::ALL`). The shaders are built with wgpu's loop bounding off (it costs lavapipe
+    /// `kernels::all()`). The shaders are built with wgpu's loop bounding off (it costs lavapipe
     /// half the speed of the conv kernels), so every loop of a spec's shader must end by a bound
     /// it reads from its params, as ten's do.
     ///

@@ -18,12 +18,11 @@ params! {
     }
 }
 
-pub static SPEC: KernelSpec = spec!(
-    "adam",
-    "adam.wgsl",
-    AdamParams,
-    [ReadWrite "w": "f32", Read "g": "f32", ReadWrite "m": "f32", ReadWrite "v": "f32"]
-);
+pub static SPEC: KernelSpec =
+    spec!("adam", "adam.wgsl", AdamParams, [ReadWrite "w": "f32", Read "g": "f32", ReadWrite "m": "f32", ReadWrite "v": "f32"]);
+
+/// The module's pipelines, for [`super::all`].
+pub static SPECS: &[&[KernelSpec]] = &[std::slice::from_ref(&SPEC)];
 
 impl AdamParams {
     pub fn new(count: usize, step: &AdamStep) -> AdamParams {

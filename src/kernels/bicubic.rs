@@ -37,6 +37,9 @@ pub static SPEC: KernelSpec = spec!(
     prelude: Some(crate::engine::tensor::layout_wgsl)
 );
 
+/// The module's pipelines, for [`super::all`].
+pub static SPECS: &[&[KernelSpec]] = &[std::slice::from_ref(&SPEC)];
+
 /// Source samples [lo, hi) that bicubic needs to produce destination [d0, d1) of a resize from
 /// `src` to `out` samples (taps floor(f)-1 .. floor(f)+2 of f = (d + 0.5) src / out - 0.5,
 /// clamped), with one more each side: the shader computes f in f32, whose floor can fall one

@@ -36,7 +36,7 @@ pub static SPEC_C8: KernelSpec = KernelSpec { name: "conv2d_c8", constants: &[("
 
 /// `shaders/conv2d_sg.wgsl`, one pipeline per kernel size (a pipeline constant, so the tap loops
 /// unroll): same params, packed weights and result as `conv2d.wgsl`.
-pub static SPEC_SG: KernelSpec = spec!(
+const SG_BASE: KernelSpec = spec!(
     "conv2d_sg",
     "conv2d_sg.wgsl",
     Conv2dParams,
@@ -45,15 +45,13 @@ pub static SPEC_SG: KernelSpec = spec!(
     subgroups: true,
     prelude: Some(crate::engine::tensor::layout_wgsl)
 );
-pub static SPEC_SG_K1: KernelSpec = KernelSpec { name: "conv2d_sg_k1", constants: &[("K", 1.0)], ..SPEC_SG };
-pub static SPEC_SG_K3: KernelSpec = KernelSpec { name: "conv2d_sg_k3", ..SPEC_SG };
-pub static SPEC_SG_K5: KernelSpec = KernelSpec { name: "conv2d_sg_k5", constants: &[("K", 5.0)], ..SPEC_SG };
-pub static SPEC_SG_K7: KernelSpec = KernelSpec { name: "conv2d_sg_k7", constants: &[("K", 7.0)], ..SPEC_SG };
+/// `conv2d_sg` per kernel size.
+pub static SG: [KernelSpec; 4] = per_k!(SG_BASE, "conv2d_sg", "K");
 
 /// `shaders/conv2d_rows.wgsl`: one output channel x 16 px x R rows per invocation (for c4's single
 /// output channel), one pipeline per kernel size and R (2, 4 or 8); same params, packed weights
 /// and result.
-pub static SPEC_ROWS: KernelSpec = spec!(
+const ROWS_BASE: KernelSpec = spec!(
     "conv2d_rows",
     "conv2d_rows.wgsl",
     Conv2dParams,
@@ -61,18 +59,13 @@ pub static SPEC_ROWS: KernelSpec = spec!(
     constants: &[("K", 3.0)],
     prelude: Some(crate::engine::tensor::layout_wgsl)
 );
-pub static SPEC_ROWS_K1: KernelSpec = KernelSpec { name: "conv2d_rows_k1", constants: &[("K", 1.0)], ..SPEC_ROWS };
-pub static SPEC_ROWS_K3: KernelSpec = KernelSpec { name: "conv2d_rows_k3", ..SPEC_ROWS };
-pub static SPEC_ROWS_K5: KernelSpec = KernelSpec { name: "conv2d_rows_k5", constants: &[("K", 5.0)], ..SPEC_ROWS };
-pub static SPEC_ROWS_K7: KernelSpec = KernelSpec { name: "conv2d_rows_k7", constants: &[("K", 7.0)], ..SPEC_ROWS };
-pub static SPEC_ROWS2_K1: KernelSpec = KernelSpec { name: "conv2d_rows2_k1", constants: &[("K", 1.0), ("R", 2.0)], ..SPEC_ROWS };
-pub static SPEC_ROWS2_K3: KernelSpec = KernelSpec { name: "conv2d_rows2_k3", constants: &[("K", 3.0), ("R", 2.0)], ..SPEC_ROWS };
-pub static SPEC_ROWS2_K5: KernelSpec = KernelSpec { name: "conv2d_rows2_k5", constants: &[("K", 5.0), ("R", 2.0)], ..SPEC_ROWS };
-pub static SPEC_ROWS2_K7: KernelSpec = KernelSpec { name: "conv2d_rows2_k7", constants: &[("K", 7.0), ("R", 2.0)], ..SPEC_ROWS };
-pub static SPEC_ROWS8_K1: KernelSpec = KernelSpec { name: "conv2d_rows8_k1", constants: &[("K", 1.0), ("R", 8.0)], ..SPEC_ROWS };
-pub static SPEC_ROWS8_K3: KernelSpec = KernelSpec { name: "conv2d_rows8_k3", constants: &[("K", 3.0), ("R", 8.0)], ..SPEC_ROWS };
-pub static SPEC_ROWS8_K5: KernelSpec = KernelSpec { name: "conv2d_rows8_k5", constants: &[("K", 5.0), ("R", 8.0)], ..SPEC_ROWS };
-pub static SPEC_ROWS8_K7: KernelSpec = KernelSpec { name: "conv2d_rows8_k7", constants: &[("K", 7.0), ("R", 8.0)], ..SPEC_ROWS };
+/// `conv2d_rows` per kernel size, 4 rows (R's default), then 2 and 8 rows.
+pub static ROWS: [KernelSpec; 4] = per_k!(ROWS_BASE, "conv2d_rows", "K");
+pub static ROWS2: [KernelSpec; 4] = per_k!(ROWS_BASE, "conv2d_rows2", "K", "R" = 2.0);
+pub static ROWS8: [KernelSpec; 4] = per_k!(ROWS_BASE, "conv2d_rows8", "K", "R" = 8.0);
+
+/// The module's pipelines, for [`super::all`].
+pub static SPECS: &[&[KernelSpec]] = &[std::slice::from_ref(&SPEC), std::slice::from_ref(&SPEC_C8), &SG, &ROWS, &ROWS2, &ROWS8];
 
 /// Register-blocking variant: 8 pixels x 4 output channels, or x 8 output channels
 /// (`conv2d.wgsl`), or 8 pixels x 8 output channels with the weights shared through subgroup
@@ -215,9 +208,9 @@ pub fn plan(shape: &Conv2dShape, relu: bool, variant: Variant) -> Plan {
         Variant::Rows | Variant::Rows2 | Variant::Rows8 => {
             let groups_x = tiles.map_or_else(|| n * across * down, |t| n * t.1 * 64).div_ceil(64);
             let spec = match variant {
-                Variant::Rows2 => f.per_k([&SPEC_ROWS2_K1, &SPEC_ROWS2_K3, &SPEC_ROWS2_K5, &SPEC_ROWS2_K7]),
-                Variant::Rows8 => f.per_k([&SPEC_ROWS8_K1, &SPEC_ROWS8_K3, &SPEC_ROWS8_K5, &SPEC_ROWS8_K7]),
-                _ => f.per_k([&SPEC_ROWS_K1, &SPEC_ROWS_K3, &SPEC_ROWS_K5, &SPEC_ROWS_K7]),
+                Variant::Rows2 => f.per_k(ROWS2.each_ref()),
+                Variant::Rows8 => f.per_k(ROWS8.each_ref()),
+                _ => f.per_k(ROWS.each_ref()),
             };
             (spec, [u(groups_x), 1, u(f.cout)])
         }
@@ -227,7 +220,7 @@ pub fn plan(shape: &Conv2dShape, relu: bool, variant: Variant) -> Plan {
             let (spec, zper) = match variant {
                 Variant::C4 => (&SPEC, f.cobs()),
                 Variant::C8 => (&SPEC_C8, f.cobs().div_ceil(2)),
-                _ => (f.per_k([&SPEC_SG_K1, &SPEC_SG_K3, &SPEC_SG_K5, &SPEC_SG_K7]), f.cobs().div_ceil(2)),
+                _ => (f.per_k(SG.each_ref()), f.cobs().div_ceil(2)),
             };
             (spec, [u(groups_x), 1, u(n * zper)])
         }

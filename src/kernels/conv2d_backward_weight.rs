@@ -42,25 +42,29 @@ params! {
 /// Stage 1 for k = 5 with the uniform-channel mapping (the shader's defaults); the other
 /// pipelines are the same shader with its tap count KT and mapping UCO overridden, so each layer
 /// runs exactly k taps per row (see the shader's header for the two mappings).
-pub static SPEC: KernelSpec = spec!(
+const BASE: KernelSpec = spec!(
     "conv2d_backward_weight",
     "conv2d_backward_weight.wgsl",
     Conv2dBackwardWeightParams,
     [Read "x": "f32", Read "dy": "f32", ReadWrite "part": "vec4<f32>"],
     prelude: Some(crate::engine::tensor::layout_wgsl)
 );
-pub static SPEC_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_k3", constants: &[("KT", 3.0)], ..SPEC };
-pub static SPEC_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_k7", constants: &[("KT", 7.0)], ..SPEC };
-pub static SPEC_K3_PACKED: KernelSpec =
-    KernelSpec { name: "conv2d_backward_weight_k3_packed", constants: &[("KT", 3.0), ("UCO", 0.0)], ..SPEC };
-pub static SPEC_K5_PACKED: KernelSpec =
-    KernelSpec { name: "conv2d_backward_weight_k5_packed", constants: &[("KT", 5.0), ("UCO", 0.0)], ..SPEC };
-pub static SPEC_K7_PACKED: KernelSpec =
-    KernelSpec { name: "conv2d_backward_weight_k7_packed", constants: &[("KT", 7.0), ("UCO", 0.0)], ..SPEC };
+/// The uniform-channel mapping for KT = 3, 5 and 7 taps (k = 1 runs the KT = 3 pipeline).
+pub static UNIFORM: [KernelSpec; 3] = [
+    KernelSpec { name: "conv2d_backward_weight_k3", constants: &[("KT", 3.0)], ..BASE },
+    KernelSpec { name: "conv2d_backward_weight", ..BASE },
+    KernelSpec { name: "conv2d_backward_weight_k7", constants: &[("KT", 7.0)], ..BASE },
+];
+/// The packed mapping (UCO = 0), the same taps.
+pub static PACKED: [KernelSpec; 3] = [
+    KernelSpec { name: "conv2d_backward_weight_k3_packed", constants: &[("KT", 3.0), ("UCO", 0.0)], ..BASE },
+    KernelSpec { name: "conv2d_backward_weight_k5_packed", constants: &[("KT", 5.0), ("UCO", 0.0)], ..BASE },
+    KernelSpec { name: "conv2d_backward_weight_k7_packed", constants: &[("KT", 7.0), ("UCO", 0.0)], ..BASE },
+];
 
 /// `shaders/conv2d_backward_weight_sg.wgsl`: 8 output channels per invocation, dY shared by
 /// subgroup broadcasts; one pipeline per kernel size. Same params and partials.
-pub static SPEC_SG: KernelSpec = spec!(
+const SG_BASE: KernelSpec = spec!(
     "conv2d_backward_weight_sg",
     "conv2d_backward_weight_sg.wgsl",
     Conv2dBackwardWeightParams,
@@ -69,31 +73,15 @@ pub static SPEC_SG: KernelSpec = spec!(
     subgroups: true,
     prelude: Some(crate::engine::tensor::layout_wgsl)
 );
-pub static SPEC_SG_K1: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k1", constants: &[("K", 1.0)], ..SPEC_SG };
-pub static SPEC_SG_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k3", constants: &[("K", 3.0)], ..SPEC_SG };
-pub static SPEC_SG_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg_k7", constants: &[("K", 7.0)], ..SPEC_SG };
-/// The same shader with 8-invocation workgroups (Mapping::SubgroupNarrow), one pipeline per k.
-pub static SPEC_SG8_K1: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg8_k1", constants: &[("K", 1.0), ("WG", 8.0)], ..SPEC_SG };
-pub static SPEC_SG8_K3: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg8_k3", constants: &[("K", 3.0), ("WG", 8.0)], ..SPEC_SG };
-pub static SPEC_SG8_K5: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg8_k5", constants: &[("K", 5.0), ("WG", 8.0)], ..SPEC_SG };
-pub static SPEC_SG8_K7: KernelSpec = KernelSpec { name: "conv2d_backward_weight_sg8_k7", constants: &[("K", 7.0), ("WG", 8.0)], ..SPEC_SG };
-/// Workgroups of 16 and 32 (for tuning: between the narrow and the full mapping).
-pub static SPEC_SG16_K1: KernelSpec =
-    KernelSpec { name: "conv2d_backward_weight_sg16_k1", constants: &[("K", 1.0), ("WG", 16.0)], ..SPEC_SG };
-pub static SPEC_SG16_K3: KernelSpec =
-    KernelSpec { name: "conv2d_backward_weight_sg16_k3", constants: &[("K", 3.0), ("WG", 16.0)], ..SPEC_SG };
-pub static SPEC_SG16_K5: KernelSpec =
-    KernelSpec { name: "conv2d_backward_weight_sg16_k5", constants: &[("K", 5.0), ("WG", 16.0)], ..SPEC_SG };
-pub static SPEC_SG16_K7: KernelSpec =
-    KernelSpec { name: "conv2d_backward_weight_sg16_k7", constants: &[("K", 7.0), ("WG", 16.0)], ..SPEC_SG };
-pub static SPEC_SG32_K1: KernelSpec =
-    KernelSpec { name: "conv2d_backward_weight_sg32_k1", constants: &[("K", 1.0), ("WG", 32.0)], ..SPEC_SG };
-pub static SPEC_SG32_K3: KernelSpec =
-    KernelSpec { name: "conv2d_backward_weight_sg32_k3", constants: &[("K", 3.0), ("WG", 32.0)], ..SPEC_SG };
-pub static SPEC_SG32_K5: KernelSpec =
-    KernelSpec { name: "conv2d_backward_weight_sg32_k5", constants: &[("K", 5.0), ("WG", 32.0)], ..SPEC_SG };
-pub static SPEC_SG32_K7: KernelSpec =
-    KernelSpec { name: "conv2d_backward_weight_sg32_k7", constants: &[("K", 7.0), ("WG", 32.0)], ..SPEC_SG };
+/// `conv2d_backward_weight_sg` per kernel size: workgroups of 64 (WG's default), then 8
+/// (Mapping::SubgroupNarrow), 16 and 32 (for tuning: between the narrow and the full mapping).
+pub static SG: [KernelSpec; 4] = per_k!(SG_BASE, "conv2d_backward_weight_sg", "K");
+pub static SG8: [KernelSpec; 4] = per_k!(SG_BASE, "conv2d_backward_weight_sg8", "K", "WG" = 8.0);
+pub static SG16: [KernelSpec; 4] = per_k!(SG_BASE, "conv2d_backward_weight_sg16", "K", "WG" = 16.0);
+pub static SG32: [KernelSpec; 4] = per_k!(SG_BASE, "conv2d_backward_weight_sg32", "K", "WG" = 32.0);
+
+/// The module's pipelines, for [`super::all`].
+pub static SPECS: &[&[KernelSpec]] = &[&UNIFORM, &PACKED, &SG, &SG8, &SG16, &SG32, std::slice::from_ref(&REDUCE_SPEC)];
 
 /// How invocations map to work: the UCO constant of `conv2d_backward_weight.wgsl`, or its
 /// subgroup variant.
@@ -190,12 +178,12 @@ pub fn tune_key(n: usize, f: Filter) -> String {
 /// never reduced).
 fn spec_for(f: Filter, m: Mapping) -> &'static KernelSpec {
     match m {
-        Mapping::Subgroup => f.per_k([&SPEC_SG_K1, &SPEC_SG_K3, &SPEC_SG, &SPEC_SG_K7]),
-        Mapping::SubgroupNarrow => f.per_k([&SPEC_SG8_K1, &SPEC_SG8_K3, &SPEC_SG8_K5, &SPEC_SG8_K7]),
-        Mapping::Subgroup16 => f.per_k([&SPEC_SG16_K1, &SPEC_SG16_K3, &SPEC_SG16_K5, &SPEC_SG16_K7]),
-        Mapping::Subgroup32 => f.per_k([&SPEC_SG32_K1, &SPEC_SG32_K3, &SPEC_SG32_K5, &SPEC_SG32_K7]),
-        Mapping::UniformChannels => f.per_k([&SPEC_K3, &SPEC_K3, &SPEC, &SPEC_K7]),
-        Mapping::Packed => f.per_k([&SPEC_K3_PACKED, &SPEC_K3_PACKED, &SPEC_K5_PACKED, &SPEC_K7_PACKED]),
+        Mapping::Subgroup => f.per_k(SG.each_ref()),
+        Mapping::SubgroupNarrow => f.per_k(SG8.each_ref()),
+        Mapping::Subgroup16 => f.per_k(SG16.each_ref()),
+        Mapping::Subgroup32 => f.per_k(SG32.each_ref()),
+        Mapping::UniformChannels => f.per_k([&UNIFORM[0], &UNIFORM[0], &UNIFORM[1], &UNIFORM[2]]),
+        Mapping::Packed => f.per_k([&PACKED[0], &PACKED[0], &PACKED[1], &PACKED[2]]),
     }
 }
 

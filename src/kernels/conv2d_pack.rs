@@ -19,12 +19,10 @@ params! {
     }
 }
 
-pub static SPEC: KernelSpec = spec!(
-    "conv2d_pack",
-    "conv2d_pack.wgsl",
-    Conv2dPackParams,
-    [Read "src": "f32", ReadWrite "dst": "vec4<f32>"]
-);
+pub static SPEC: KernelSpec = spec!("conv2d_pack", "conv2d_pack.wgsl", Conv2dPackParams, [Read "src": "f32", ReadWrite "dst": "vec4<f32>"]);
+
+/// The module's pipelines, for [`super::all`].
+pub static SPECS: &[&[KernelSpec]] = &[std::slice::from_ref(&SPEC)];
 
 /// Packs the layer at `slot` of the flat `params` into `dst`: for `conv2d` over its filters, or
 /// with `flip` for the input gradient (`slot.f.transposed()`, taps reversed).

@@ -19,12 +19,11 @@ params! {
     }
 }
 
-pub static SPEC: KernelSpec = spec!(
-    "flat_correct",
-    "flat_correct.wgsl",
-    FlatCorrectParams,
-    [Read "x": "f32", Read "table": "f32", ReadWrite "y": "f32"]
-);
+pub static SPEC: KernelSpec =
+    spec!("flat_correct", "flat_correct.wgsl", FlatCorrectParams, [Read "x": "f32", Read "table": "f32", ReadWrite "y": "f32"]);
+
+/// The module's pipelines, for [`super::all`].
+pub static SPECS: &[&[KernelSpec]] = &[std::slice::from_ref(&SPEC)];
 
 /// The table as the kernel reads it: `len` values from `lo` in steps of `step`.
 #[derive(Clone, Copy, Debug)]

@@ -13,12 +13,10 @@ params! {
     }
 }
 
-pub static SPEC: KernelSpec = spec!(
-    "fma_peak",
-    "fma_peak.wgsl",
-    FmaPeakParams,
-    [ReadWrite "out": "f32"]
-);
+pub static SPEC: KernelSpec = spec!("fma_peak", "fma_peak.wgsl", FmaPeakParams, [ReadWrite "out": "f32"]);
+
+/// The module's pipelines, for [`super::all`].
+pub static SPECS: &[&[KernelSpec]] = &[std::slice::from_ref(&SPEC)];
 
 /// Records `groups` workgroups of 256 invocations x `iters` iterations; returns its FLOPs.
 pub fn fma_peak(rec: &mut Recorder, groups: u32, iters: u32, out: &wgpu::Buffer) -> Result<f64> {

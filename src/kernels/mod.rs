@@ -1,7 +1,7 @@
 //! GPU kernels: for each shader in `shaders/`, its `#[repr(C)]` params struct, its binding table
 //! and its launcher, which checks the op's shape (`crate::kernels::op`), fills the params and
 //! computes the grid. Launchers only record into a [`Recorder`](crate::engine::Recorder).
-//! [`ALL`] is the registry `Engine::new` is given.
+//! [`all`] is the registry `Engine::new` is given: each module lists its own pipelines.
 //!
 //! The shaders do not declare their `struct Params` nor their bindings: `params!` writes the
 //! WGSL struct from the same field list as the Rust one, and `spec!` names each buffer once, so
@@ -41,6 +41,19 @@ macro_rules! spec {
     };
 }
 
+/// One pipeline of `$base` per kernel size k = 1, 3, 5, 7 (index `Filter::per_k`), named
+/// `<name>_k<k>`, with the pipeline constant `$k` set to k and any other constants given.
+macro_rules! per_k {
+    ($base:expr, $name:literal, $k:literal $(, $c:literal = $v:literal)*) => {
+        [
+            $crate::engine::KernelSpec { name: concat!($name, "_k1"), constants: &[($k, 1.0) $(, ($c, $v))*], ..$base },
+            $crate::engine::KernelSpec { name: concat!($name, "_k3"), constants: &[($k, 3.0) $(, ($c, $v))*], ..$base },
+            $crate::engine::KernelSpec { name: concat!($name, "_k5"), constants: &[($k, 5.0) $(, ($c, $v))*], ..$base },
+            $crate::engine::KernelSpec { name: concat!($name, "_k7"), constants: &[($k, 7.0) $(, ($c, $v))*], ..$base },
+        ]
+    };
+}
+
 pub mod adam;
 pub mod bicubic;
 pub mod conv2d;
@@ -58,72 +71,30 @@ pub mod winograd;
 
 pub use crate::engine::{Binding, Interface, KernelSpec};
 
-/// Every kernel; `Engine::new(choice, ALL)` builds all of them once.
-pub static ALL: &[&KernelSpec] = &[
-    &conv2d::SPEC,
-    &conv2d::SPEC_C8,
-    &conv2d::SPEC_SG_K1,
-    &conv2d::SPEC_SG_K3,
-    &conv2d::SPEC_SG_K5,
-    &conv2d::SPEC_SG_K7,
-    &conv2d::SPEC_ROWS_K1,
-    &conv2d::SPEC_ROWS_K3,
-    &conv2d::SPEC_ROWS_K5,
-    &conv2d::SPEC_ROWS_K7,
-    &conv2d::SPEC_ROWS2_K1,
-    &conv2d::SPEC_ROWS2_K3,
-    &conv2d::SPEC_ROWS2_K5,
-    &conv2d::SPEC_ROWS2_K7,
-    &conv2d::SPEC_ROWS8_K1,
-    &conv2d::SPEC_ROWS8_K3,
-    &conv2d::SPEC_ROWS8_K5,
-    &conv2d::SPEC_ROWS8_K7,
-    &conv2d_pack::SPEC,
-    &bicubic::SPEC,
-    &fma_peak::SPEC,
-    &conv2d_backward_weight::SPEC,
-    &conv2d_backward_weight::SPEC_K3,
-    &conv2d_backward_weight::SPEC_K7,
-    &conv2d_backward_weight::SPEC_K3_PACKED,
-    &conv2d_backward_weight::SPEC_K5_PACKED,
-    &conv2d_backward_weight::SPEC_K7_PACKED,
-    &conv2d_backward_weight::SPEC_SG,
-    &conv2d_backward_weight::SPEC_SG_K1,
-    &conv2d_backward_weight::SPEC_SG_K3,
-    &conv2d_backward_weight::SPEC_SG_K7,
-    &conv2d_backward_weight::SPEC_SG8_K1,
-    &conv2d_backward_weight::SPEC_SG8_K3,
-    &conv2d_backward_weight::SPEC_SG8_K5,
-    &conv2d_backward_weight::SPEC_SG8_K7,
-    &conv2d_backward_weight::SPEC_SG16_K1,
-    &conv2d_backward_weight::SPEC_SG16_K3,
-    &conv2d_backward_weight::SPEC_SG16_K5,
-    &conv2d_backward_weight::SPEC_SG16_K7,
-    &conv2d_backward_weight::SPEC_SG32_K1,
-    &conv2d_backward_weight::SPEC_SG32_K3,
-    &conv2d_backward_weight::SPEC_SG32_K5,
-    &conv2d_backward_weight::SPEC_SG32_K7,
-    &conv2d_backward_weight::REDUCE_SPEC,
-    &relu_backward::SPEC,
-    &flat_correct::SPEC,
-    &mse::SPEC,
-    &sgd::SPEC,
-    &adam::SPEC,
-    &winograd::SPEC_INPUT,
-    &winograd::SPEC_INPUT_2_3,
-    &winograd::SPEC_INPUT_4_3,
-    &winograd::SPEC_INPUT_2_5,
-    &winograd::SPEC_GEMM,
-    &winograd::SPEC_GEMM_SG,
-    &winograd::SPEC_OUTPUT,
-    &winograd::SPEC_OUTPUT_2_3,
-    &winograd::SPEC_OUTPUT_4_3,
-    &winograd::SPEC_OUTPUT_2_5,
-    &winograd::SPEC_FILTER,
-    &winograd::SPEC_FILTER_2_3,
-    &winograd::SPEC_FILTER_4_3,
-    &winograd::SPEC_FILTER_2_5,
-];
+/// Every kernel: each module's pipelines (its `SPECS`, kept beside their definitions), built
+/// once by `Engine::new(choice, kernels::all())`.
+pub fn all() -> &'static [&'static KernelSpec] {
+    static ALL: std::sync::LazyLock<Vec<&'static KernelSpec>> = std::sync::LazyLock::new(|| {
+        [
+            conv2d::SPECS,
+            conv2d_pack::SPECS,
+            bicubic::SPECS,
+            fma_peak::SPECS,
+            conv2d_backward_weight::SPECS,
+            relu_backward::SPECS,
+            flat_correct::SPECS,
+            mse::SPECS,
+            sgd::SPECS,
+            adam::SPECS,
+            winograd::SPECS,
+        ]
+        .into_iter()
+        .flatten()
+        .flat_map(|family| family.iter())
+        .collect()
+    });
+    &ALL
+}
 
 pub(crate) fn groups(n: usize, per: usize) -> u32 {
     n.div_ceil(per) as u32

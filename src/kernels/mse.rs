@@ -32,6 +32,9 @@ pub static SPEC: KernelSpec = spec!(
     prelude: Some(crate::engine::tensor::layout_wgsl)
 );
 
+/// The module's pipelines, for [`super::all`].
+pub static SPECS: &[&[KernelSpec]] = &[std::slice::from_ref(&SPEC)];
+
 /// Number of partial sums (f32) `mse` writes on `engine` for a tensor of `count` interior
 /// elements (the folded grid's workgroups: the grid depends on the engine's limits).
 pub fn partial_len<'a>(engine: impl Into<Caps<'a>>, count: usize) -> usize {

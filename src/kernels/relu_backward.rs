@@ -14,12 +14,11 @@ params! {
     }
 }
 
-pub static SPEC: KernelSpec = spec!(
-    "relu_backward",
-    "relu_backward.wgsl",
-    ReluBackwardParams,
-    [Read "act": "vec4<f32>", ReadWrite "grad": "vec4<f32>"]
-);
+pub static SPEC: KernelSpec =
+    spec!("relu_backward", "relu_backward.wgsl", ReluBackwardParams, [Read "act": "vec4<f32>", ReadWrite "grad": "vec4<f32>"]);
+
+/// The module's pipelines, for [`super::all`].
+pub static SPECS: &[&[KernelSpec]] = &[std::slice::from_ref(&SPEC)];
 
 pub fn relu_backward(rec: &mut Recorder, act: &GpuTensor, grad: &GpuTensor) -> Result<()> {
     if act.layout != grad.layout {

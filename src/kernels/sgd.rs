@@ -14,12 +14,10 @@ params! {
     }
 }
 
-pub static SPEC: KernelSpec = spec!(
-    "sgd",
-    "sgd.wgsl",
-    SgdParams,
-    [ReadWrite "w": "f32", Read "g": "f32", ReadWrite "v": "f32"]
-);
+pub static SPEC: KernelSpec = spec!("sgd", "sgd.wgsl", SgdParams, [ReadWrite "w": "f32", Read "g": "f32", ReadWrite "v": "f32"]);
+
+/// The module's pipelines, for [`super::all`].
+pub static SPECS: &[&[KernelSpec]] = &[std::slice::from_ref(&SPEC)];
 
 /// One step on `count` weights `w` with gradient `g` and momentum `v`.
 pub fn sgd(rec: &mut Recorder, count: usize, step: SgdStep, w: &wgpu::Buffer, g: &wgpu::Buffer, v: &wgpu::Buffer) -> Result<()> {

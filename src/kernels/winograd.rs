@@ -62,25 +62,39 @@ fn prelude<const M: usize, const R: usize>() -> String {
     Transform::new(M, R).wgsl()
 }
 
-/// `winograd_input.wgsl` for F(4, 5); the other variants below differ in their generated
-/// transform.
-pub static SPEC_INPUT: KernelSpec = spec!(
-    "winograd_input_4_5",
-    "winograd_input.wgsl",
-    WinogradTileParams,
-    [Read "x": "vec4<f32>", ReadWrite "v": "f32"],
-    prelude: Some(prelude::<4, 5>)
-);
-pub static SPEC_INPUT_2_3: KernelSpec = KernelSpec { name: "winograd_input_2_3", prelude: Some(prelude::<2, 3>), ..SPEC_INPUT };
-pub static SPEC_INPUT_4_3: KernelSpec = KernelSpec { name: "winograd_input_4_3", prelude: Some(prelude::<4, 3>), ..SPEC_INPUT };
-pub static SPEC_INPUT_2_5: KernelSpec = KernelSpec { name: "winograd_input_2_5", prelude: Some(prelude::<2, 5>), ..SPEC_INPUT };
+/// One pipeline of `$base` per F(m, r) there are kernels for, in [`TRANSFORMS`]' order, named
+/// `<name>_<m>_<r>`, each with its transform generated in.
+macro_rules! per_transform {
+    ($base:expr, $name:literal) => {
+        [
+            KernelSpec { name: concat!($name, "_2_3"), prelude: Some(prelude::<2, 3>), ..$base },
+            KernelSpec { name: concat!($name, "_4_3"), prelude: Some(prelude::<4, 3>), ..$base },
+            KernelSpec { name: concat!($name, "_2_5"), prelude: Some(prelude::<2, 5>), ..$base },
+            KernelSpec { name: concat!($name, "_4_5"), prelude: Some(prelude::<4, 5>), ..$base },
+        ]
+    };
+}
 
-pub static SPEC_GEMM: KernelSpec = spec!(
-    "winograd_gemm",
-    "winograd_gemm.wgsl",
-    WinogradGemmParams,
-    [Read "u": "f32", Read "v": "vec4<f32>", ReadWrite "m": "vec4<f32>"]
+/// The (m, r) of F(m x m, r x r) there are kernels for: the order of [`INPUT`], [`OUTPUT`] and
+/// [`FILTER`].
+pub const TRANSFORMS: [(usize, usize); 4] = [(2, 3), (4, 3), (2, 5), (4, 5)];
+
+/// `winograd_input.wgsl` (V = B^T d B) per transform.
+pub static INPUT: [KernelSpec; 4] =
+    per_transform!(spec!("", "winograd_input.wgsl", WinogradTileParams, [Read "x": "vec4<f32>", ReadWrite "v": "f32"]), "winograd_input");
+/// `winograd_output.wgsl` (Y = A^T M A + b) per transform.
+pub static OUTPUT: [KernelSpec; 4] = per_transform!(
+    spec!("", "winograd_output.wgsl", WinogradTileParams, [Read "mm": "f32", Read "params": "f32", ReadWrite "y": "f32"]),
+    "winograd_output"
 );
+/// `winograd_filter.wgsl` (U = G g G^T, on the device) per transform.
+pub static FILTER: [KernelSpec; 4] = per_transform!(
+    spec!("", "winograd_filter.wgsl", WinogradFilterParams, [Read "params": "f32", ReadWrite "u": "f32"]),
+    "winograd_filter"
+);
+
+pub static SPEC_GEMM: KernelSpec =
+    spec!("winograd_gemm", "winograd_gemm.wgsl", WinogradGemmParams, [Read "u": "f32", Read "v": "vec4<f32>", ReadWrite "m": "vec4<f32>"]);
 
 /// `winograd_gemm_sg.wgsl`: the same products with the weights broadcast across the subgroup
 /// (engines with subgroups).
@@ -92,31 +106,8 @@ pub static SPEC_GEMM_SG: KernelSpec = spec!(
     subgroups: true
 );
 
-/// `winograd_output.wgsl` for F(4, 5); the other variants below differ in their generated
-/// transform.
-pub static SPEC_OUTPUT: KernelSpec = spec!(
-    "winograd_output_4_5",
-    "winograd_output.wgsl",
-    WinogradTileParams,
-    [Read "mm": "f32", Read "params": "f32", ReadWrite "y": "f32"],
-    prelude: Some(prelude::<4, 5>)
-);
-pub static SPEC_OUTPUT_2_3: KernelSpec = KernelSpec { name: "winograd_output_2_3", prelude: Some(prelude::<2, 3>), ..SPEC_OUTPUT };
-pub static SPEC_OUTPUT_4_3: KernelSpec = KernelSpec { name: "winograd_output_4_3", prelude: Some(prelude::<4, 3>), ..SPEC_OUTPUT };
-pub static SPEC_OUTPUT_2_5: KernelSpec = KernelSpec { name: "winograd_output_2_5", prelude: Some(prelude::<2, 5>), ..SPEC_OUTPUT };
-
-/// `winograd_filter.wgsl` for F(4, 5); the other variants below differ in their generated
-/// transform.
-pub static SPEC_FILTER: KernelSpec = spec!(
-    "winograd_filter_4_5",
-    "winograd_filter.wgsl",
-    WinogradFilterParams,
-    [Read "params": "f32", ReadWrite "u": "f32"],
-    prelude: Some(prelude::<4, 5>)
-);
-pub static SPEC_FILTER_2_3: KernelSpec = KernelSpec { name: "winograd_filter_2_3", prelude: Some(prelude::<2, 3>), ..SPEC_FILTER };
-pub static SPEC_FILTER_4_3: KernelSpec = KernelSpec { name: "winograd_filter_4_3", prelude: Some(prelude::<4, 3>), ..SPEC_FILTER };
-pub static SPEC_FILTER_2_5: KernelSpec = KernelSpec { name: "winograd_filter_2_5", prelude: Some(prelude::<2, 5>), ..SPEC_FILTER };
+/// The module's pipelines, for [`super::all`].
+pub static SPECS: &[&[KernelSpec]] = &[&INPUT, &OUTPUT, &FILTER, std::slice::from_ref(&SPEC_GEMM), std::slice::from_ref(&SPEC_GEMM_SG)];
 
 /// The pipelines of one F(m, k): its input, output and filter transforms.
 struct Variant {
@@ -127,14 +118,8 @@ struct Variant {
 
 /// The pipelines of F(m, k), if there are kernels for it.
 fn specs(m: usize, k: usize) -> Option<Variant> {
-    let (input, output, filter) = match (m, k) {
-        (2, 3) => (&SPEC_INPUT_2_3, &SPEC_OUTPUT_2_3, &SPEC_FILTER_2_3),
-        (4, 3) => (&SPEC_INPUT_4_3, &SPEC_OUTPUT_4_3, &SPEC_FILTER_4_3),
-        (2, 5) => (&SPEC_INPUT_2_5, &SPEC_OUTPUT_2_5, &SPEC_FILTER_2_5),
-        (4, 5) => (&SPEC_INPUT, &SPEC_OUTPUT, &SPEC_FILTER),
-        _ => return None,
-    };
-    Some(Variant { input, output, filter })
+    let i = TRANSFORMS.iter().position(|&t| t == (m, k))?;
+    Some(Variant { input: &INPUT[i], output: &OUTPUT[i], filter: &FILTER[i] })
 }
 
 /// The output tile sizes m there are kernels for, with 3x3 and 5x5 filters.

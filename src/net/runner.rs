@@ -101,7 +101,7 @@ impl Runner {
         if device == Device::Cpu {
             return Ok(Self::cpu(weights, None));
         }
-        match Engine::new(choice, crate::kernels::ALL) {
+        match Engine::new(choice, crate::kernels::all()) {
             Ok(engine) => Self::on(Box::new(engine), weights, budget),
             Err(e) if device == Device::Auto => Ok(Self::cpu(weights, Some(e.to_string()))),
             Err(e) => Err(e),

@@ -149,7 +149,7 @@ pub fn cache_key(engine: &Engine) -> Value {
     let i = engine.info();
     let adapter = json!({"name": i.name, "driver": i.driver, "driver_info": i.driver_info, "backend": format!("{:?}", i.backend)});
     let mut h = Fnv1a::default();
-    for s in crate::kernels::ALL {
+    for s in crate::kernels::all() {
         h.eat(s.name.as_bytes());
         h.eat(s.text(s.source).as_bytes());
         h.eat(format!("{:?}", s.constants).as_bytes());

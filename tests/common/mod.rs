@@ -14,7 +14,7 @@ use ten::tensor::{GpuTensor, Layout};
 
 pub fn engine() -> &'static Engine {
     static E: OnceLock<Engine> = OnceLock::new();
-    E.get_or_init(|| match Engine::new(&Default::default(), ten::kernels::ALL) {
+    E.get_or_init(|| match Engine::new(&Default::default(), ten::kernels::all()) {
         Ok(e) => e,
         Err(e) => panic!("GPU tests need an adapter (CI installs lavapipe: apt-get install mesa-vulkan-drivers): {e}"),
     })
