@@ -231,136 +231,27 @@ pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
     o: &Options,
     report: impl FnMut(&Outcome) + Send,
 ) -> Stats {
-    let depth = o.depth.max(1);
-    let (nl, ns) = (o.loaders.max(1), o.savers.max(1));
     let t0 = Instant::now();
-    type Computed = (Frame, Plane, f64, usize, Option<&'static str>, bool);
     let mut stats = std::thread::scope(|scope| {
-        let mut from_loaders = Vec::new();
-        let mut loaders = Vec::new();
-        for k in 0..nl {
-            let (tx, rx): (SyncSender<Item<Frame>>, Receiver<Item<Frame>>) = sync_channel(depth);
-            from_loaders.push(rx);
-            loaders.push(scope.spawn(move || {
-                let mut busy = Duration::ZERO;
-                for (index, job) in jobs.iter().enumerate().skip(k).step_by(nl) {
-                    let t = Instant::now();
-                    // After a stop request no new input is read: the frames in flight finish.
-                    let data = if crate::util::interrupt::requested().is_some() {
-                        Err(Status::Interrupted)
-                    } else {
-                        precheck(job, o).and_then(|_| load(job, o).map_err(Status::Failed))
-                    };
-                    busy += t.elapsed();
-                    if tx.send(Item { index, job: job.clone(), data }).is_err() {
-                        break;
-                    }
-                }
-                busy
-            }));
-        }
-        let mut to_savers = Vec::new();
-        let (otx, outcomes) = sync_channel::<(Outcome, Duration)>(depth * ns);
-        let mut savers = Vec::new();
-        for _ in 0..ns {
-            let (tx, rx): (SyncSender<Item<Computed>>, Receiver<Item<Computed>>) = sync_channel(depth);
-            let otx = otx.clone();
-            to_savers.push(tx);
-            savers.push(scope.spawn(move || {
-                for it in rx {
-                    let t = Instant::now();
-                    let status = match it.data {
-                        Ok((frame, luma, secs, device, model, measured_noisy)) => {
-                            let (width, height) = (luma.w, luma.h);
-                            match save(&it.job, o, &frame, luma) {
-                                Ok(()) => Status::Done { width, height, compute_seconds: secs, device, model, measured_noisy },
-                                Err(e) => Status::Failed(e),
-                            }
-                        }
-                        Err(st) => st,
-                    };
-                    if otx.send((Outcome { index: it.index, job: it.job, status }, t.elapsed())).is_err() {
-                        break;
-                    }
-                }
-            }));
-        }
+        let (from_loaders, loaders) = spawn_loaders(scope, jobs, o);
+        let (otx, outcomes) = sync_channel::<(Outcome, Duration)>(o.depth.max(1) * o.savers.max(1));
+        let (to_savers, savers) = spawn_savers(scope, o, &otx);
         drop(otx);
-        // The reporter puts the savers' outcomes back in input order (several compute threads
-        // may finish out of order).
-        let n = jobs.len();
-        let reporter = scope.spawn(move || {
-            let mut report = report;
-            let mut st = Stats::default();
-            let mut waiting = std::collections::BTreeMap::new();
-            let mut next = 0;
-            for (out, busy) in outcomes {
-                st.save += busy;
-                waiting.insert(out.index, out);
-                while let Some(out) = waiting.remove(&next) {
-                    match out.status {
-                        Status::Done { .. } => st.done += 1,
-                        Status::Skipped => st.skipped += 1,
-                        Status::Failed(_) => st.failed += 1,
-                        Status::Interrupted => st.interrupted += 1,
-                    }
-                    report(&out);
-                    next += 1;
-                }
-                if next == n {
-                    break;
-                }
-            }
-            st
-        });
-        // Compute threads: the next frame in input order goes to whichever is free.
+        let reporter = scope.spawn(move || put_in_order(outcomes, jobs.len(), report));
         let feed = std::sync::Arc::new(std::sync::Mutex::new((0usize, from_loaders)));
         let computes: Vec<_> = enhancers
             .into_iter()
             .enumerate()
-            .map(|(device, mut enhance)| {
+            .map(|(device, enhance)| {
                 let (feed, to_savers) = (feed.clone(), to_savers.clone());
-                scope.spawn(move || {
-                    let mut dev = DeviceStats::default();
-                    loop {
-                        let it = {
-                            let Ok(mut g) = feed.lock() else { break };
-                            let i = g.0;
-                            if i >= n {
-                                break;
-                            }
-                            g.0 += 1;
-                            let Ok(it) = g.1[i % nl].recv() else { break };
-                            it
-                        };
-                        let data = it.data.and_then(|frame| {
-                            let t = Instant::now();
-                            let r = enhance(&frame.luma);
-                            let dt = t.elapsed();
-                            dev.compute += dt;
-                            dev.frames += r.is_ok() as usize;
-                            r.map(|e| {
-                                let e = e.into();
-                                (frame, e.plane, dt.as_secs_f64(), device, e.model, e.measured_noisy)
-                            })
-                            .map_err(Status::Failed)
-                        });
-                        if to_savers[it.index % ns].send(Item { index: it.index, job: it.job, data }).is_err() {
-                            break;
-                        }
-                    }
-                    dev
-                })
+                scope.spawn(move || compute(device, enhance, &feed, &to_savers, jobs.len()))
             })
             .collect();
-        let devices: Vec<DeviceStats> = computes.into_iter().map(|c| c.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).collect();
+        let devices: Vec<DeviceStats> = computes.into_iter().map(joined).collect();
         drop(to_savers);
-        // A panicking stage is a bug; re-raise it rather than report a partial batch as done.
-        let load = loaders.into_iter().map(|l| l.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).sum();
-        for sv in savers {
-            sv.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
-        }
-        let mut st = reporter.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+        let load = loaders.into_iter().map(joined).sum();
+        savers.into_iter().for_each(joined);
+        let mut st = joined(reporter);
         st.load = load;
         st.compute = devices.iter().map(|d| d.compute).sum();
         st.devices = devices;
@@ -368,4 +259,153 @@ pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
     });
     stats.wall = t0.elapsed();
     stats
+}
+
+/// A stage's result. A panicking stage is a bug: it is re-raised rather than a partial batch
+/// reported as done.
+fn joined<T>(h: std::thread::ScopedJoinHandle<'_, T>) -> T {
+    h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))
+}
+
+/// A frame through the network: the loaded frame, its result, the compute seconds, the device,
+/// the model's label and whether it measured noisy with no model for noisy frames.
+type Computed = (Frame, Plane, f64, usize, Option<&'static str>, bool);
+
+/// The frames the loaders hand on, and where the compute threads take the next one: (the next
+/// index in input order, one queue per loader).
+type Feed = std::sync::Mutex<(usize, Vec<Receiver<Item<Frame>>>)>;
+
+/// `o.loaders` threads; loader k reads jobs k, k + L, ... into its own queue, and returns its
+/// busy time.
+fn spawn_loaders<'s, 'e>(
+    scope: &'s std::thread::Scope<'s, 'e>,
+    jobs: &'e [Job],
+    o: &'e Options,
+) -> (Vec<Receiver<Item<Frame>>>, Vec<std::thread::ScopedJoinHandle<'s, Duration>>) {
+    let nl = o.loaders.max(1);
+    let mut queues = Vec::new();
+    let mut loaders = Vec::new();
+    for k in 0..nl {
+        let (tx, rx): (SyncSender<Item<Frame>>, Receiver<Item<Frame>>) = sync_channel(o.depth.max(1));
+        queues.push(rx);
+        loaders.push(scope.spawn(move || {
+            let mut busy = Duration::ZERO;
+            for (index, job) in jobs.iter().enumerate().skip(k).step_by(nl) {
+                let t = Instant::now();
+                // After a stop request no new input is read: the frames in flight finish.
+                let data = if crate::util::interrupt::requested().is_some() {
+                    Err(Status::Interrupted)
+                } else {
+                    precheck(job, o).and_then(|_| load(job, o).map_err(Status::Failed))
+                };
+                busy += t.elapsed();
+                if tx.send(Item { index, job: job.clone(), data }).is_err() {
+                    break;
+                }
+            }
+            busy
+        }));
+    }
+    (queues, loaders)
+}
+
+/// `o.savers` threads; job i is saved by saver i % S, which sends its outcome (and the time
+/// it took) to `outcomes`.
+fn spawn_savers<'s, 'e>(
+    scope: &'s std::thread::Scope<'s, 'e>,
+    o: &'e Options,
+    outcomes: &SyncSender<(Outcome, Duration)>,
+) -> (Vec<SyncSender<Item<Computed>>>, Vec<std::thread::ScopedJoinHandle<'s, ()>>) {
+    let mut queues = Vec::new();
+    let mut savers = Vec::new();
+    for _ in 0..o.savers.max(1) {
+        let (tx, rx): (SyncSender<Item<Computed>>, Receiver<Item<Computed>>) = sync_channel(o.depth.max(1));
+        let otx = outcomes.clone();
+        queues.push(tx);
+        savers.push(scope.spawn(move || {
+            for it in rx {
+                let t = Instant::now();
+                let status = match it.data {
+                    Ok((frame, luma, secs, device, model, measured_noisy)) => {
+                        let (width, height) = (luma.w, luma.h);
+                        match save(&it.job, o, &frame, luma) {
+                            Ok(()) => Status::Done { width, height, compute_seconds: secs, device, model, measured_noisy },
+                            Err(e) => Status::Failed(e),
+                        }
+                    }
+                    Err(st) => st,
+                };
+                if otx.send((Outcome { index: it.index, job: it.job, status }, t.elapsed())).is_err() {
+                    break;
+                }
+            }
+        }));
+    }
+    (queues, savers)
+}
+
+/// The reporter: puts the savers' outcomes back in input order (several compute threads may
+/// finish out of order), hands each to `report` and counts them.
+fn put_in_order(outcomes: Receiver<(Outcome, Duration)>, n: usize, mut report: impl FnMut(&Outcome)) -> Stats {
+    let mut st = Stats::default();
+    let mut waiting = std::collections::BTreeMap::new();
+    let mut next = 0;
+    for (out, busy) in outcomes {
+        st.save += busy;
+        waiting.insert(out.index, out);
+        while let Some(out) = waiting.remove(&next) {
+            match out.status {
+                Status::Done { .. } => st.done += 1,
+                Status::Skipped => st.skipped += 1,
+                Status::Failed(_) => st.failed += 1,
+                Status::Interrupted => st.interrupted += 1,
+            }
+            report(&out);
+            next += 1;
+        }
+        if next == n {
+            break;
+        }
+    }
+    st
+}
+
+/// One compute thread: the next frame in input order goes to whichever is free.
+fn compute<R: Into<Enhanced>>(
+    device: usize,
+    mut enhance: impl FnMut(&Plane) -> Result<R>,
+    feed: &Feed,
+    to_savers: &[SyncSender<Item<Computed>>],
+    n: usize,
+) -> DeviceStats {
+    let mut dev = DeviceStats::default();
+    loop {
+        let it = {
+            let Ok(mut g) = feed.lock() else { break };
+            let i = g.0;
+            if i >= n {
+                break;
+            }
+            g.0 += 1;
+            let nl = g.1.len();
+            let Ok(it) = g.1[i % nl].recv() else { break };
+            it
+        };
+        let data = it.data.and_then(|frame| {
+            let t = Instant::now();
+            let r = enhance(&frame.luma);
+            let dt = t.elapsed();
+            dev.compute += dt;
+            dev.frames += r.is_ok() as usize;
+            r.map(|e| {
+                let e = e.into();
+                (frame, e.plane, dt.as_secs_f64(), device, e.model, e.measured_noisy)
+            })
+            .map_err(Status::Failed)
+        });
+        if to_savers[it.index % to_savers.len()].send(Item { index: it.index, job: it.job, data }).is_err() {
+            break;
+        }
+    }
+    dev
 }

@@ -17,7 +17,7 @@
 //! smoothly (a per-frame stretch would flicker as one hot pixel comes and goes).
 
 use std::io::{Read, Write};
-use std::sync::mpsc::sync_channel;
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 
 use crate::error::{Error, Result};
 use crate::image::plane::Plane;
@@ -207,66 +207,11 @@ where
     let depth = depth.max(1);
     let (to_compute, from_reader) = sync_channel::<Result<Item>>(depth);
     let (to_writer, from_compute) = sync_channel::<Item>(depth);
-    let frame_bytes = spec.w * spec.h * spec.fmt.bytes();
     let src = source.to_string();
     // The reader is not joined: it may sit in a read of a stream that never ends after a later
     // stage failed; the process ends it.
-    std::thread::spawn(move || {
-        let mut input = input;
-        let mut buf = vec![0u8; frame_bytes];
-        let mut running = RunningRange::default();
-        let full = spec.fmt.max();
-        for n in 0u64.. {
-            let item = match read_frame(&mut input, &mut buf, n, &src) {
-                Ok(None) => return,
-                Err(e) => Err(e),
-                // v / max: the file path's own conversion, so a stream gives the bytes
-                // single-file runs give; the counts are only read when a range stretches them.
-                Ok(Some(())) => match (spec.fmt, range) {
-                    (PixFmt::Gray8, _) | (_, StreamRange::Full) => direct(&buf, spec).map(|plane| Item { n, plane, lo: 0.0, hi: full }),
-                    (_, r) => {
-                        let v = counts(&buf, spec.fmt);
-                        let (lo, hi) = match r {
-                            StreamRange::Fixed { lo, hi } => (lo as f32, hi as f32),
-                            _ => {
-                                let fmin = v.iter().cloned().fold(f32::INFINITY, f32::min);
-                                let fmax = v.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
-                                running.update(fmin, fmax)
-                            }
-                        };
-                        if lo == 0.0 && hi == full {
-                            direct(&buf, spec).map(|plane| Item { n, plane, lo, hi })
-                        } else {
-                            Ok(Item { n, plane: Plane::new(spec.w, spec.h, v.iter().map(|&c| (c - lo) / (hi - lo)).collect()), lo, hi })
-                        }
-                    }
-                },
-            };
-            let end = item.is_err();
-            if to_compute.send(item).is_err() || end {
-                return;
-            }
-        }
-    });
-    let writer = std::thread::spawn(move || -> Result<u64> {
-        let mut out = std::io::BufWriter::new(output);
-        let mut written = 0u64;
-        let mut bytes = Vec::new();
-        for it in from_compute {
-            bytes.clear();
-            let full = spec.fmt.max();
-            for &v in &it.plane.data {
-                let c = (it.lo + v * (it.hi - it.lo)).round().clamp(0.0, full);
-                match spec.fmt {
-                    PixFmt::Gray8 => bytes.push(c as u8),
-                    PixFmt::Gray16le => bytes.extend_from_slice(&(c as u16).to_le_bytes()),
-                }
-            }
-            out.write_all(&bytes).and_then(|_| out.flush()).map_err(|e| Error::io(format!("standard output (frame {})", it.n + 1), e))?;
-            written += 1;
-        }
-        Ok(written)
-    });
+    std::thread::spawn(move || read_frames(input, spec, range, &src, &to_compute));
+    let writer = std::thread::spawn(move || write_frames(output, spec, from_compute));
     let mut failed = None;
     for item in from_reader {
         let item = match item {
@@ -292,4 +237,65 @@ where
         None if written == 0 => Err(Error::Image { path: source.into(), reason: "the stream holds no frame".into() }),
         None => Ok(StreamStats { frames: written }),
     }
+}
+
+/// The reader stage: frames of `input` mapped to planes (by `range`), sent on until the stream
+/// ends, an error (sent on as the last item) or a later stage hangs up.
+fn read_frames(mut input: impl Read, spec: RawSpec, range: StreamRange, src: &str, to_compute: &SyncSender<Result<Item>>) {
+    let mut buf = vec![0u8; spec.w * spec.h * spec.fmt.bytes()];
+    let mut running = RunningRange::default();
+    let full = spec.fmt.max();
+    for n in 0u64.. {
+        let item = match read_frame(&mut input, &mut buf, n, src) {
+            Ok(None) => return,
+            Err(e) => Err(e),
+            // v / max: the file path's own conversion, so a stream gives the bytes
+            // single-file runs give; the counts are only read when a range stretches them.
+            Ok(Some(())) => match (spec.fmt, range) {
+                (PixFmt::Gray8, _) | (_, StreamRange::Full) => direct(&buf, spec).map(|plane| Item { n, plane, lo: 0.0, hi: full }),
+                (_, r) => {
+                    let v = counts(&buf, spec.fmt);
+                    let (lo, hi) = match r {
+                        StreamRange::Fixed { lo, hi } => (lo as f32, hi as f32),
+                        _ => {
+                            let fmin = v.iter().cloned().fold(f32::INFINITY, f32::min);
+                            let fmax = v.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+                            running.update(fmin, fmax)
+                        }
+                    };
+                    if lo == 0.0 && hi == full {
+                        direct(&buf, spec).map(|plane| Item { n, plane, lo, hi })
+                    } else {
+                        Ok(Item { n, plane: Plane::new(spec.w, spec.h, v.iter().map(|&c| (c - lo) / (hi - lo)).collect()), lo, hi })
+                    }
+                }
+            },
+        };
+        let end = item.is_err();
+        if to_compute.send(item).is_err() || end {
+            return;
+        }
+    }
+}
+
+/// The writer stage: each upscaled plane back to counts of the stream's format, written and
+/// flushed; the frames written.
+fn write_frames(output: impl Write, spec: RawSpec, from_compute: Receiver<Item>) -> Result<u64> {
+    let mut out = std::io::BufWriter::new(output);
+    let mut written = 0u64;
+    let mut bytes = Vec::new();
+    for it in from_compute {
+        bytes.clear();
+        let full = spec.fmt.max();
+        for &v in &it.plane.data {
+            let c = (it.lo + v * (it.hi - it.lo)).round().clamp(0.0, full);
+            match spec.fmt {
+                PixFmt::Gray8 => bytes.push(c as u8),
+                PixFmt::Gray16le => bytes.extend_from_slice(&(c as u16).to_le_bytes()),
+            }
+        }
+        out.write_all(&bytes).and_then(|_| out.flush()).map_err(|e| Error::io(format!("standard output (frame {})", it.n + 1), e))?;
+        written += 1;
+    }
+    Ok(written)
 }

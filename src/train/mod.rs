@@ -402,21 +402,34 @@ struct Validation<'a> {
     ws: &'a Workspace,
 }
 
-/// Trains by `cfg`, reporting to `on`; returns where the loop stopped.
-pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<Progress> {
-    cfg.validate()?;
-    let (train_scales, val_scales) = scales(cfg);
-    let t_load = Instant::now();
-    let resolved;
-    let cfg = match cfg.mix {
+/// `cfg` with `--mix-noise auto` resolved: the mixture's noise measured on the training
+/// frames (reported as [`Event::MixNoise`]).
+fn resolve_mix<'c>(cfg: &'c Config, on: &mut dyn FnMut(Event)) -> Result<std::borrow::Cow<'c, Config>> {
+    Ok(match cfg.mix {
         Some(m) if cfg.mix_noise_auto => {
             let est = data::estimate_mix_noise(&cfg.data)?;
             on(Event::MixNoise(est));
-            resolved = Config { mix: Some(Mix { noise: est.level, ..m }), mix_noise_auto: false, ..cfg.clone() };
-            &resolved
+            std::borrow::Cow::Owned(Config { mix: Some(Mix { noise: est.level, ..m }), mix_noise_auto: false, ..cfg.clone() })
         }
-        _ => cfg,
-    };
+        _ => std::borrow::Cow::Borrowed(cfg),
+    })
+}
+
+/// A run's data: the training pairs (shared with the patch producer), the validation pairs,
+/// the schedule's length and the training data's manifest hash.
+struct Data {
+    pairs: Arc<Vec<Pair>>,
+    val: Vec<Pair>,
+    steps_per_epoch: u64,
+    total_steps: u64,
+    manifest: String,
+}
+
+/// Loads and degrades the training and validation images (reporting skipped files and
+/// [`Event::Loaded`]) and creates the output folder.
+fn load_data(cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<Data> {
+    let (train_scales, val_scales) = scales(cfg);
+    let t_load = Instant::now();
     let train = load_pairs(&cfg.data, &train_scales, cfg.degrade, 0, cfg.patch, cfg.mix.map(|m| (m, cfg.seed)))?;
     let val_mix = cfg.mix.map(|m| (Mix { variants: 2, ..m }, cfg.seed));
     let val = load_pairs(&cfg.val, &val_scales, cfg.degrade, cfg.val_crop, 0, val_mix)?;
@@ -430,7 +443,6 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
     if steps_per_epoch == 0 {
         return Err(Error::Usage(format!("{ppe} patches per epoch is less than one batch of {}", cfg.batch)));
     }
-    let total_steps = steps_per_epoch * cfg.epochs;
     let manifest = manifest_hash(&cfg.data)?;
     on(Event::Loaded {
         images: pairs.len() / cfg.mix.map_or(1, |m| m.variants.max(1)) / train_scales.copies(),
@@ -442,7 +454,14 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
         epochs: cfg.epochs,
         seconds: t_load.elapsed().as_secs_f64(),
     });
+    Ok(Data { pairs, val, steps_per_epoch, total_steps: steps_per_epoch * cfg.epochs, manifest })
+}
 
+/// Trains by `cfg`, reporting to `on`; returns where the loop stopped.
+pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<Progress> {
+    cfg.validate()?;
+    let cfg = &*resolve_mix(cfg, on)?;
+    let Data { pairs, val, steps_per_epoch, total_steps, manifest } = load_data(cfg, on)?;
     let Checkpoint { mut weights, progress: mut prog, m, v } = start(cfg, on)?;
     let trainer = Trainer::with_conv(engine, &weights.params, cfg.batch, cfg.patch, cfg.conv)?.with_margin(cfg.loss_margin);
     if let (Some(m), Some(v)) = (m, v) {
