@@ -27,6 +27,56 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let d = e.device();
     let xs = e.upload("xs", &(0..65536).map(|i| i as f32 * 1e-3).collect::<Vec<_>>())?;
     let out = e.storage("out", groups as u64 * 64 * 4)?;
+    let (pl, bg) = bindings(&e, &xs, &out);
+    let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("load_probe"),
+        source: wgpu::ShaderSource::Wgsl(include_str!("load_probe.wgsl").into()),
+    });
+    let values = groups as f64 * 64.0 * ITERS as f64 * 8.0;
+    println!("{groups} workgroups x 64 invocations x {ITERS} iterations x 8 values; best of 5");
+    println!("{:<44} {:>10} {:>14} {:>14}", "feed", "ms", "ns/value", "extra ns/value");
+    let mut base = 0.0;
+    for (mode, name) in MODES.iter().enumerate() {
+        if (6..8).contains(&mode) && !d.features().contains(wgpu::Features::SUBGROUP) {
+            println!("{name:<44} (no subgroups on this adapter)");
+            continue;
+        }
+        let constants = [("MODE", mode as f64), ("ITERS", ITERS as f64)];
+        let pipe = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(name),
+            layout: Some(&pl),
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
+            cache: None,
+        });
+        let mut best = f64::MAX;
+        for _ in 0..6 {
+            let mut enc = d.create_command_encoder(&Default::default());
+            {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&pipe);
+                pass.set_bind_group(0, &bg, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+            }
+            let t = Instant::now();
+            e.queue().submit([enc.finish()]);
+            e.wait()?;
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        let ns = best * 1e9 / values;
+        if mode == 0 {
+            base = ns;
+        }
+        println!("{name:<44} {:>10.2} {ns:>14.3} {:>14.3}", best * 1e3, ns - base);
+    }
+    Ok(())
+}
+
+/// The probe's pipeline layout and bind group: the values (0), the output (1) and two 256x256
+/// textures, r32float (2) and rgba32float (3).
+fn bindings(e: &Engine, xs: &wgpu::Buffer, out: &wgpu::Buffer) -> (wgpu::PipelineLayout, wgpu::BindGroup) {
+    let d = e.device();
     let tex = |format, bpp: u32| {
         let t = d.create_texture(&wgpu::TextureDescriptor {
             label: Some("probe"),
@@ -87,47 +137,5 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         bind_group_layouts: &[Some(&layout)],
         immediate_size: 0,
     });
-    let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("load_probe"),
-        source: wgpu::ShaderSource::Wgsl(include_str!("load_probe.wgsl").into()),
-    });
-    let values = groups as f64 * 64.0 * ITERS as f64 * 8.0;
-    println!("{groups} workgroups x 64 invocations x {ITERS} iterations x 8 values; best of 5");
-    println!("{:<44} {:>10} {:>14} {:>14}", "feed", "ms", "ns/value", "extra ns/value");
-    let mut base = 0.0;
-    for (mode, name) in MODES.iter().enumerate() {
-        if (6..8).contains(&mode) && !d.features().contains(wgpu::Features::SUBGROUP) {
-            println!("{name:<44} (no subgroups on this adapter)");
-            continue;
-        }
-        let constants = [("MODE", mode as f64), ("ITERS", ITERS as f64)];
-        let pipe = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(name),
-            layout: Some(&pl),
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
-            cache: None,
-        });
-        let mut best = f64::MAX;
-        for _ in 0..6 {
-            let mut enc = d.create_command_encoder(&Default::default());
-            {
-                let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&pipe);
-                pass.set_bind_group(0, &bg, &[]);
-                pass.dispatch_workgroups(groups, 1, 1);
-            }
-            let t = Instant::now();
-            e.queue().submit([enc.finish()]);
-            e.wait()?;
-            best = best.min(t.elapsed().as_secs_f64());
-        }
-        let ns = best * 1e9 / values;
-        if mode == 0 {
-            base = ns;
-        }
-        println!("{name:<44} {:>10.2} {ns:>14.3} {:>14.3}", best * 1e3, ns - base);
-    }
-    Ok(())
+    (pl, bg)
 }

@@ -156,20 +156,7 @@ impl Engine {
         let instance = instance();
         let adapter = pick_adapter(&instance, choice)?;
         let info = adapter.get_info();
-        let al = adapter.limits();
-        // Large images need large bindings: ask for everything the adapter offers there.
-        let limits = wgpu::Limits {
-            max_storage_buffer_binding_size: al.max_storage_buffer_binding_size,
-            max_buffer_size: al.max_buffer_size,
-            max_storage_buffers_per_shader_stage: al.max_storage_buffers_per_shader_stage.min(8),
-            ..wgpu::Limits::downlevel_defaults()
-        };
-        let limits = match options.max_workgroups_per_dimension {
-            Some(m) => {
-                wgpu::Limits { max_compute_workgroups_per_dimension: m.clamp(1, limits.max_compute_workgroups_per_dimension), ..limits }
-            }
-            None => limits,
-        };
+        let limits = limits(&adapter, options);
         // Subgroup kernels broadcast from lanes 0..7: only where every subgroup has 8 lanes or more.
         let subgroups = adapter.features().contains(wgpu::Features::SUBGROUP) && info.subgroup_min_size >= 8 && !no_subgroups_env();
         let features = if subgroups { wgpu::Features::SUBGROUP } else { wgpu::Features::empty() };
@@ -183,22 +170,7 @@ impl Engine {
         }))
         .map_err(|e| Error::Device { adapter: info.name.clone(), reason: e.to_string() })?;
 
-        let lost = Arc::new(Mutex::new(None::<String>));
-        let l2 = lost.clone();
-        device.set_device_lost_callback(move |reason, msg| {
-            if let Ok(mut g) = l2.lock() {
-                *g = Some(format!("{reason:?}: {msg}"));
-            }
-        });
-        // Errors outside an error scope must not panic the process: record them; the next
-        // checked submission reports them.
-        let l3 = lost.clone();
-        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
-            if let Ok(mut g) = l3.lock() {
-                g.get_or_insert_with(|| format!("uncaptured: {e}"));
-            }
-        }));
-
+        let lost = watch_device(&device);
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let built = |sg: bool| -> Vec<Pipeline> {
             specs
@@ -466,6 +438,41 @@ fn pick_adapter(instance: &wgpu::Instance, choice: &AdapterChoice) -> Result<wgp
         Ok(a) => Ok(a),
         Err(e) => all.into_iter().next().ok_or_else(|| Error::NoAdapter { detail: e.to_string() }),
     }
+}
+
+/// The limits an engine asks for: everything the adapter offers for large bindings (large
+/// images), the downlevel defaults otherwise, and the testing cap on workgroups per dimension.
+fn limits(adapter: &wgpu::Adapter, options: &EngineOptions) -> wgpu::Limits {
+    let al = adapter.limits();
+    let limits = wgpu::Limits {
+        max_storage_buffer_binding_size: al.max_storage_buffer_binding_size,
+        max_buffer_size: al.max_buffer_size,
+        max_storage_buffers_per_shader_stage: al.max_storage_buffers_per_shader_stage.min(8),
+        ..wgpu::Limits::downlevel_defaults()
+    };
+    match options.max_workgroups_per_dimension {
+        Some(m) => wgpu::Limits { max_compute_workgroups_per_dimension: m.clamp(1, limits.max_compute_workgroups_per_dimension), ..limits },
+        None => limits,
+    }
+}
+
+/// Where a lost device and errors outside an error scope are recorded (they must not panic the
+/// process): the next checked submission reports them.
+fn watch_device(device: &wgpu::Device) -> Arc<Mutex<Option<String>>> {
+    let lost = Arc::new(Mutex::new(None::<String>));
+    let l2 = lost.clone();
+    device.set_device_lost_callback(move |reason, msg| {
+        if let Ok(mut g) = l2.lock() {
+            *g = Some(format!("{reason:?}: {msg}"));
+        }
+    });
+    let l3 = lost.clone();
+    device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+        if let Ok(mut g) = l3.lock() {
+            g.get_or_insert_with(|| format!("uncaptured: {e}"));
+        }
+    }));
+    lost
 }
 
 /// `TEN_NO_SUBGROUPS=1` (any value but empty or 0) builds an engine without subgroup kernels:

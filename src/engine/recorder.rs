@@ -64,6 +64,48 @@ impl Submissions {
     }
 }
 
+/// A dispatch's contract: params of the spec's size, one buffer per binding after the params,
+/// a grid within the adapter's `max` workgroups per dimension.
+fn check(spec: &KernelSpec, params: usize, buffers: usize, grid: [u32; 3], max: u32) -> Result<()> {
+    if params != spec.params_size {
+        return Err(Error::Shape(format!("{}: params of {params} bytes, the spec says {}", spec.name, spec.params_size)));
+    }
+    if buffers + 1 != spec.bindings.len() {
+        return Err(Error::Shape(format!("{}: {buffers} buffers for {} bindings", spec.name, spec.bindings.len() - 1)));
+    }
+    if grid.iter().any(|&g| g > max) {
+        return Err(Error::Shape(format!("{}: grid {grid:?} exceeds {max} workgroups per dimension", spec.name)));
+    }
+    Ok(())
+}
+
+impl Submissions {
+    /// Writes `bytes` into the next `slot` of the params arena (a new chunk when the current one
+    /// is full): the chunk and the offset within it.
+    fn write_params(&mut self, device: &wgpu::Device, bytes: &[u8], slot: u64, name: &str) -> Result<(usize, u32)> {
+        if bytes.len() as u64 > slot {
+            return Err(Error::Shape(format!("{name}: params of {} bytes exceed a uniform slot", bytes.len())));
+        }
+        if self.chunks.get(self.cur).is_some_and(|c| c.1.len() as u64 + slot > ARENA_CHUNK) {
+            self.cur += 1;
+        }
+        if self.cur == self.chunks.len() {
+            let b = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("params arena"),
+                size: ARENA_CHUNK,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            self.chunks.push((b, Vec::with_capacity(ARENA_CHUNK as usize)));
+        }
+        let data = &mut self.chunks[self.cur].1;
+        let offset = data.len() as u32;
+        data.extend_from_slice(bytes);
+        data.resize(offset as usize + slot as usize, 0);
+        Ok((self.cur, offset))
+    }
+}
+
 /// Records the dispatches, clears and copies of one submission (see the module header).
 /// Made only by [`Engine::run`], so it cannot outlive the closure it is lent to:
 ///
@@ -131,47 +173,15 @@ impl<'e> Recorder<'e> {
     ) -> Result<()> {
         let engine = self.engine;
         let (index, pl) = engine.pipeline(spec)?;
-        if std::mem::size_of::<P>() != spec.params_size {
-            return Err(Error::Shape(format!(
-                "{}: params of {} bytes, the spec says {}",
-                spec.name,
-                std::mem::size_of::<P>(),
-                spec.params_size
-            )));
-        }
-        if buffers.len() + 1 != spec.bindings.len() {
-            return Err(Error::Shape(format!("{}: {} buffers for {} bindings", spec.name, buffers.len(), spec.bindings.len() - 1)));
-        }
         let maxg = engine.limits().max_compute_workgroups_per_dimension;
-        if grid.iter().any(|&g| g > maxg) {
-            return Err(Error::Shape(format!("{}: grid {grid:?} exceeds {maxg} workgroups per dimension", spec.name)));
-        }
+        check(spec, std::mem::size_of::<P>(), buffers.len(), grid, maxg)?;
         if grid.contains(&0) {
             return Ok(());
         }
-        let bytes = bytemuck::bytes_of(params);
         let slot = ARENA_SLOT.max(engine.limits().min_uniform_buffer_offset_alignment as u64);
-        if bytes.len() as u64 > slot {
-            return Err(Error::Shape(format!("{}: params of {} bytes exceed a uniform slot", spec.name, bytes.len())));
-        }
         let st = &mut *self.state;
-        if st.chunks.get(st.cur).is_some_and(|c| c.1.len() as u64 + slot > ARENA_CHUNK) {
-            st.cur += 1;
-        }
-        if st.cur == st.chunks.len() {
-            let b = engine.device().create_buffer(&wgpu::BufferDescriptor {
-                label: Some("params arena"),
-                size: ARENA_CHUNK,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
-            st.chunks.push((b, Vec::with_capacity(ARENA_CHUNK as usize)));
-        }
-        let chunk = st.cur;
-        let (ubuf, data) = &mut st.chunks[chunk];
-        let offset = data.len() as u32;
-        data.extend_from_slice(bytes);
-        data.resize(offset as usize + slot as usize, 0);
+        let (chunk, offset) = st.write_params(engine.device(), bytemuck::bytes_of(params), slot, spec.name)?;
+        let ubuf = &st.chunks[chunk].0;
         let key = GroupKey { pipeline: index, chunk, buffers: buffers.iter().map(|&b| b.clone()).collect() };
         let serial = st.serial;
         let bg = match st.groups.get_mut(&key) {

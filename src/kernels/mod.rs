@@ -28,7 +28,11 @@ macro_rules! params {
 /// (`constants`, `subgroups`, `prelude`) after the list.
 macro_rules! spec {
     ($name:literal, $file:literal, $params:ty, [$($acc:ident $buf:literal: $ty:literal),* $(,)?] $(, $field:ident: $val:expr)* $(,)?) => {
-        $crate::engine::KernelSpec {
+        {
+        // `..BLANK` fills what the call leaves out; a call that gives every field makes it a
+        // no-op, which clippy would flag.
+        #[allow(clippy::needless_update)]
+        let spec = $crate::engine::KernelSpec {
             name: $name,
             file: $file,
             source: include_str!(concat!("../../shaders/", $file)),
@@ -37,6 +41,8 @@ macro_rules! spec {
             interface: Some($crate::engine::Interface { params: <$params>::WGSL, buffers: &[$(($buf, $ty)),*] }),
             $($field: $val,)*
             ..$crate::engine::KernelSpec::BLANK
+        };
+        spec
         }
     };
 }
