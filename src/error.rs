@@ -3,10 +3,37 @@
 //! input or weights file, the device, memory, a diverged run, a broken internal contract).
 
 use std::path::PathBuf;
+use std::sync::OnceLock;
+
+/// A setting an error message asks its reader to change, spelled as the library's API names it
+/// (`Config.patch`, `Options.overwrite`, `Device::Cpu`). A front end installs its own names
+/// once with [`name_settings`] (the `ten` command line names its flags), so the library speaks
+/// of its API and the CLI of its flags.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Setting(pub &'static str);
+
+static NAMES: OnceLock<fn(Setting) -> String> = OnceLock::new();
+
+/// How messages name a [`Setting`] from now on in this process (the first call wins).
+pub fn name_settings(names: fn(Setting) -> String) {
+    let _ = NAMES.set(names);
+}
+
+impl std::fmt::Display for Setting {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match NAMES.get() {
+            Some(names) => f.write_str(&names(*self)),
+            None => write!(f, "`{}`", self.0),
+        }
+    }
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("no GPU adapter found ({detail}); install a Vulkan driver (Debian/Ubuntu: `apt-get install mesa-vulkan-drivers`) or use `--device cpu`")]
+    #[error(
+        "no GPU adapter found ({detail}); install a Vulkan driver (Debian/Ubuntu: `apt-get install mesa-vulkan-drivers`) or use {}",
+        Setting("Device::Cpu")
+    )]
     NoAdapter { detail: String },
     #[error("adapter {adapter}: cannot create a device: {reason}")]
     Device { adapter: String, reason: String },
@@ -35,7 +62,7 @@ pub enum Error {
     #[error("memory: {0}")]
     Memory(String),
     /// The training loss became NaN or infinite.
-    #[error("training diverged at step {step} (loss {loss}); lower --lr")]
+    #[error("training diverged at step {step} (loss {loss}); lower {}", Setting("Config.lr"))]
     Diverged { step: u64, loss: f64 },
     /// A poisoned lock, a serialisation failure, a state the code does not expect.
     #[error("internal error: {0}")]

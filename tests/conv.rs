@@ -4,7 +4,7 @@
 
 mod common;
 
-use ten::engine::{Choice, Engine};
+use ten::engine::{Choice, Engine, Tuned};
 use ten::net::conv::{algo, default_algo, Algo, ConvChoice};
 use ten::network::{enhance_to, GpuNet, Workspace};
 use ten::op::{Conv2dShape, Filter};
@@ -86,7 +86,7 @@ fn each_choice_picks_its_algorithm_and_auto_follows_the_tuning_cache() {
     assert_eq!(algo(&e, ConvChoice::Auto, &c4), Algo::Direct);
     for (pick, want) in [("direct", Algo::Direct), ("winograd F(2,5)", Algo::Winograd(2)), ("no such", default_algo(c2.f))] {
         let key = ten::kernels::conv2d::tune_key(&c2);
-        e.set_choices(vec![Choice { kernel: "conv".into(), shape: key, size: 64 * 64, pick: pick.into() }]);
+        e.set_choices(vec![Choice { kernel: Tuned::Conv, shape: key, size: 64 * 64, pick: pick.into() }]);
         assert_eq!(algo(&e, ConvChoice::Auto, &c2), want, "cached pick {pick:?}");
         // What --conv names wins over the cache.
         assert_eq!(algo(&e, ConvChoice::Direct, &c2), Algo::Direct);
@@ -99,7 +99,7 @@ fn each_choice_picks_its_algorithm_and_auto_follows_the_tuning_cache() {
     let cached: Vec<Choice> = layers
         .iter()
         .map(|l| Choice {
-            kernel: "conv".into(),
+            kernel: Tuned::Conv,
             shape: ten::kernels::conv2d::tune_key(&Conv2dShape::new(1, oh, ow, l.f)),
             size: (ow * oh) as u64,
             pick: "direct".into(),

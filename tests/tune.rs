@@ -7,7 +7,7 @@ mod common;
 
 use common::cli::{bin, gray_png, s, stderr};
 use common::{assert_close, rand_vec};
-use ten::engine::{Choice, Engine};
+use ten::engine::{Choice, Engine, Tuned};
 use ten::kernels::conv2d::{tune_key, Variant};
 use ten::kernels::conv2d_backward_weight::Mapping;
 use ten::model::{param_count, TEN};
@@ -40,7 +40,7 @@ fn tuned_engine_matches_cpu_and_the_cache_round_trips() {
     // algorithm (direct or Winograd) of its 3 layers with Winograd kernels, and of the step's
     // 3 forward layers and 2 input gradients with them (c3's dX is c3's shape again).
     assert_eq!(o.timed, 4 + 4 + 2 + 4 + 3 + 5, "{:#?}", o.entries);
-    let algos: Vec<_> = o.entries.iter().filter(|e| e.kernel == "conv").collect();
+    let algos: Vec<_> = o.entries.iter().filter(|e| e.kernel == Tuned::Conv).collect();
     assert_eq!(algos.len(), 3 + 5, "{algos:#?}");
     for a in algos {
         assert!(a.times.iter().any(|(n, _)| n == "direct") && a.times.iter().any(|(n, _)| n.starts_with("winograd F(4,")), "{a:?}");
@@ -127,7 +127,7 @@ fn tune_off_is_the_rule_and_a_stored_pick_is_run() {
     }
     // A stored pick wins; one this engine cannot run, or an unknown name, falls back to the rule.
     let c2 = Conv2dShape::new(1, 64, 80, TEN[1].f);
-    let set = |pick: &str| e.set_choices(vec![Choice { kernel: "conv2d".into(), shape: tune_key(&c2), size: 64 * 80, pick: pick.into() }]);
+    let set = |pick: &str| e.set_choices(vec![Choice { kernel: Tuned::Conv2d, shape: tune_key(&c2), size: 64 * 80, pick: pick.into() }]);
     set("C4");
     assert_eq!(Variant::choose(&e, &c2), Variant::C4);
     // The nearest tuned size serves other sizes of the same shape.

@@ -92,14 +92,15 @@ fn config_validate_guards_library_callers_with_usage_errors() {
     let ok = Config::preset(Preset::Fast, 2, "d".into(), "v".into(), "o".into());
     assert!(ok.validate().is_ok());
     type Breaker = fn(&mut Config);
+    // The library names its own settings (the CLI names them as flags: cli_* tests).
     let cases: [(&str, Breaker); 6] = [
-        ("--batch", |c| c.batch = 0),
-        ("--lr", |c| c.lr = f32::NAN),
-        ("--patch", |c| c.patch = 1),
-        ("--scale", |c| c.scale = 1),
-        ("--grid-stride", |c| c.sampling = ten::train::data::Sampling::Grid { stride: 0 }),
+        ("`Config.batch`", |c| c.batch = 0),
+        ("`Config.lr`", |c| c.lr = f32::NAN),
+        ("`Config.patch`", |c| c.patch = 1),
+        ("`Config.scale`", |c| c.scale = 1),
+        ("`Sampling::Grid.stride`", |c| c.sampling = ten::train::data::Sampling::Grid { stride: 0 }),
         // A margin of half the patch leaves no pixel to train on.
-        ("--loss-margin", |c| c.loss_margin = c.patch / 2),
+        ("`Config.loss_margin`", |c| c.loss_margin = c.patch / 2),
     ];
     for (flag, break_it) in cases {
         let mut c = ok.clone();

@@ -54,6 +54,8 @@ pub enum Cmd {
 }
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
+    // The library's messages name its settings; here they name the flags that set them.
+    ten::error::name_settings(flag);
     match cli.cmd {
         Cmd::Enhance(a) => enhance::run(a),
         Cmd::Eval(a) => eval::run(a),
@@ -64,6 +66,20 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::Train(a) => train::run(a),
         Cmd::Tune(a) => tune::run(a),
         Cmd::Devices => devices::run(),
+    }
+}
+
+/// The flag that sets a library setting, for the library's error messages: `Config.loss_margin`
+/// is `--loss-margin`, and so on, but for the few whose flag has another name.
+fn flag(s: ten::error::Setting) -> String {
+    match s.0 {
+        "Device::Cpu" => "`--device cpu`".into(),
+        "Runner::new's budget" => "--memory-budget".into(),
+        "Shard::parse" => "--shard".into(),
+        "Config.wd" => "--weight-decay".into(),
+        "Sampling::Grid.stride" => "--grid-stride".into(),
+        "Sampling.per_epoch" => "--patches-per-epoch".into(),
+        api => format!("--{}", api.rsplit('.').next().unwrap_or(api).replace('_', "-")),
     }
 }
 

@@ -38,7 +38,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if a.json {
         let doc = serde_json::json!({
             "adapter": engine.describe(), "cache": o.cache, "seconds": o.seconds,
-            "key": tune::cache_key(&engine), "entries": timed.iter().map(tune::entry_json).collect::<Vec<_>>(),
+            "key": tune::cache_key(&engine), "entries": timed,
         });
         outln!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default())?;
         return Ok(ExitCode::SUCCESS);
@@ -46,7 +46,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     for e in timed {
         let times: Vec<String> =
             e.times.iter().map(|(v, t)| format!("{v} {:.2}{}", t * 1e3, if *v == e.pick { "*" } else { "" })).collect();
-        outln!("{:<28} {:<22} {:<12} {}", e.role, e.kernel, e.shape, times.join("  "))?;
+        outln!("{:<28} {:<22} {:<12} {}", e.role, e.kernel.name(), e.shape.to_string(), times.join("  "))?;
     }
     outln!("times in ms (best of up to 2 runs), * = pick; tuning took {:.1} s", o.seconds)?;
     match &o.cache {

@@ -14,8 +14,8 @@ use std::sync::{Arc, Mutex};
 use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
-pub use choices::Choice;
 use choices::Choices;
+pub use choices::{Choice, ShapeKey, Tuned};
 use pipeline::Pipeline;
 pub use pipeline::{Binding, Interface, KernelSpec};
 pub use recorder::Recorder;
@@ -88,7 +88,7 @@ impl<'e> Caps<'e> {
         self.0.subgroups
     }
     /// See [`Engine::choice`].
-    pub fn choice(self, kernel: &str, shape: &str, size: u64) -> Option<String> {
+    pub fn choice(self, kernel: Tuned, shape: ShapeKey, size: u64) -> Option<String> {
         self.0.choice(kernel, shape, size)
     }
 }
@@ -257,7 +257,7 @@ impl Engine {
 
     /// The tuned pick for `kernel` on `shape`, from the timing at the size nearest `size`
     /// pixels, if the engine was tuned for that shape.
-    pub fn choice(&self, kernel: &str, shape: &str, size: u64) -> Option<String> {
+    pub fn choice(&self, kernel: Tuned, shape: ShapeKey, size: u64) -> Option<String> {
         self.choices.get(kernel, shape, size)
     }
 

@@ -114,9 +114,10 @@ pub fn load_bytes(bytes: &[u8], path: &Path, limits: LoadLimits, range: Range) -
     }
     if (w as u64) * (h as u64) > limits.max_pixels {
         return Err(err(format!(
-            "image is {w}x{h} = {} pixels, over the limit of {} (raise it with --max-pixels)",
+            "image is {w}x{h} = {} pixels, over the limit of {} (raise it with {})",
             w as u64 * h as u64,
-            limits.max_pixels
+            limits.max_pixels,
+            crate::error::Setting("LoadLimits.max_pixels")
         )));
     }
     let mut r = reader()?;

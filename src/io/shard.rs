@@ -10,7 +10,10 @@
 //! or a Kubernetes Indexed Job's `JOB_COMPLETION_INDEX` with the count from `--shard auto/N` or
 //! [`COUNT_ENV`].
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Setting};
+
+/// The setting that gives a shard by hand ([`Shard::parse`]; `--shard` on the command line).
+const SHARD: &str = "Shard::parse";
 use crate::util::hash::Fnv1a;
 
 /// The environment variable that gives the shard count to `--shard auto` on Kubernetes
@@ -53,7 +56,7 @@ impl Shard {
         let spec = spec.trim();
         if spec == "auto" || spec.starts_with("auto/") {
             let count = match spec.strip_prefix("auto/") {
-                Some(n) => Some(number(n, "the COUNT of --shard auto/COUNT")?),
+                Some(n) => Some(number(n, &format!("the COUNT of {} auto/COUNT", Setting(SHARD)))?),
                 None => None,
             };
             return Shard::from_env(count, env);
@@ -82,7 +85,7 @@ impl Shard {
             };
             if id < min || (id - min) % step != 0 || (id - min) / step >= n {
                 return Err(Error::Usage(format!(
-                    "shard auto: array task {id} is not one of the {n} tasks from {min} in steps of {step} (an array of listed IDs needs --shard INDEX/COUNT)"
+                    "shard auto: array task {id} is not one of the {n} tasks from {min} in steps of {step} (an array of listed IDs needs {} INDEX/COUNT)", Setting(SHARD)
                 )));
             }
             return Ok(Shard { index: (id - min) / step, count: n, source: Source::Slurm });
@@ -91,7 +94,10 @@ impl Shard {
             let n = match count {
                 Some(n) => n,
                 None => num(COUNT_ENV)?.ok_or_else(|| {
-                    Error::Usage(format!("shard auto: JOB_COMPLETION_INDEX is set; give the count as --shard auto/COUNT or {COUNT_ENV}"))
+                    Error::Usage(format!(
+                        "shard auto: JOB_COMPLETION_INDEX is set; give the count as {} auto/COUNT or {COUNT_ENV}",
+                        Setting(SHARD)
+                    ))
                 })?,
             };
             if n == 0 || index >= n {
@@ -99,9 +105,10 @@ impl Shard {
             }
             return Ok(Shard { index, count: n, source: Source::Kubernetes });
         }
-        Err(Error::Usage(
-            "shard auto: neither SLURM_ARRAY_TASK_ID (a Slurm job array) nor JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) is set; give --shard INDEX/COUNT".into(),
-        ))
+        Err(Error::Usage(format!(
+            "shard auto: neither SLURM_ARRAY_TASK_ID (a Slurm job array) nor JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) is set; give {} INDEX/COUNT",
+            Setting(SHARD)
+        )))
     }
 
     /// Whether the input at `relative` (its path relative to the folder it was found in) belongs

@@ -2,7 +2,7 @@
 
 use super::KernelSpec;
 use crate::engine::tensor::GpuTensor;
-use crate::engine::{Caps, Recorder};
+use crate::engine::{Caps, Recorder, ShapeKey, Tuned};
 use crate::error::{Error, Result};
 use crate::kernels::op::Conv2dShape;
 
@@ -107,7 +107,7 @@ impl Variant {
     pub fn choose<'a>(engine: impl Into<Caps<'a>>, shape: &Conv2dShape) -> Variant {
         let engine = engine.into();
         engine
-            .choice("conv2d", &tune_key(shape), (shape.h * shape.w) as u64)
+            .choice(Tuned::Conv2d, tune_key(shape), (shape.h * shape.w) as u64)
             .and_then(|p| Variant::from_name(&p))
             .filter(|v| Variant::available(engine).contains(v))
             .unwrap_or_else(|| Variant::auto(engine, shape.f.cout))
@@ -153,8 +153,8 @@ impl Variant {
 }
 
 /// The tuning key of a conv2d shape without its size: batch, channels and kernel.
-pub fn tune_key(shape: &Conv2dShape) -> String {
-    format!("n{} {}->{} k{}", shape.n, shape.f.cin, shape.f.cout, shape.f.k)
+pub fn tune_key(shape: &Conv2dShape) -> ShapeKey {
+    ShapeKey { n: shape.n, cin: shape.f.cin, cout: shape.f.cout, k: shape.f.k }
 }
 
 /// How a launch numbers its work units (8-px blocks, or 16 px x 4 rows for Rows): 8x8-unit

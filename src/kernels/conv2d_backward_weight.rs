@@ -4,7 +4,7 @@
 
 use super::{groups, KernelSpec};
 use crate::engine::tensor::GpuTensor;
-use crate::engine::{Caps, Recorder};
+use crate::engine::{Caps, Recorder, ShapeKey, Tuned};
 use crate::error::{Error, Result};
 use crate::kernels::op::LayerSlot;
 use crate::kernels::op::{Conv2dShape, Filter};
@@ -129,7 +129,7 @@ impl Mapping {
     pub fn choose<'a>(engine: impl Into<Caps<'a>>, n: usize, f: Filter, pixels: usize) -> Mapping {
         let engine = engine.into();
         engine
-            .choice("conv2d_backward_weight", &tune_key(n, f), pixels as u64)
+            .choice(Tuned::Conv2dBackwardWeight, tune_key(n, f), pixels as u64)
             .and_then(|p| Mapping::from_name(&p))
             .filter(|m| Mapping::available(engine).contains(m))
             .unwrap_or_else(|| Mapping::pick(engine, f))
@@ -169,8 +169,8 @@ impl Mapping {
 }
 
 /// The tuning key of a weight gradient without its size: batch and filters.
-pub fn tune_key(n: usize, f: Filter) -> String {
-    format!("n{n} {}->{} k{}", f.cin, f.cout, f.k)
+pub fn tune_key(n: usize, f: Filter) -> ShapeKey {
+    ShapeKey { n, cin: f.cin, cout: f.cout, k: f.k }
 }
 
 /// The stage-1 pipeline for filters `f` under mapping `m`. The subgroup shader has one per k;

@@ -100,7 +100,7 @@ pub fn algo<'a>(engine: impl Into<Caps<'a>>, choice: ConvChoice, shape: &Conv2dS
         ConvChoice::Winograd => Algo::Winograd(4),
         ConvChoice::Auto => engine
             .into()
-            .choice("conv", &crate::kernels::conv2d::tune_key(shape), (shape.h * shape.w) as u64)
+            .choice(crate::engine::Tuned::Conv, crate::kernels::conv2d::tune_key(shape), (shape.h * shape.w) as u64)
             .and_then(|p| Algo::from_name(&p, shape.f.k))
             .unwrap_or_else(|| default_algo(shape.f)),
     }

@@ -195,9 +195,10 @@ impl Workspace {
             let need = (crate::net::tiling::workspace_floats(MIN_REGION) as u64 * 4).div_ceil(1 << 20);
             let halo = crate::net::model::RADIUS;
             return Err(Error::Memory(format!(
-                "a memory budget of {} MiB cannot hold a {MIN_REGION}x{MIN_REGION}-pixel tile (the smallest useful one: {} px plus the network's {halo}-px halo each side), which needs {need} MiB; raise --memory-budget",
+                "a memory budget of {} MiB cannot hold a {MIN_REGION}x{MIN_REGION}-pixel tile (the smallest useful one: {} px plus the network's {halo}-px halo each side), which needs {need} MiB; raise {}",
                 budget >> 20,
-                MIN_REGION - 2 * halo
+                MIN_REGION - 2 * halo,
+                crate::error::Setting("Runner::new's budget")
             )));
         }
         Self::new(engine, r)

@@ -14,10 +14,10 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use serde_json::{json, Value};
+use serde::{Deserialize, Serialize};
 
 use crate::engine::tensor::GpuTensor;
-use crate::engine::{Choice, Engine};
+use crate::engine::{Choice, Engine, ShapeKey, Tuned};
 use crate::error::{Error, Result};
 use crate::kernels::conv2d::{conv2d_variant, Variant};
 use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
@@ -46,16 +46,57 @@ pub struct Workload {
     pub train: Option<(usize, usize)>,
 }
 
-/// One tuned shape: every candidate's time (seconds, best of the timed runs) and the pick.
-#[derive(Clone, Debug, PartialEq)]
+/// One tuned shape: every candidate's time (seconds, best of the timed runs) and the pick; as
+/// the cache and `ten tune --json` write it (`times` as an object, candidate -> seconds).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Entry {
-    pub kernel: String,
-    pub shape: String,
+    pub kernel: Tuned,
+    pub shape: ShapeKey,
     pub size: u64,
     /// What the shape is in the network (e.g. `forward c2`), for people.
     pub role: String,
+    #[serde(with = "times_map")]
     pub times: Vec<(String, f64)>,
     pub pick: String,
+}
+
+/// `Entry::times` as a JSON object (candidate -> seconds), kept in candidate order in memory.
+mod times_map {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(times: &[(String, f64)], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_map(times.iter().map(|(k, t)| (k, t)))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<(String, f64)>, D::Error> {
+        Ok(std::collections::BTreeMap::<String, f64>::deserialize(d)?.into_iter().collect())
+    }
+}
+
+/// What a cached choice is only valid for: the adapter and driver, ten's version and the hash
+/// of every kernel's text and constants.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CacheKey {
+    pub adapter_id: AdapterId,
+    pub ten: String,
+    pub shaders: String,
+}
+
+/// The adapter part of a [`CacheKey`] (its hash names the cache file). Fields in alphabetical
+/// order, as the cache has always written them.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AdapterId {
+    pub backend: String,
+    pub driver: String,
+    pub driver_info: String,
+    pub name: String,
+}
+
+/// The cache file: its key and entries.
+#[derive(Serialize, Deserialize)]
+struct CacheFile {
+    key: CacheKey,
+    entries: Vec<Entry>,
 }
 
 /// What [`prepare`] did.
@@ -92,7 +133,8 @@ pub fn prepare(engine: &Engine, work: Workload, mode: Mode, cache_dir: Option<&P
     }
     let key = cache_key(engine);
     let dir = cache_dir.map(Path::to_path_buf).or_else(self::cache_dir);
-    out.cache = dir.as_ref().map(|d| d.join(format!("tune-{}.json", Fnv1a::of(key["adapter_id"].to_string().as_bytes()))));
+    let id = serde_json::to_string(&key.adapter_id).map_err(|e| Error::Internal(format!("tuning cache key: {e}")))?;
+    out.cache = dir.as_ref().map(|d| d.join(format!("tune-{}.json", Fnv1a::of(id.as_bytes()))));
     let mut cached = match &out.cache {
         Some(p) if p.exists() => match read_cache(p, &key) {
             Ok(v) => v,
@@ -120,12 +162,8 @@ pub fn prepare(engine: &Engine, work: Workload, mode: Mode, cache_dir: Option<&P
     out.seconds = t0.elapsed().as_secs_f64();
     // Entries of other workloads stay in the cache (and in use: the nearest size serves).
     out.entries.append(&mut cached);
-    engine.set_choices(
-        out.entries
-            .iter()
-            .map(|e| Choice { kernel: e.kernel.clone(), shape: e.shape.clone(), size: e.size, pick: e.pick.clone() })
-            .collect(),
-    );
+    engine
+        .set_choices(out.entries.iter().map(|e| Choice { kernel: e.kernel, shape: e.shape, size: e.size, pick: e.pick.clone() }).collect());
     if let (Some(p), true) = (&out.cache, changed || !out.warnings.is_empty()) {
         if let Err(e) = write_cache(p, &key, &out.entries) {
             out.warnings.push(format!("warning: tuning cache not written: {e}"));
@@ -145,70 +183,47 @@ pub fn cache_dir() -> Option<PathBuf> {
 }
 
 /// The cache key of `engine`: what a stored choice is only valid for.
-pub fn cache_key(engine: &Engine) -> Value {
+pub fn cache_key(engine: &Engine) -> CacheKey {
     let i = engine.info();
-    let adapter = json!({"name": i.name, "driver": i.driver, "driver_info": i.driver_info, "backend": format!("{:?}", i.backend)});
+    let adapter_id = AdapterId {
+        backend: format!("{:?}", i.backend),
+        driver: i.driver.clone(),
+        driver_info: i.driver_info.clone(),
+        name: i.name.clone(),
+    };
     let mut h = Fnv1a::default();
     for s in crate::kernels::all() {
         h.eat(s.name.as_bytes());
         h.eat(s.text(s.source).as_bytes());
         h.eat(format!("{:?}", s.constants).as_bytes());
     }
-    json!({"adapter_id": adapter, "ten": env!("CARGO_PKG_VERSION"), "shaders": h.hex()})
+    CacheKey { adapter_id, ten: env!("CARGO_PKG_VERSION").into(), shaders: h.hex() }
 }
 
-fn read_cache(path: &Path, key: &Value) -> std::result::Result<Vec<Entry>, String> {
+fn read_cache(path: &Path, key: &CacheKey) -> std::result::Result<Vec<Entry>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
-    let v: Value = serde_json::from_str(&text).map_err(|e| format!("not JSON: {e}"))?;
-    if v.get("key") != Some(key) {
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("not JSON: {e}"))?;
+    if v.get("key").and_then(|k| CacheKey::deserialize(k).ok()).as_ref() != Some(key) {
         return Err("written for another adapter, driver, ten version or shader set".into());
     }
-    let bad = || "malformed entries".to_string();
-    let entries = v.get("entries").and_then(Value::as_array).ok_or_else(bad)?;
-    entries
-        .iter()
-        .map(|e| {
-            let s = |k: &str| e.get(k).and_then(Value::as_str).map(str::to_string).ok_or_else(bad);
-            let times = e
-                .get("times")
-                .and_then(Value::as_object)
-                .ok_or_else(bad)?
-                .iter()
-                .map(|(k, t)| t.as_f64().map(|t| (k.clone(), t)).ok_or_else(bad))
-                .collect::<std::result::Result<Vec<_>, _>>()?;
-            Ok(Entry {
-                kernel: s("kernel")?,
-                shape: s("shape")?,
-                size: e.get("size").and_then(Value::as_u64).ok_or_else(bad)?,
-                role: s("role")?,
-                times,
-                pick: s("pick")?,
-            })
-        })
-        .collect()
+    CacheFile::deserialize(v).map(|f| f.entries).map_err(|e| format!("malformed entries: {e}"))
 }
 
-fn write_cache(path: &Path, key: &Value, entries: &[Entry]) -> Result<()> {
+fn write_cache(path: &Path, key: &CacheKey, entries: &[Entry]) -> Result<()> {
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
     }
-    let doc = json!({"key": key, "entries": entries.iter().map(entry_json).collect::<Vec<_>>()});
+    let doc = CacheFile { key: key.clone(), entries: entries.to_vec() };
     let text = serde_json::to_string_pretty(&doc).map_err(|e| Error::Internal(format!("tuning cache: {e}")))?;
     crate::util::atomic::write_bytes(path, true, text.as_bytes())
-}
-
-/// An entry as the cache and `ten tune --json` write it.
-pub fn entry_json(e: &Entry) -> Value {
-    let times: serde_json::Map<String, Value> = e.times.iter().map(|(k, t)| (k.clone(), json!(t))).collect();
-    json!({"kernel": e.kernel, "shape": e.shape, "size": e.size, "role": e.role, "times": times, "pick": e.pick})
 }
 
 /// One shape to time: a conv2d call (its candidates are variants), a convolution's algorithm
 /// (`conv`: direct or Winograd) or a weight gradient (its candidates are mappings).
 #[derive(Clone)]
 struct Job {
-    kernel: &'static str,
-    shape: String,
+    kernel: Tuned,
+    shape: ShapeKey,
     size: u64,
     role: String,
     conv: Conv2dShape,
@@ -217,7 +232,7 @@ struct Job {
 
 fn jobs(work: Workload) -> Vec<Job> {
     let conv = |role: String, s: Conv2dShape, size: usize, relu: bool| Job {
-        kernel: "conv2d",
+        kernel: Tuned::Conv2d,
         shape: crate::kernels::conv2d::tune_key(&s),
         size: size as u64,
         role,
@@ -243,7 +258,7 @@ fn jobs(work: Workload) -> Vec<Job> {
         for l in TEN {
             let s = Conv2dShape::new(n, p, p, l.f);
             v.push(Job {
-                kernel: "conv2d_backward_weight",
+                kernel: Tuned::Conv2dBackwardWeight,
                 shape: crate::kernels::conv2d_backward_weight::tune_key(n, l.f),
                 size: (p * p) as u64,
                 role: format!("train dW {} batch {n}", l.name),
@@ -254,12 +269,15 @@ fn jobs(work: Workload) -> Vec<Job> {
     }
     // The algorithm (direct or Winograd) of every convolution Winograd can run, after all the
     // direct variants (the best of which is the `direct` candidate's time).
-    let algos: Vec<Job> =
-        v.iter().filter(|j| j.kernel == "conv2d" && winograd_kernels(j.conv.f.k)).map(|j| Job { kernel: "conv", ..j.clone() }).collect();
+    let algos: Vec<Job> = v
+        .iter()
+        .filter(|j| j.kernel == Tuned::Conv2d && winograd_kernels(j.conv.f.k))
+        .map(|j| Job { kernel: Tuned::Conv, ..j.clone() })
+        .collect();
     v.extend(algos);
     // One job per (kernel, shape, size): the training step's c3 dX is c3's own shape, say.
     let mut seen = std::collections::HashSet::new();
-    v.retain(|j| seen.insert((j.kernel, j.shape.clone(), j.size)));
+    v.retain(|j| seen.insert((j.kernel, j.shape, j.size)));
     v
 }
 
@@ -276,9 +294,9 @@ fn time_job(engine: &Engine, job: &Job, so_far: &[Entry]) -> Result<Entry> {
     };
     let x = tensor(s.input(), 1)?;
     let mut times = Vec::new();
-    if job.kernel == "conv" {
+    if job.kernel == Tuned::Conv {
         times = time_algos(engine, job, &x, so_far)?;
-    } else if job.kernel == "conv2d" {
+    } else if job.kernel == Tuned::Conv2d {
         let y = GpuTensor { buffer: engine.storage("tune out", s.output().bytes())?, layout: s.output() };
         let packed = engine.upload("tune packed", &fill(f.packed_len() * 4, 2))?;
         // The rule's pick first, so that the cut applies to the others at once.
@@ -303,7 +321,7 @@ fn time_job(engine: &Engine, job: &Job, so_far: &[Entry]) -> Result<Entry> {
         }
     }
     let pick = times.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map(|t| t.0.clone()).unwrap_or_default();
-    Ok(Entry { kernel: job.kernel.into(), shape: job.shape.clone(), size: job.size, role: job.role.clone(), times, pick })
+    Ok(Entry { kernel: job.kernel, shape: job.shape, size: job.size, role: job.role.clone(), times, pick })
 }
 
 /// The candidates of a `conv` job: `direct` at its best variant's time (the conv2d entry of the
@@ -312,7 +330,7 @@ fn time_algos(engine: &Engine, job: &Job, x: &GpuTensor, so_far: &[Entry]) -> Re
     let s = job.conv;
     let f = s.f;
     let y = GpuTensor { buffer: engine.storage("tune out", s.output().bytes())?, layout: s.output() };
-    let direct = so_far.iter().find(|e| e.kernel == "conv2d" && e.shape == job.shape && e.size == job.size);
+    let direct = so_far.iter().find(|e| e.kernel == Tuned::Conv2d && e.shape == job.shape && e.size == job.size);
     let direct = match direct.and_then(|e| e.times.iter().map(|t| t.1).min_by(f64::total_cmp)) {
         Some(t) => t,
         None => {

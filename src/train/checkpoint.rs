@@ -56,7 +56,10 @@ impl Checkpoint {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         let (weights, extra) = Weights::from_bytes(&bytes, path)?;
         if weights.scale != scale {
-            return Err(Error::weights(path, format!("checkpoint is x{}, --scale is {scale}", weights.scale)));
+            return Err(Error::weights(
+                path,
+                format!("checkpoint is x{}, {} is {scale}", weights.scale, crate::error::Setting("Config.scale")),
+            ));
         }
         let g = |k: &str| -> Result<u64> {
             weights.meta.get(k).and_then(|v| v.parse().ok()).ok_or_else(|| Error::weights(path, format!("checkpoint lacks {k}")))

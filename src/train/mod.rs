@@ -17,7 +17,7 @@ pub use checkpoint::{best_path, last_path, manifest_hash, Checkpoint, Progress};
 pub use preset::Preset;
 
 use crate::engine::Engine;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Setting};
 use crate::image::degrade::Degrade;
 use crate::image::factor::{Factor, FactorRange};
 use crate::image::metrics::psnr;
@@ -123,71 +123,97 @@ impl Config {
         }
     }
 
-    /// A one-line description of the recipe, stored in every checkpoint.
+    /// The recipe as named values, in the order of its line ([`Config::recipe`]): what a resumed
+    /// run compares with its checkpoint's ([`Recipe::change`]).
+    pub fn recipe_items(&self) -> Recipe {
+        // `noise: auto` until `run_with` has measured the frames; the checkpoints then hold the
+        // level used.
+        let degrade = self.mix.map_or(format!("{:?}", self.degrade), |m| {
+            let noise = match (self.mix_noise_auto, m.noise_min > 0.0) {
+                (true, _) => "auto".to_string(),
+                (false, false) => format!("{:?}", m.noise),
+                (false, true) => format!("{:?}..{:?}", m.noise_min, m.noise),
+            };
+            format!("Mix {{ variants: {}, blur: {:?}, noise: {noise} }}", m.variants, m.blur)
+        });
+        let mut items = vec![
+            ("preset", self.preset.to_string()),
+            ("init", self.init_name()),
+            ("opt", format!("{:?}", self.opt)),
+            ("lr", self.lr.to_string()),
+            ("schedule", format!("{:?}", self.schedule)),
+            ("momentum", self.momentum.to_string()),
+            ("wd", self.wd.to_string()),
+            ("epochs", self.epochs.to_string()),
+            ("batch", self.batch.to_string()),
+            ("patch", self.patch.to_string()),
+            ("sampling", format!("{:?}", self.sampling)),
+            ("degrade", degrade),
+            ("loss", format!("{:?}", self.loss)),
+        ];
+        // Only when set, so that the recipe lines of runs without them read as before.
+        if self.loss_margin > 0 {
+            items.push(("margin", self.loss_margin.to_string()));
+        }
+        items.push(("seed", self.seed.to_string()));
+        if let Some(f) = self.factors {
+            items.push(("factors", f.to_string()));
+        }
+        Recipe(items.into_iter().map(|(k, v)| (k.to_string(), v)).collect())
+    }
+
+    /// A one-line description of the recipe, stored in every checkpoint (`key value ...`).
     pub fn recipe(&self) -> String {
-        format!(
-            "preset {} init {} opt {:?} lr {} schedule {:?} momentum {} wd {} epochs {} batch {} patch {} sampling {:?} degrade {} loss {:?}{} seed {}",
-            self.preset, self.init_name(), self.opt, self.lr, self.schedule, self.momentum, self.wd, self.epochs, self.batch, self.patch, self.sampling,
-            // `noise: auto` until `run_with` has measured the frames; the checkpoints then hold
-            // the level used.
-            self.mix.map_or(format!("{:?}", self.degrade), |m| {
-                let noise = match (self.mix_noise_auto, m.noise_min > 0.0) {
-                    (true, _) => "auto".to_string(),
-                    (false, false) => format!("{:?}", m.noise),
-                    (false, true) => format!("{:?}..{:?}", m.noise_min, m.noise),
-                };
-                format!("Mix {{ variants: {}, blur: {:?}, noise: {noise} }}", m.variants, m.blur)
-            }),
-            self.loss,
-            // Only when set, so that the recipe lines of runs without it read as before.
-            if self.loss_margin > 0 { format!(" margin {}", self.loss_margin) } else { String::new() },
-            self.seed
-        ) + &self.factors.map_or(String::new(), |f| format!(" factors {f}"))
+        self.recipe_items().line()
     }
 }
 
 impl Config {
     /// Refuses values that have no meaning (the CLI's parsers refuse them first; this guards
-    /// library callers): each message names the flag, the value and the valid range.
+    /// library callers): each message names the setting, the value and the valid range.
     pub fn validate(&self) -> Result<()> {
-        let bad = |flag: &str, v: String, range: &str| Err(Error::Usage(format!("--{flag} {v}: outside {range}")));
+        let bad = |field: &'static str, v: String, range: &str| Err(Error::Usage(format!("{} {v}: outside {range}", Setting(field))));
         if !(2..=8).contains(&self.scale) {
-            return bad("scale", self.scale.to_string(), "2..=8");
+            return bad("Config.scale", self.scale.to_string(), "2..=8");
         }
         if !(self.lr.is_finite() && self.lr > 0.0 && self.lr <= 1.0) {
-            return bad("lr", self.lr.to_string(), "(0, 1]");
+            return bad("Config.lr", self.lr.to_string(), "(0, 1]");
         }
         if !(self.wd.is_finite() && (0.0..1.0).contains(&self.wd)) {
-            return bad("weight-decay", self.wd.to_string(), "[0, 1)");
+            return bad("Config.wd", self.wd.to_string(), "[0, 1)");
         }
         if !(1..=1024).contains(&self.batch) {
-            return bad("batch", self.batch.to_string(), "1..=1024");
+            return bad("Config.batch", self.batch.to_string(), "1..=1024");
         }
         if !(crate::net::model::RECEPTIVE_FIELD..=256).contains(&self.patch) {
-            return bad("patch", self.patch.to_string(), &format!("{}..=256 (the receptive field)", crate::net::model::RECEPTIVE_FIELD));
+            return bad(
+                "Config.patch",
+                self.patch.to_string(),
+                &format!("{}..=256 (the receptive field)", crate::net::model::RECEPTIVE_FIELD),
+            );
         }
         if 2 * self.loss_margin >= self.patch {
             return bad(
-                "loss-margin",
+                "Config.loss_margin",
                 self.loss_margin.to_string(),
-                &format!("0..={} (under half of --patch {})", (self.patch - 1) / 2, self.patch),
+                &format!("0..={} (under half of {} {})", (self.patch - 1) / 2, Setting("Config.patch"), self.patch),
             );
         }
         if self.epochs == 0 {
-            return bad("epochs", "0".into(), "1..=100000");
+            return bad("Config.epochs", "0".into(), "1..=100000");
         }
         match self.sampling {
-            Sampling::Grid { stride: 0 } => return bad("grid-stride", "0".into(), "1..=4096"),
+            Sampling::Grid { stride: 0 } => return bad("Sampling::Grid.stride", "0".into(), "1..=4096"),
             Sampling::Random { per_epoch: 0, .. } | Sampling::Energy { per_epoch: 0, .. } => {
-                return bad("patches-per-epoch", "0".into(), "1..=10^8")
+                return bad("Sampling.per_epoch", "0".into(), "1..=10^8")
             }
             _ => {}
         }
         if self.val_crop != 0 && self.val_crop < 16 {
-            return bad("val-crop", self.val_crop.to_string(), "0 or 16..=65536");
+            return bad("Config.val_crop", self.val_crop.to_string(), "0 or 16..=65536");
         }
         if self.max_steps == Some(0) {
-            return bad("max-steps", "0".into(), "1..=10^12");
+            return bad("Config.max_steps", "0".into(), "1..=10^12");
         }
         Ok(())
     }
@@ -283,10 +309,51 @@ pub fn run(engine: &Engine, cfg: &Config) -> Result<Progress> {
     run_with(engine, cfg, &mut |_| {})
 }
 
-/// How recipe line `now` differs from `was`, word by word, each change after the word before it
-/// (its key): `"loss L1 -> Mean"`; both lines whole when their word counts differ; `None` when
-/// they are the same. A resume continues with the flags given, so a changed preset or a
-/// forgotten flag changes the run, which the CLI says before the first step.
+/// A training recipe as named values (key, value as written in the recipe line), in order.
+/// Checkpoints keep it beside the line (metadata `recipe.items`, JSON).
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Recipe(pub Vec<(String, String)>);
+
+impl Recipe {
+    /// `key value key value ...`.
+    pub fn line(&self) -> String {
+        self.0.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(" ")
+    }
+
+    /// How `now` differs from `was`, value by value: `"loss L1 -> Mean"`, a key only one of them
+    /// has as `"margin (none) -> 7"`; `None` when they are the same. A resume continues with
+    /// the flags given, so a changed preset or a forgotten flag changes the run, which the CLI
+    /// says before the first step.
+    pub fn change(was: &Recipe, now: &Recipe) -> Option<String> {
+        let get = |r: &Recipe, k: &str| r.0.iter().find(|(key, _)| key == k).map(|(_, v)| v.clone());
+        let mut keys: Vec<&String> = now.0.iter().map(|(k, _)| k).collect();
+        keys.extend(was.0.iter().map(|(k, _)| k).filter(|k| get(now, k).is_none()));
+        let changes: Vec<String> = keys
+            .into_iter()
+            .filter_map(|k| {
+                let (a, b) = (get(was, k), get(now, k));
+                (a != b).then(|| format!("{k} {} -> {}", a.as_deref().unwrap_or("(none)"), b.as_deref().unwrap_or("(none)")))
+            })
+            .collect();
+        (!changes.is_empty()).then(|| changes.join("; "))
+    }
+}
+
+/// The metadata key of a checkpoint's [`Recipe`].
+pub const RECIPE_ITEMS: &str = "recipe.items";
+
+/// How the recipe of a checkpoint's metadata differs from `now`: by value where the checkpoint
+/// holds its [`Recipe`], else (a checkpoint written before it did) by its recipe line.
+fn checkpoint_recipe_change(meta: &std::collections::BTreeMap<String, String>, now: &Recipe) -> Option<String> {
+    match meta.get(RECIPE_ITEMS).and_then(|j| serde_json::from_str::<Recipe>(j).ok()) {
+        Some(was) => Recipe::change(&was, now),
+        None => meta.get("recipe").and_then(|was| recipe_change(was, &now.line())),
+    }
+}
+
+/// How recipe line `now` differs from `was`, word by word (for checkpoints without a
+/// [`Recipe`]), each change after the word before it (its key): `"loss L1 -> Mean"`; both
+/// lines whole when their word counts differ; `None` when they are the same.
 pub fn recipe_change(was: &str, now: &str) -> Option<String> {
     if was == now {
         return None;
@@ -311,7 +378,7 @@ fn start(cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<Checkpoint> {
     if cfg.resume && last_path(&cfg.out).exists() {
         let path = last_path(&cfg.out);
         let ck = Checkpoint::load(&path, cfg.scale)?;
-        let recipe_change = ck.weights.meta.get("recipe").and_then(|was| recipe_change(was, &cfg.recipe()));
+        let recipe_change = checkpoint_recipe_change(&ck.weights.meta, &cfg.recipe_items());
         on(Event::Resumed { path, progress: ck.progress, recipe_change });
         return Ok(ck);
     }
@@ -324,7 +391,7 @@ fn start(cfg: &Config, on: &mut dyn FnMut(Event)) -> Result<Checkpoint> {
         }
         None if cfg.init_shipped => {
             let mut w = Weights::shipped(cfg.scale)
-                .ok_or_else(|| Error::Usage(format!("no shipped x{} model to start from; give --init", cfg.scale)))??;
+                .ok_or_else(|| Error::Usage(format!("no shipped x{} model to start from; give {}", cfg.scale, Setting("Config.init"))))??;
             w.meta.insert("init".into(), format!("from the shipped x{} model", cfg.scale));
             w
         }
@@ -351,7 +418,11 @@ impl Outputs<'_> {
     /// Stamps progress and provenance (and `extra_meta`) into `w`'s metadata.
     fn stamp(&self, w: &mut Weights, prog: &Progress, extra_meta: &[(&str, String)]) {
         Checkpoint::stamp(w, prog);
-        w.meta.insert("recipe".into(), self.cfg.recipe());
+        let recipe = self.cfg.recipe_items();
+        w.meta.insert("recipe".into(), recipe.line());
+        if let Ok(items) = serde_json::to_string(&recipe) {
+            w.meta.insert(RECIPE_ITEMS.into(), items);
+        }
         w.meta.insert("command".into(), self.cfg.command.clone());
         w.meta.insert("data_manifest".into(), self.manifest.clone());
         w.meta.insert("commit".into(), self.commit.clone());

@@ -45,7 +45,13 @@ pub fn remove_in_flight() {
 /// early to skip work, and `write_with` checks again at write time.
 pub fn refuse_existing(path: &Path, overwrite: bool) -> Result<()> {
     if !overwrite && path.exists() {
-        return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::AlreadyExists, "exists (pass --overwrite to replace it)")));
+        return Err(Error::io(
+            path,
+            std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                format!("exists (replace it with {})", crate::error::Setting("Options.overwrite")),
+            ),
+        ));
     }
     Ok(())
 }
