@@ -105,9 +105,7 @@ fn missing_or_mismatched_weights_are_clear_errors_without_output() {
 fn a_batch_goes_on_past_bad_files_and_reports_them() {
     let d = tempfile::tempdir().unwrap();
     let w = weights(d.path(), 2);
-    let indir = d.path().join("in");
-    std::fs::create_dir(&indir).unwrap();
-    gray_png(&indir.join("a.png"), 12, 10);
+    let indir = gray_pngs(d.path(), "in", &[("a.png", 12, 10)]);
     std::fs::write(indir.join("b.png"), b"this is text, not a PNG").unwrap();
     std::fs::write(indir.join("c.png"), b"").unwrap();
     gray_png(&indir.join("d.png"), 9, 9);
@@ -532,9 +530,7 @@ fn any_factor_or_output_size_gives_the_size_asked_for() {
 #[test]
 fn eval_reports_a_list_of_factors() {
     let d = tempfile::tempdir().unwrap();
-    let data = d.path().join("data");
-    std::fs::create_dir_all(&data).unwrap();
-    gray_png(&data.join("a.png"), 40, 30);
+    let data = gray_pngs(d.path(), "data", &[("a.png", 40, 30)]);
     let multi = d.path().join("multi.safetensors");
     assert!(ten(&["init-weights", "--scale", "1.5..4", "-o", s(&multi)]).status.success());
     let o = ten(&["eval", "--data", s(&data), "--scale", "2,2.5", "--weights", s(&multi), "--device", "cpu", "--quiet"]);

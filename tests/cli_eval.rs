@@ -8,10 +8,7 @@ use common::cli::*;
 fn eval_json_fields_and_plot_png() {
     let d = tempfile::tempdir().unwrap();
     let w = weights(d.path(), 2);
-    let gt = d.path().join("gt");
-    std::fs::create_dir(&gt).unwrap();
-    gray_png(&gt.join("a.png"), 40, 30);
-    gray_png(&gt.join("b.png"), 33, 27);
+    let gt = gray_pngs(d.path(), "gt", &[("a.png", 40, 30), ("b.png", 33, 27)]);
     let plot = d.path().join("gain.png");
     let o = ten(&["eval", "--data", s(&gt), "--scale", "2", "--weights", s(&w), "--json", "--plot", s(&plot)]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -38,9 +35,7 @@ fn text_pixels_left(p: &image::RgbImage) -> usize {
 fn eval_plot_has_labels() {
     let d = tempfile::tempdir().unwrap();
     let w = weights(d.path(), 2);
-    let gt = d.path().join("gt");
-    std::fs::create_dir(&gt).unwrap();
-    gray_png(&gt.join("a.png"), 40, 30);
+    let gt = gray_pngs(d.path(), "gt", &[("a.png", 40, 30)]);
     let plot = d.path().join("gain.png");
     let o = ten(&["eval", "--data", s(&gt), "--scale", "2", "--weights", s(&w), "--plot", s(&plot), "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -146,9 +141,7 @@ fn registration_goes_on_past_a_pair_that_fails_and_reports_it() {
 fn eval_method_ten_x8_is_reported_and_bicubic_is_refused() {
     let d = tempfile::tempdir().unwrap();
     let w = weights(d.path(), 2);
-    let gt = d.path().join("gt");
-    std::fs::create_dir(&gt).unwrap();
-    gray_png(&gt.join("a.png"), 40, 30);
+    let gt = gray_pngs(d.path(), "gt", &[("a.png", 40, 30)]);
     let run = |m: &str| ten(&["eval", "--data", s(&gt), "--weights", s(&w), "--json", "--method", m]);
     let (x8, one) = (run("ten-x8"), run("ten"));
     assert!(x8.status.success() && one.status.success(), "{} {}", stderr(&x8), stderr(&one));

@@ -69,10 +69,8 @@ pub struct Args {
     /// One JSON document instead of the table.
     #[arg(long)]
     json: bool,
-    /// Kernel tuning: auto (the per-adapter cache, timing what it lacks), off (the built-in
-    /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
-    #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
-    tune: ten::tune::Mode,
+    #[command(flatten)]
+    tune: super::values::Tune,
     /// Convolution algorithm of the whole forward pass (and --frames): auto, direct or
     /// winograd, as `enhance --conv`; the per-layer rows time every algorithm whatever is asked.
     #[arg(long, value_enum, env = "TEN_CONV", default_value_t = ten::ConvChoice::Auto)]
@@ -145,7 +143,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     } else {
         Workload { frame: Some((lw * s, lh * s)), train: None }
     };
-    super::report_tune(Some(ten::tune::prepare(&engine, work, a.tune, None)?), a.json);
+    super::report_tune(Some(ten::tune::prepare(&engine, work, a.tune.mode, None)?), a.json);
     if a.train {
         return bench_train(&engine, &a, rep);
     }
@@ -316,7 +314,7 @@ fn frame_runners(a: &Args, lw: usize, lh: usize) -> Result<Vec<ten::Runner>> {
     let runners: Vec<ten::Runner> = runners.into_iter().map(|r| r.with_conv(a.conv)).collect();
     if a.method.uses_network() {
         for r in &runners {
-            super::report_tune(r.tune(a.tune, lw * a.scale as usize, lh * a.scale as usize)?, a.json);
+            super::report_tune(r.tune(a.tune.mode, lw * a.scale as usize, lh * a.scale as usize)?, a.json);
         }
     }
     Ok(runners)

@@ -46,12 +46,5 @@ impl Geometry {
 
 /// WxH with each side in 1..=65536.
 fn out_size(s: &str) -> Result<(usize, usize), String> {
-    let bad = || format!("{s:?} is not WxH with each side in 1..=65536, e.g. 1024x768");
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (usize, usize) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
-    if (1..=65536).contains(&w) && (1..=65536).contains(&h) {
-        Ok((w, h))
-    } else {
-        Err(bad())
-    }
+    super::values::wxh(s, 65536, "1024x768")
 }

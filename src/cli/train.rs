@@ -119,10 +119,8 @@ pub struct Args {
     /// No progress bar or periodic lines (the per-epoch JSON lines still go to stdout).
     #[arg(short, long)]
     quiet: bool,
-    /// Kernel tuning: auto (the per-adapter cache, timing what it lacks), off (the built-in
-    /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
-    #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
-    tune: ten::tune::Mode,
+    #[command(flatten)]
+    tune: super::values::Tune,
     /// Convolution algorithm of the training step's forward layers and input gradients (the
     /// weight gradients stay direct): auto (what `ten tune` measured for the step's shapes,
     /// else Winograd for C2), direct, or winograd. Validation runs as `enhance`'s default.
@@ -196,7 +194,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     // The training step's shapes, and validation's tiles (centre crops of --val-crop px).
     let v = if cfg.val_crop > 0 { cfg.val_crop } else { 256 };
     let work = ten::tune::Workload { frame: Some((v, v)), train: Some((cfg.batch, cfg.patch)) };
-    super::report_tune(Some(ten::tune::prepare(&engine, work, a.tune, None)?), a.quiet);
+    super::report_tune(Some(ten::tune::prepare(&engine, work, a.tune.mode, None)?), a.quiet);
     let mut reporter = Reporter::new(a.quiet);
     let p = train::run_with(&engine, &cfg, &mut reporter.callback())?;
     errln!("train: stopped at step {}, epoch {}; best val gain {:.3} dB", p.step, p.epoch, p.best_gain);

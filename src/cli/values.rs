@@ -49,10 +49,15 @@ pub fn val_crop(s: &str) -> Result<usize, String> {
 
 /// WxH with each side in 1..=16384: sizes of synthetic frames (`ten bench --size`).
 pub fn size(s: &str) -> Result<(usize, usize), String> {
-    let bad = || format!("{s:?} is not WxH with each side in 1..=16384, e.g. 640x512");
+    wxh(s, 16384, "640x512")
+}
+
+/// WxH with each side in 1..=`max` (`example` in the message).
+pub fn wxh(s: &str, max: usize, example: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("{s:?} is not WxH with each side in 1..={max}, e.g. {example}");
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
     let (w, h): (usize, usize) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
-    if (1..=16384).contains(&w) && (1..=16384).contains(&h) {
+    if (1..=max).contains(&w) && (1..=max).contains(&h) {
         Ok((w, h))
     } else {
         Err(bad())
@@ -107,4 +112,13 @@ pub fn share(s: &str) -> Result<f64, String> {
 /// A finite float in [0, 1]: where a blend lies between its two models.
 pub fn unit(s: &str) -> Result<f32, String> {
     finite_in(s, 0.0, 1.0, "").map(|v| v as f32)
+}
+
+/// `--tune`, shared by the commands that run kernels.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct Tune {
+    /// Kernel tuning: auto (the per-adapter cache, timing what it lacks), off (the built-in
+    /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
+    #[arg(long = "tune", value_name = "TUNE", value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
+    pub mode: ten::tune::Mode,
 }

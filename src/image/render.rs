@@ -75,21 +75,14 @@ impl Colormap {
 
 /// 3x5 glyphs for the labels (bit 2 = left column), enough for "BICUBIC", "TEN", "GROUND TRUTH".
 fn glyph(c: char) -> [u8; 5] {
-    match c {
-        'B' => [6, 5, 6, 5, 6],
-        'I' => [7, 2, 2, 2, 7],
-        'C' => [3, 4, 4, 4, 3],
-        'U' => [5, 5, 5, 5, 7],
-        'T' => [7, 2, 2, 2, 2],
-        'E' => [7, 4, 6, 4, 7],
-        'N' => [5, 7, 7, 5, 5],
-        'G' => [3, 4, 5, 5, 3],
-        'R' => [6, 5, 6, 5, 5],
-        'O' => [2, 5, 5, 5, 2],
-        'D' => [6, 5, 5, 5, 6],
-        'H' => [5, 5, 7, 5, 5],
-        _ => [0; 5],
-    }
+    // One row of the table per four letters.
+    #[rustfmt::skip]
+    const GLYPHS: [(char, [u8; 5]); 12] = [
+        ('B', [6, 5, 6, 5, 6]), ('I', [7, 2, 2, 2, 7]), ('C', [3, 4, 4, 4, 3]), ('U', [5, 5, 5, 5, 7]),
+        ('T', [7, 2, 2, 2, 2]), ('E', [7, 4, 6, 4, 7]), ('N', [5, 7, 7, 5, 5]), ('G', [3, 4, 5, 5, 3]),
+        ('R', [6, 5, 6, 5, 5]), ('O', [2, 5, 5, 5, 2]), ('D', [6, 5, 5, 5, 6]), ('H', [5, 5, 7, 5, 5]),
+    ];
+    GLYPHS.iter().find(|(g, _)| *g == c).map_or([0; 5], |(_, bits)| *bits)
 }
 
 pub(crate) fn label(img: &mut RgbImage, x0: u32, text: &str) {

@@ -30,11 +30,7 @@ params! {
 }
 
 pub static SPEC: KernelSpec = spec!(
-    "bicubic",
-    "bicubic.wgsl",
-    BicubicParams,
-    [Read "src": "f32", ReadWrite "dst": "f32"],
-    prelude: Some(crate::engine::tensor::layout_wgsl)
+    "bicubic", "bicubic.wgsl", BicubicParams, [Read "src": "f32", ReadWrite "dst": "f32"], prelude: Some(crate::engine::tensor::layout_wgsl)
 );
 
 /// The module's pipelines, for [`super::all`].

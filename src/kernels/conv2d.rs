@@ -24,10 +24,7 @@ params! {
 }
 
 pub static SPEC: KernelSpec = spec!(
-    "conv2d",
-    "conv2d.wgsl",
-    Conv2dParams,
-    [Read "x": "f32", Read "wt": "vec4<f32>", ReadWrite "y": "f32"],
+    "conv2d", "conv2d.wgsl", Conv2dParams, [Read "x": "f32", Read "wt": "vec4<f32>", ReadWrite "y": "f32"],
     prelude: Some(crate::engine::tensor::layout_wgsl)
 );
 
@@ -37,13 +34,8 @@ pub static SPEC_C8: KernelSpec = KernelSpec { name: "conv2d_c8", constants: &[("
 /// `shaders/conv2d_sg.wgsl`, one pipeline per kernel size (a pipeline constant, so the tap loops
 /// unroll): same params, packed weights and result as `conv2d.wgsl`.
 const SG_BASE: KernelSpec = spec!(
-    "conv2d_sg",
-    "conv2d_sg.wgsl",
-    Conv2dParams,
-    [Read "x4": "vec4<f32>", Read "wt": "f32", ReadWrite "y": "f32"],
-    constants: &[("K", 3.0)],
-    subgroups: true,
-    prelude: Some(crate::engine::tensor::layout_wgsl)
+    "conv2d_sg", "conv2d_sg.wgsl", Conv2dParams, [Read "x4": "vec4<f32>", Read "wt": "f32", ReadWrite "y": "f32"],
+    constants: &[("K", 3.0)], subgroups: true, prelude: Some(crate::engine::tensor::layout_wgsl)
 );
 /// `conv2d_sg` per kernel size.
 pub static SG: [KernelSpec; 4] = per_k!(SG_BASE, "conv2d_sg", "K");
@@ -52,12 +44,8 @@ pub static SG: [KernelSpec; 4] = per_k!(SG_BASE, "conv2d_sg", "K");
 /// output channel), one pipeline per kernel size and R (2, 4 or 8); same params, packed weights
 /// and result.
 const ROWS_BASE: KernelSpec = spec!(
-    "conv2d_rows",
-    "conv2d_rows.wgsl",
-    Conv2dParams,
-    [Read "x4": "vec4<f32>", Read "wt": "f32", ReadWrite "y": "f32"],
-    constants: &[("K", 3.0)],
-    prelude: Some(crate::engine::tensor::layout_wgsl)
+    "conv2d_rows", "conv2d_rows.wgsl", Conv2dParams, [Read "x4": "vec4<f32>", Read "wt": "f32", ReadWrite "y": "f32"],
+    constants: &[("K", 3.0)], prelude: Some(crate::engine::tensor::layout_wgsl)
 );
 /// `conv2d_rows` per kernel size, 4 rows (R's default), then 2 and 8 rows.
 pub static ROWS: [KernelSpec; 4] = per_k!(ROWS_BASE, "conv2d_rows", "K");

@@ -3,6 +3,8 @@
 //! gradient buffer at the layer's slot). Deterministic: no atomics.
 
 use super::{groups, KernelSpec};
+use wgpu::Buffer;
+
 use crate::engine::tensor::GpuTensor;
 use crate::engine::{Caps, Recorder, ShapeKey, Tuned};
 use crate::error::{Error, Result};
@@ -214,8 +216,8 @@ pub fn conv2d_backward_weight(
     x: &GpuTensor,
     dy: &GpuTensor,
     slot: LayerSlot,
-    part: &wgpu::Buffer,
-    grad: &wgpu::Buffer,
+    part: &Buffer,
+    grad: &Buffer,
 ) -> Result<()> {
     let l = x.layout;
     let m = Mapping::choose(rec.caps(), l.n, slot.f, l.h * l.w);

@@ -25,10 +25,7 @@ params! {
 }
 
 pub static SPEC: KernelSpec = spec!(
-    "mse",
-    "mse.wgsl",
-    MseParams,
-    [Read "yv": "f32", Read "gv": "f32", ReadWrite "dy": "f32", ReadWrite "part": "f32"],
+    "mse", "mse.wgsl", MseParams, [Read "yv": "f32", Read "gv": "f32", ReadWrite "dy": "f32", ReadWrite "part": "f32"],
     prelude: Some(crate::engine::tensor::layout_wgsl)
 );
 

@@ -99,10 +99,7 @@ pub static SPEC_GEMM: KernelSpec =
 /// `winograd_gemm_sg.wgsl`: the same products with the weights broadcast across the subgroup
 /// (engines with subgroups).
 pub static SPEC_GEMM_SG: KernelSpec = spec!(
-    "winograd_gemm_sg",
-    "winograd_gemm_sg.wgsl",
-    WinogradGemmParams,
-    [Read "u": "f32", Read "v": "vec4<f32>", ReadWrite "m": "f32"],
+    "winograd_gemm_sg", "winograd_gemm_sg.wgsl", WinogradGemmParams, [Read "u": "f32", Read "v": "vec4<f32>", ReadWrite "m": "f32"],
     subgroups: true
 );
 

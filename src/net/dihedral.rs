@@ -18,24 +18,19 @@ pub const COUNT: u8 = 8;
 
 /// Plane `p` under symmetry `k` (0..8; 0 is the identity). A transpose swaps width and height.
 pub fn apply(p: &Plane, k: u8) -> Plane {
-    let t = if k & 4 != 0 { transpose(p) } else { p.clone() };
-    let t = if k & 1 != 0 { mirror_x(&t) } else { t };
-    if k & 2 != 0 {
-        mirror_y(&t)
-    } else {
-        t
-    }
+    steps(k).iter().fold(p.clone(), |t, f| f(&t))
 }
 
 /// Undoes [`apply`]: `inverse(&apply(p, k), k) == *p`.
 pub fn inverse(p: &Plane, k: u8) -> Plane {
-    let t = if k & 2 != 0 { mirror_y(p) } else { p.clone() };
-    let t = if k & 1 != 0 { mirror_x(&t) } else { t };
-    if k & 4 != 0 {
-        transpose(&t)
-    } else {
-        t
-    }
+    steps(k).iter().rev().fold(p.clone(), |t, f| f(&t))
+}
+
+/// Symmetry `k` as its steps, in order: transpose (bit 2), mirror x (bit 0), mirror y (bit 1).
+/// Each step undoes itself, so the inverse runs them backwards.
+fn steps(k: u8) -> Vec<fn(&Plane) -> Plane> {
+    let all: [(u8, fn(&Plane) -> Plane); 3] = [(4, transpose), (1, mirror_x), (2, mirror_y)];
+    all.into_iter().filter(|(bit, _)| k & bit != 0).map(|(_, f)| f).collect()
 }
 
 fn transpose(p: &Plane) -> Plane {

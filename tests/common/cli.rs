@@ -29,6 +29,16 @@ pub fn gray_png(path: &Path, w: u32, h: u32) {
     image::GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 7 + y * 13) % 256) as u8])).save(path).unwrap();
 }
 
+/// A folder `name` in `dir` holding a [`gray_png`] of each (file, width, height).
+pub fn gray_pngs(dir: &Path, name: &str, files: &[(&str, u32, u32)]) -> PathBuf {
+    let d = dir.join(name);
+    std::fs::create_dir_all(&d).unwrap();
+    for &(f, w, h) in files {
+        gray_png(&d.join(f), w, h);
+    }
+    d
+}
+
 pub fn weights(dir: &Path, scale: u32) -> PathBuf {
     let p = dir.join(format!("w{scale}.safetensors"));
     let o = ten(&["init-weights", "--scale", &scale.to_string(), "--seed", "7", "-o", s(&p)]);

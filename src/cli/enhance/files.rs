@@ -32,7 +32,7 @@ pub(super) fn run(a: &Args, weights: Models, unserved: bool) -> Result<ExitCode>
             .find_map(|f| image::image_dimensions(f).ok())
             .map_or((640, 512), |(w, h)| target.out_size(w as usize, h as usize));
         for r in &runners {
-            crate::cli::report_tune(r.tune(a.tune, w, h)?, a.quiet);
+            crate::cli::report_tune(r.tune(a.tune.mode, w, h)?, a.quiet);
         }
     }
     let jobs = plan.jobs(&a.output);

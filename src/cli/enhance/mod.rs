@@ -117,10 +117,8 @@ pub struct Args {
     /// No per-file lines and no progress bar.
     #[arg(short, long)]
     quiet: bool,
-    /// Kernel tuning: auto (the per-adapter cache, timing what it lacks), off (the built-in
-    /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
-    #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
-    tune: ten::tune::Mode,
+    #[command(flatten)]
+    tune: super::values::Tune,
     /// Convolution algorithm: auto (per layer, what `ten tune` measured on this adapter, else
     /// Winograd for C2 and direct elsewhere), direct, or winograd (every 3x3 and 5x5 layer).
     /// Outputs agree to within one 8-bit level (docs/kernels.md).

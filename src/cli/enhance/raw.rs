@@ -39,7 +39,7 @@ pub(super) fn run(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> R
     let (ow, oh) =
         runner.target().checked_out_size(spec.w, spec.h).map_err(|e| Error::Usage(format!("--raw {}x{}: {e}", spec.w, spec.h)))?;
     if a.method.uses_network() {
-        crate::cli::report_tune(runner.tune(a.tune, ow, oh)?, a.quiet);
+        crate::cli::report_tune(runner.tune(a.tune.mode, ow, oh)?, a.quiet);
     }
     let method = a.method;
     let opts = ten::stream::StreamOptions { spec, range: a.range, out: runner.out_size(spec.w, spec.h), depth: a.queue as usize };

@@ -96,10 +96,8 @@ pub struct Args {
     /// Adapter: substring of its name or its index in `ten devices`.
     #[arg(long)]
     pub(super) adapter: Option<String>,
-    /// Kernel tuning: auto (the per-adapter cache, timing what it lacks), off (the built-in
-    /// rules), force (time everything again). Default from $TEN_TUNE, else auto.
-    #[arg(long, value_enum, env = "TEN_TUNE", default_value_t = ten::tune::Mode::Auto)]
-    pub(super) tune: ten::tune::Mode,
+    #[command(flatten)]
+    pub(super) tune: super::values::Tune,
     /// Convolution algorithm: auto (per layer, what `ten tune` measured on this adapter, else
     /// Winograd for C2 and direct elsewhere), direct, or winograd (every 3x3 and 5x5 layer).
     /// Outputs agree to within one 8-bit level (docs/kernels.md).
@@ -132,7 +130,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         let runner = super::finish_runner(runner, Target::Factor(f), a.paper_exact, a.conv)?;
         errln!("ten: {} ({}, x{f})", runner.describe(), weights.main_name);
         let (w, h) = files.iter().find_map(|p| image::image_dimensions(p).ok()).map_or((256, 256), |(w, h)| (w as usize, h as usize));
-        super::report_tune(runner.tune(a.tune, w, h)?, a.quiet);
+        super::report_tune(runner.tune(a.tune.mode, w, h)?, a.quiet);
         let bar = (!a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
             let b = indicatif::ProgressBar::new(files.len() as u64);
             b.set_style(
