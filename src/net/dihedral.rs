@@ -26,10 +26,13 @@ pub fn inverse(p: &Plane, k: u8) -> Plane {
     steps(k).iter().rev().fold(p.clone(), |t, f| f(&t))
 }
 
+/// One flip or transpose of a plane.
+type Step = fn(&Plane) -> Plane;
+
 /// Symmetry `k` as its steps, in order: transpose (bit 2), mirror x (bit 0), mirror y (bit 1).
 /// Each step undoes itself, so the inverse runs them backwards.
-fn steps(k: u8) -> Vec<fn(&Plane) -> Plane> {
-    let all: [(u8, fn(&Plane) -> Plane); 3] = [(4, transpose), (1, mirror_x), (2, mirror_y)];
+fn steps(k: u8) -> Vec<Step> {
+    let all: [(u8, Step); 3] = [(4, transpose), (1, mirror_x), (2, mirror_y)];
     all.into_iter().filter(|(bit, _)| k & bit != 0).map(|(_, f)| f).collect()
 }
 
