@@ -49,7 +49,7 @@ pub fn refuse_existing(path: &Path, overwrite: bool) -> Result<()> {
             path,
             std::io::Error::new(
                 std::io::ErrorKind::AlreadyExists,
-                format!("exists (replace it with {})", crate::error::Setting("Options.overwrite")),
+                format!("exists (pass {} to replace it)", crate::error::Setting("Options.overwrite")),
             ),
         ));
     }
