@@ -9,7 +9,8 @@
 //
 // W: cout x cin x R x R floats at `offset` of the parameter buffer.
 // The transform: ALPHA, R and apply_g (G times one column of R floats, alpha results) are
-// generated per variant by `kernels::cook_toom::Transform::wgsl` and appended to this text.
+// generated per variant by `kernels::cook_toom::Transform::wgsl` and appended to this text,
+// with tile_column / tile_row (one column or row of an 8 x 8 working tile).
 // Grid: ceil(cin * cout / 64) x 1 x 1, workgroup (64, 1, 1), one filter per invocation.
 // Bindings, declared from the launcher (`spec!`, `params!`): 0 uniform Params P, 1 storage read params, 2 storage read_write u.
 
@@ -49,13 +50,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     // row of t).
     var t: array<f32, 64>;
     for (var x = 0u; x < R; x++) {
-        let c = apply_g(array<f32, 8>(g[x], g[8u + x], g[16u + x], g[24u + x], g[32u + x], g[40u + x], g[48u + x], g[56u + x]));
+        let c = apply_g(tile_column(&g, x));
         for (var a = 0u; a < ALPHA; a++) {
             t[a * 8u + x] = c[a];
         }
     }
     for (var a = 0u; a < ALPHA; a++) {
-        let r = apply_g(array<f32, 8>(t[a * 8u], t[a * 8u + 1u], t[a * 8u + 2u], t[a * 8u + 3u], t[a * 8u + 4u], t[a * 8u + 5u], t[a * 8u + 6u], t[a * 8u + 7u]));
+        let r = apply_g(tile_row(&t, a));
         for (var b = 0u; b < ALPHA; b++) {
             u[((a * ALPHA + b) * outs + o) * ins + i] = r[b];
         }

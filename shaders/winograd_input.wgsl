@@ -10,7 +10,7 @@
 // Tiles: t_global = t0 + t = (n tiles_y + ty) tiles_x + tx; t_global >= tiles writes zeros (the
 // chunk is rounded up to whole vec4 groups for winograd_gemm).
 // The transform: PAD (`engine::tensor::PAD`), ALPHA (= m + r - 1), MT (= m), HALF (= r / 2) and apply_bt (B^T times one
-// column) are generated per variant by `kernels::cook_toom::Transform::wgsl` from the Cook-Toom
+// column; tile_column / tile_row read the 8 x 8 working tiles) are generated per variant by `kernels::cook_toom::Transform::wgsl` from the Cook-Toom
 // points and appended to this text (`KernelSpec::prelude`), so the matrices are literals the
 // compiler folds, zeros and ones included, and never loaded.
 // Grid: ceil(tc / 64) x cin x 1, workgroup (64, 1, 1), one (tile, channel) per invocation (the
@@ -74,13 +74,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     // e = B^T d column by column, then V = e B row by row (each row of V is B^T times a row of e).
     var e: array<f32, 64>;
     for (var j = 0u; j < a; j++) {
-        let c = apply_bt(array<f32, 8>(d[j], d[8u + j], d[16u + j], d[24u + j], d[32u + j], d[40u + j], d[48u + j], d[56u + j]));
+        let c = apply_bt(tile_column(&d, j));
         for (var i = 0u; i < a; i++) {
             e[i * 8u + j] = c[i];
         }
     }
     for (var i = 0u; i < a; i++) {
-        let r = apply_bt(array<f32, 8>(e[i * 8u], e[i * 8u + 1u], e[i * 8u + 2u], e[i * 8u + 3u], e[i * 8u + 4u], e[i * 8u + 5u], e[i * 8u + 6u], e[i * 8u + 7u]));
+        let r = apply_bt(tile_row(&e, i));
         for (var j = 0u; j < a; j++) {
             v[(i * a + j) * stride + out0] = r[j];
         }

@@ -5,7 +5,7 @@
 // edges).
 //
 // M: [alpha^2][cout][tc] (winograd_gemm); bias: cout floats at bias_offset of the flat parameter
-// buffer. PAD, ALPHA, MT and apply_at (A^T times one column) are generated per variant and appended,
+// buffer. PAD, ALPHA, MT, apply_at (A^T times one column) and tile_column / tile_row are generated per variant and appended,
 // as in winograd_input.
 // Grid: ceil(tc / 64) x cout x 1, workgroup (64, 1, 1), one (tile, channel) per invocation.
 // Params: the layout winograd_input shares (`WinogradTileParams`; channels = cout here).
@@ -30,7 +30,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     // e = A^T M column by column (m x alpha), then Y = e A row by row (m x m).
     var e: array<f32, 64>;
     for (var j = 0u; j < a; j++) {
-        let c = apply_at(array<f32, 8>(d[j], d[8u + j], d[16u + j], d[24u + j], d[32u + j], d[40u + j], d[48u + j], d[56u + j]));
+        let c = apply_at(tile_column(&d, j));
         for (var i = 0u; i < m; i++) {
             e[i * 8u + j] = c[i];
         }
@@ -48,7 +48,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         if (yy >= P.h) {
             break;
         }
-        let r = apply_at(array<f32, 8>(e[i * 8u], e[i * 8u + 1u], e[i * 8u + 2u], e[i * 8u + 3u], e[i * 8u + 4u], e[i * 8u + 5u], e[i * 8u + 6u], e[i * 8u + 7u]));
+        let r = apply_at(tile_row(&e, i));
         for (var j = 0u; j < m; j++) {
             let xx = tx * m + j;
             if (xx >= P.w) {
