@@ -62,24 +62,7 @@ impl Submissions {
         let serial = self.serial;
         self.groups.retain(|_, (_, last)| serial - *last <= KEEP);
     }
-}
 
-/// A dispatch's contract: params of the spec's size, one buffer per binding after the params,
-/// a grid within the adapter's `max` workgroups per dimension.
-fn check(spec: &KernelSpec, params: usize, buffers: usize, grid: [u32; 3], max: u32) -> Result<()> {
-    if params != spec.params_size {
-        return Err(Error::Shape(format!("{}: params of {params} bytes, the spec says {}", spec.name, spec.params_size)));
-    }
-    if buffers + 1 != spec.bindings.len() {
-        return Err(Error::Shape(format!("{}: {buffers} buffers for {} bindings", spec.name, spec.bindings.len() - 1)));
-    }
-    if grid.iter().any(|&g| g > max) {
-        return Err(Error::Shape(format!("{}: grid {grid:?} exceeds {max} workgroups per dimension", spec.name)));
-    }
-    Ok(())
-}
-
-impl Submissions {
     /// Writes `bytes` into the next `slot` of the params arena (a new chunk when the current one
     /// is full): the chunk and the offset within it.
     fn write_params(&mut self, device: &wgpu::Device, bytes: &[u8], slot: u64, name: &str) -> Result<(usize, u32)> {
@@ -104,6 +87,21 @@ impl Submissions {
         data.resize(offset as usize + slot as usize, 0);
         Ok((self.cur, offset))
     }
+}
+
+/// A dispatch's contract: params of the spec's size, one buffer per binding after the params,
+/// a grid within the adapter's `max` workgroups per dimension.
+fn check(spec: &KernelSpec, params: usize, buffers: usize, grid: [u32; 3], max: u32) -> Result<()> {
+    if params != spec.params_size {
+        return Err(Error::Shape(format!("{}: params of {params} bytes, the spec says {}", spec.name, spec.params_size)));
+    }
+    if buffers + 1 != spec.bindings.len() {
+        return Err(Error::Shape(format!("{}: {buffers} buffers for {} bindings", spec.name, spec.bindings.len() - 1)));
+    }
+    if grid.iter().any(|&g| g > max) {
+        return Err(Error::Shape(format!("{}: grid {grid:?} exceeds {max} workgroups per dimension", spec.name)));
+    }
+    Ok(())
 }
 
 /// Records the dispatches, clears and copies of one submission (see the module header).

@@ -11,6 +11,7 @@
 //! version and a hash of every shader source and pipeline constant: a cache written under another
 //! key is stale, and a stale or unreadable cache is reported as a warning, ignored and rewritten.
 
+use std::cell::OnceCell;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -22,7 +23,7 @@ use crate::error::{Error, Result};
 use crate::kernels::conv2d::{conv2d_variant, Variant};
 use crate::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
 use crate::kernels::op::Conv2dShape;
-use crate::kernels::winograd::{winograd, WinogradFilters, TILES};
+use crate::kernels::winograd::{winograd, WinogradFilters, WinogradScratch, TILES};
 use crate::net::conv::{winograd_kernels, Algo};
 use crate::net::model::{LayerSlot, TEN};
 use crate::util::hash::Fnv1a;
@@ -147,6 +148,8 @@ pub fn prepare(engine: &Engine, work: Workload, mode: Mode, cache_dir: Option<&P
     };
     let t0 = Instant::now();
     let mut changed = false;
+    // One Winograd scratch for every `conv` job, made when the first one runs.
+    let scratch = std::cell::OnceCell::new();
     for job in jobs(work) {
         let have = cached.iter().position(|e| e.kernel == job.kernel && e.shape == job.shape && e.size == job.size);
         let entry = match have.map(|i| cached.remove(i)) {
@@ -154,7 +157,7 @@ pub fn prepare(engine: &Engine, work: Workload, mode: Mode, cache_dir: Option<&P
             _ => {
                 changed = true;
                 out.timed += 1;
-                time_job(engine, &job, &out.entries)?
+                time_job(engine, &job, &out.entries, &scratch)?
             }
         };
         out.entries.push(entry);
@@ -286,7 +289,7 @@ fn fill(n: usize, seed: usize) -> Vec<f32> {
     (0..n).map(|i| ((i * 7919 + seed * 104_729) % 1000) as f32 * 1e-3 - 0.5).collect()
 }
 
-fn time_job(engine: &Engine, job: &Job, so_far: &[Entry]) -> Result<Entry> {
+fn time_job(engine: &Engine, job: &Job, so_far: &[Entry], scratch: &OnceCell<WinogradScratch>) -> Result<Entry> {
     let s = job.conv;
     let f = s.f;
     let tensor = |l: crate::engine::tensor::Layout, seed: usize| -> Result<GpuTensor> {
@@ -295,7 +298,7 @@ fn time_job(engine: &Engine, job: &Job, so_far: &[Entry]) -> Result<Entry> {
     let x = tensor(s.input(), 1)?;
     let mut times = Vec::new();
     if job.kernel == Tuned::Conv {
-        times = time_algos(engine, job, &x, so_far)?;
+        times = time_algos(engine, job, &x, so_far, scratch)?;
     } else if job.kernel == Tuned::Conv2d {
         let y = GpuTensor { buffer: engine.storage("tune out", s.output().bytes())?, layout: s.output() };
         let packed = engine.upload("tune packed", &fill(f.packed_len() * 4, 2))?;
@@ -325,8 +328,15 @@ fn time_job(engine: &Engine, job: &Job, so_far: &[Entry]) -> Result<Entry> {
 }
 
 /// The candidates of a `conv` job: `direct` at its best variant's time (the conv2d entry of the
-/// same shape and size, timed or cached before this job), then Winograd at each tile size.
-fn time_algos(engine: &Engine, job: &Job, x: &GpuTensor, so_far: &[Entry]) -> Result<Vec<(String, f64)>> {
+/// same shape and size, timed or cached before this job), then Winograd at each tile size, in
+/// `scratch` (made here the first time).
+fn time_algos(
+    engine: &Engine,
+    job: &Job,
+    x: &GpuTensor,
+    so_far: &[Entry],
+    scratch: &OnceCell<WinogradScratch>,
+) -> Result<Vec<(String, f64)>> {
     let s = job.conv;
     let f = s.f;
     let y = GpuTensor { buffer: engine.storage("tune out", s.output().bytes())?, layout: s.output() };
@@ -340,12 +350,17 @@ fn time_algos(engine: &Engine, job: &Job, x: &GpuTensor, so_far: &[Entry]) -> Re
     };
     let mut times = vec![(Algo::Direct.name(f.k), direct)];
     let params = engine.upload("tune params", &fill(f.len(), 4))?;
-    let scratch = crate::net::network::winograd_scratch(engine, crate::net::network::SCRATCH_TILES)?;
+    let scratch = match scratch.get() {
+        Some(s) => s,
+        None => {
+            let made = crate::net::network::winograd_scratch(engine, crate::net::network::SCRATCH_TILES)?;
+            scratch.get_or_init(|| made)
+        }
+    };
     for m in TILES {
         let algo = Algo::Winograd(m);
         let wf = WinogradFilters::new(engine, &fill(f.weights(), 5), f, m)?;
-        let t =
-            best_time(&times, || engine.run("tuning", |rec| winograd(rec, x, &wf, &params, Some(f.weights()), job.relu, &y, &scratch)))?;
+        let t = best_time(&times, || engine.run("tuning", |rec| winograd(rec, x, &wf, &params, Some(f.weights()), job.relu, &y, scratch)))?;
         times.push((algo.name(f.k), t));
     }
     Ok(times)
