@@ -14,7 +14,7 @@
 use std::path::Path;
 use std::str::FromStr;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Setting};
 use crate::image::factor::Factor;
 use crate::net::model::Weights;
 
@@ -168,13 +168,20 @@ pub fn noisy_name(need: Need) -> Option<String> {
     pick_noisy(need).and_then(|r| r.ok()).map(|(n, _)| n)
 }
 
+/// The setting that asks for a factor ([`select`]'s `need`; `--scale` on the command line).
+const FACTOR: &str = "select's need";
+
 /// The models for `need` by `choice`, or the file at `path` alone (which must serve the need:
 /// a per-scale model its own factor, a multi-scale one its range).
 pub fn select(path: Option<&Path>, need: Need, choice: &ModelChoice) -> Result<Models> {
     if let Some(p) = path {
         let w = Weights::load(p)?;
         if !need.served_by(&w) {
-            return Err(Error::weights(p, format!("model is for x{}, not {need}", w.factors())));
+            let asked = match need {
+                Need::Factor(x) => format!("but {} is {x}", Setting(FACTOR)),
+                Need::Sizes => format!("not {need}"),
+            };
+            return Err(Error::weights(p, format!("model is for x{}, {asked}", w.factors())));
         }
         return Ok(Models { main: w, noisy: None, main_name: p.display().to_string(), noisy_name: None });
     }

@@ -186,7 +186,6 @@ pub fn load_models(path: &Option<PathBuf>, need: Need, model: &ModelChoice) -> R
         Error::Usage(m) if path.is_none() && matches!(model, ModelChoice::Auto | ModelChoice::Clean) => Error::Usage(format!(
             "no --weights given and {m}; `--method bicubic` upscales without a model, `ten train` makes one, --model names a shipped one"
         )),
-        Error::Weights { path, reason } => Error::Weights { path, reason: reason.replace("not x", "but --scale is ") },
         e => e,
     })
 }
