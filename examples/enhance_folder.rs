@@ -78,7 +78,7 @@ fn run(input: &Path, output: &Path, scale: &str) -> ten::Result<bool> {
                 Status::Failed(e) => eprintln!("[{done}/{total}] failed: {e}"),
             }
         },
-    );
+    )?;
     eprintln!("{} done, {} failed in {:.1} s", stats.done, stats.failed, stats.wall.as_secs_f64());
     Ok(stats.failed == 0)
 }

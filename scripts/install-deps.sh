@@ -3,8 +3,10 @@
 #   libvulkan1 + mesa-vulkan-drivers  the Vulkan loader and lavapipe (software Vulkan), so ten runs
 #                                     without a GPU; a machine with a GPU driver uses that instead
 #   e2fsprogs                         chattr, which a test uses to make a directory read-only for root
-#   Python's safetensors and numpy    (pip, when python3 is there) tests/convert.rs writes PyTorch- and
-#                                     Keras-named weights with them, as a port of TEN does
+# Nothing is pip-installed, into the system's Python or any other: neither ten nor `cargo test`
+# needs Python (tests/convert.rs writes PyTorch- and Keras-named weights with the safetensors
+# crate), so the script works whichever python3 comes first on PATH (Debian 12's refuses pip
+# installs, PEP 668).
 # Runs `apt-get update` only when something is missing, uses sudo only when not root, installs
 # nothing when all is present, and says what it did. Debian 12 (bookworm) gets Mesa 25 from
 # bookworm-backports: ten's kernels run 1.5-2x faster on it than on bookworm's Mesa 22
@@ -12,12 +14,6 @@
 # Other systems: any Vulkan driver works (install your GPU vendor's, or Mesa's lavapipe); on macOS
 # wgpu uses Metal and nothing needs installing.
 set -euo pipefail
-
-if command -v python3 >/dev/null 2>&1 && ! python3 -c "import safetensors.numpy, numpy" >/dev/null 2>&1; then
-  echo "install-deps: pip install safetensors numpy (for tests/convert.rs)"
-  python3 -m pip install --quiet safetensors numpy 2>&1 | grep -v "WARNING: Running pip as the 'root' user" || true
-  python3 -c "import safetensors.numpy, numpy" || { echo "install-deps: Python's safetensors and numpy could not be installed" >&2; exit 1; }
-fi
 
 if ! command -v apt-get >/dev/null 2>&1; then
   echo "install-deps: no apt-get here; install a Vulkan driver (e.g. Mesa's lavapipe) and libvulkan yourself" >&2

@@ -64,7 +64,8 @@ fn batch_pipeline_equals_one_image_at_a_time_and_keeps_order() {
             |o| {
                 seen.push((o.index, matches!(o.status, Status::Done { .. }), format!("{:?}", o.status)));
             },
-        );
+        )
+        .unwrap();
         let order: Vec<usize> = seen.iter().map(|s| s.0).collect();
         assert_eq!(order, vec![0, 1, 2, 3, 4], "depth {depth}: outcomes out of order");
         let ok: Vec<bool> = seen.iter().map(|s| s.1).collect();
@@ -96,7 +97,8 @@ fn batch_pipeline_equals_one_image_at_a_time_and_keeps_order() {
             |o| {
                 statuses.push(matches!(o.status, Status::Skipped));
             },
-        );
+        )
+        .unwrap();
         assert_eq!(statuses, vec![true, false, true, true, true]);
         assert_eq!((again.done, again.failed, again.skipped), (0, 1, 4));
     }
@@ -129,7 +131,8 @@ fn batch_compute_failure_fails_that_image_only() {
                 failed.push((o.index, e.to_string()));
             }
         },
-    );
+    )
+    .unwrap();
     assert_eq!((stats.done, stats.failed), (3, 2));
     assert_eq!(failed.iter().map(|f| f.0).collect::<Vec<_>>(), vec![1, 3]);
     assert!(failed[1].1.contains("simulated device fault"), "{failed:?}");
@@ -175,7 +178,8 @@ fn several_devices_keep_the_order_and_a_failing_one_fails_its_frames_only() {
                 assert!(device < 2 && (healthy || device == 0), "frame {} done on device {device} (healthy: {healthy})", o.index);
                 assert_eq!(model, None, "enhancers returning a plane report no model");
             }
-        });
+        })
+        .unwrap();
         (jobs, order, stats)
     };
     let (jobs, order, stats) = run("two", true);
@@ -195,5 +199,75 @@ fn several_devices_keep_the_order_and_a_failing_one_fails_its_frames_only() {
         } else {
             assert!(!fj.output.exists(), "a failed frame leaves no file: {}", fj.output.display());
         }
+    }
+}
+
+/// Panics in each stage the caller can reach (the enhancer, on device 0 or 1, and the reporter)
+/// end the batch with an error naming the stage, quickly; the outputs written before it are
+/// whole, and no temporary file is left.
+#[test]
+fn a_panicking_stage_ends_the_batch_with_an_error_instead_of_hanging() {
+    for (case, loaders, savers) in [("enhancer", 1, 1), ("enhancer", 2, 3), ("second device", 2, 2), ("reporter", 1, 2)] {
+        let dir = tempfile::tempdir().unwrap();
+        let names: Vec<String> = (0..12).map(|i| format!("f{i:02}.png")).collect();
+        let src = common::cli::gray_pngs(dir.path(), "in", &names.iter().map(|n| (n.as_str(), 19, 11)).collect::<Vec<_>>());
+        let out = dir.path().join("out");
+        std::fs::create_dir(&out).unwrap();
+        let jobs: Vec<Job> = names.iter().map(|n| Job { input: src.join(n), output: out.join(n) }).collect();
+        let o = Options { loaders, savers, ..opts(2, false) };
+        let t0 = std::time::Instant::now();
+        let r = common::within(20, case, move || {
+            let mut n = 0;
+            let bomb = move |p: &ten::Plane| -> ten::Result<ten::Plane> {
+                n += 1;
+                if case == "enhancer" && n == 4 {
+                    panic!("simulated bug in the enhancer");
+                }
+                Ok(p.upscale(2))
+            };
+            let r = match case {
+                "second device" => {
+                    let enhancers: Vec<Enhancer> = vec![
+                        Box::new(|p: &ten::Plane| {
+                            std::thread::sleep(std::time::Duration::from_millis(20));
+                            Ok(p.upscale(2))
+                        }),
+                        Box::new(|_: &ten::Plane| -> ten::Result<ten::Plane> { panic!("simulated bug on device 1") }),
+                    ];
+                    batch::run_on(enhancers, &jobs, &o, |_| {})
+                }
+                "reporter" => {
+                    let mut seen = 0;
+                    batch::run(bomb, &jobs, &o, move |_| {
+                        seen += 1;
+                        assert!(seen < 3, "simulated bug in the reporter");
+                    })
+                }
+                _ => batch::run(bomb, &jobs, &o, |_| {}),
+            };
+            (r.map(|s| s.done).map_err(|e| e.to_string()), jobs)
+        });
+        let (r, jobs) = r;
+        let secs = t0.elapsed().as_secs_f64();
+        let e = r.expect_err(&format!("{case} ({loaders}:{savers}): a panicking stage must fail the batch"));
+        assert!(e.contains("panicked") && e.contains("simulated bug"), "{case}: the error names the panic: {e}");
+        assert!(secs < 5.0, "{case}: the batch took {secs:.1} s to stop");
+        // Whatever was written is a whole image of the right size; no temporary file is left.
+        let mut written = 0;
+        for j in &jobs {
+            if j.output.exists() {
+                let img = image::open(&j.output).unwrap_or_else(|e| panic!("{case}: {} is not whole: {e}", j.output.display()));
+                assert_eq!((img.width(), img.height()), (38, 22), "{case}: {}", j.output.display());
+                written += 1;
+            }
+        }
+        assert!(written < jobs.len(), "{case}: the batch stopped early ({written} written)");
+        let left: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".tmp"))
+            .collect();
+        assert!(left.is_empty(), "{case}: temporary files left: {left:?}");
     }
 }

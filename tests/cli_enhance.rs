@@ -554,3 +554,99 @@ fn a_raw_stream_takes_an_output_size() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read(&out).unwrap().len(), 2 * 20 * 15);
 }
+
+/// `--method bicubic` by a factor maps pixels by the exact factor, as OpenCV's
+/// `resize(src, None, fx=f, fy=f)` does (tests/data/make_bicubic_golden.py wrote its outputs):
+/// at 1.5, 2.5, 8/3 and 3.5, wide and tall 8-bit frames, at least 99.9 % of pixels identical
+/// and none more than one level apart. (Mapped by the sizes instead, OpenCV's own x8/3 of the
+/// 96x62 frame agrees on 63.5 % of pixels.) A factor below 2 needs no model for bicubic.
+#[test]
+fn bicubic_by_a_factor_matches_opencv_fx() {
+    let d = tempfile::tempdir().unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bicubic_fx");
+    for name in ["wide", "tall"] {
+        for (f, label) in [("1.5", "1.5"), ("2.5", "2.5"), ("8/3", "8-3"), ("3.5", "3.5")] {
+            let out = d.path().join(format!("{name}_{label}.png"));
+            let o = ten(&["enhance", s(&data.join(format!("{name}.png"))), "-o", s(&out), "--scale", f, "--method", "bicubic", "-q"]);
+            assert!(o.status.success(), "{name} x{f}: {}", stderr(&o));
+            let got = image::open(&out).unwrap().into_luma8();
+            let want = image::open(data.join(format!("{name}_x{label}.png"))).unwrap().into_luma8();
+            assert_eq!(got.dimensions(), want.dimensions(), "{name} x{f}");
+            let n = got.len();
+            let same = got.iter().zip(want.iter()).filter(|(a, b)| a == b).count();
+            let worst = got.iter().zip(want.iter()).map(|(&a, &b)| (a as i32 - b as i32).abs()).max().unwrap();
+            assert!(same as f64 >= 0.999 * n as f64 && worst <= 1, "{name} x{f}: {same} of {n} identical, worst {worst} levels");
+        }
+    }
+}
+
+/// The CLI tests' environment is sealed: a variable that changes what ten does never reaches
+/// the child from the test's own environment (`tests/common/cli.rs`).
+#[test]
+fn the_test_binary_environment_is_sealed() {
+    let c = bin();
+    let removed: Vec<String> = c.get_envs().filter(|(_, v)| v.is_none()).map(|(k, _)| k.to_string_lossy().into_owned()).collect();
+    for k in ["TEN_CONV", "TEN_SHADER_DIR", "TEN_NO_SUBGROUPS", "WGPU_ADAPTER_NAME", "WGPU_BACKEND", "JOB_COMPLETION_INDEX"] {
+        assert!(removed.iter().any(|r| r == k), "{k} reaches the child: {removed:?}");
+    }
+    let tune: Vec<_> = c.get_envs().filter(|(k, _)| *k == "TEN_TUNE").collect();
+    assert_eq!(tune.len(), 1);
+}
+
+/// 16-bit frames by value, against an expectation computed here: the frame's min..max
+/// stretched to 0..1, `cpu::bicubic`, and back (`lo + b * (hi - lo)`, clamped, rounded). A frame
+/// spanning 10,000 counts must keep more than 256 levels (an 8-bit detour would not), within
+/// one count of the expectation; a flat 16-bit frame stays exactly its value.
+#[test]
+fn sixteen_bit_values_survive_by_value_and_a_flat_frame_stays_flat() {
+    let d = tempfile::tempdir().unwrap();
+    let (w, h) = (37u32, 23u32);
+    let counts: Vec<u16> = (0..w * h).map(|i| 3000 + ((i % w) * 10000 / (w - 1)) as u16 + ((i / w) * 7 % 13) as u16).collect();
+    let input = d.path().join("ramp.png");
+    image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, counts.clone()).unwrap().save(&input).unwrap();
+    let out = d.path().join("ramp_x2.png");
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--scale", "2", "--method", "bicubic", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let got = image::open(&out).unwrap().into_luma16().into_raw();
+    let v: Vec<f32> = counts.iter().map(|&c| c as f32 / 65535.0).collect();
+    let (lo, hi) = (v.iter().cloned().fold(f32::INFINITY, f32::min), v.iter().cloned().fold(f32::NEG_INFINITY, f32::max));
+    let stretched: Vec<f32> = v.iter().map(|x| (x - lo) / (hi - lo)).collect();
+    let b = ten::cpu::bicubic(&stretched, 1, w as usize, h as usize, 2);
+    let want: Vec<u16> = b.iter().map(|x| ((lo + x * (hi - lo)).clamp(0.0, 1.0) * 65535.0).round() as u16).collect();
+    assert_eq!(got.len(), want.len());
+    if let Some(i) = (0..got.len()).find(|&i| (got[i] as i32 - want[i] as i32).abs() > 1) {
+        panic!("16-bit x2 bicubic: first mismatch at {i}: expected {}, actual {} (lo {lo}, hi {hi})", want[i], got[i]);
+    }
+    let levels: std::collections::BTreeSet<u16> = got.iter().cloned().collect();
+    assert!(levels.len() > 256, "only {} distinct 16-bit levels in the output", levels.len());
+    let flat = d.path().join("flat.png");
+    image::ImageBuffer::<image::Luma<u16>, _>::from_pixel(19, 11, image::Luma([5000u16])).save(&flat).unwrap();
+    for method in ["bicubic", "ten"] {
+        let out = d.path().join(format!("flat_{method}.png"));
+        let o = ten(&["enhance", s(&flat), "-o", s(&out), "--scale", "2", "--method", method, "-q"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let px = image::open(&out).unwrap().into_luma16().into_raw();
+        assert!(px.iter().all(|&p| p == 5000), "{method}: a flat 5000-count frame came out {:?}..", &px[..4]);
+    }
+}
+
+/// Colour by value, against OpenCV alone (tests/data/make_colour_golden.py: YCrCb, each plane
+/// INTER_CUBIC x2, back to RGB): with `--method bicubic` every channel within one level (98 % of
+/// them identical when measured), so a swapped or mis-scaled chroma plane cannot pass.
+#[test]
+fn colour_recombines_as_opencvs_ycrcb_round_trip() {
+    let d = tempfile::tempdir().unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let out = d.path().join("c.png");
+    let o = ten(&["enhance", s(&data.join("colour_in.png")), "-o", s(&out), "--scale", "2", "--method", "bicubic", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let got = image::open(&out).unwrap().into_rgb8();
+    let want = image::open(data.join("colour_x2_opencv.png")).unwrap().into_rgb8();
+    assert_eq!(got.dimensions(), want.dimensions());
+    let n = got.len();
+    let same = got.iter().zip(want.iter()).filter(|(a, b)| a == b).count();
+    if let Some((i, (a, b))) = got.iter().zip(want.iter()).enumerate().find(|(_, (a, b))| (**a as i32 - **b as i32).abs() > 1) {
+        panic!("colour x2: first mismatch at byte {i} (pixel {}, channel {}): expected {b}, actual {a}", i / 3, i % 3);
+    }
+    assert!(same as f64 >= 0.95 * n as f64, "colour x2: only {same} of {n} channel values identical");
+}

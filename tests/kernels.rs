@@ -287,7 +287,7 @@ fn bicubic_matches_cpu_on_a_border_tile_at_any_factor() {
         [(17usize, 9usize, 43usize, 15usize, -7i64, -7i64, 30usize, 12usize), (11, 13, 29, 35, 12, -3, 24, 20)]
     {
         let src = rand_vec(31 + w as u64, 2 * w * h, 0.0, 1.0);
-        let expected = cpu::bicubic_region(&src, 2, (w, h), (ow, oh), (x0, y0), (tw, th));
+        let expected = cpu::bicubic_region(&src, 2, (w, h), (ow, oh).into(), (x0, y0), (tw, th));
         let whole = BicubicShape::to_size(w, h, ow, oh);
         let crop = ten::kernels::bicubic::source_crop_of(&whole, (x0, y0), (tw, th));
         let mut cd = Vec::new();
@@ -708,4 +708,90 @@ fn params_survive_many_dispatches_and_bind_groups_are_reused() {
         })
         .unwrap();
     assert_eq!((c.dispatches, c.bind_groups), (300, 0), "a repeated submission over the same buffers created bind groups");
+}
+
+/// The subgroup products cover every tile of a chunk: tile counts of 512 + 1..7 (a chunk of
+/// 516 or 520 tiles, 8 per lane and 64 lanes per workgroup), where a grid rounded down to
+/// whole groups of 8 tiles leaves the last ones unwritten, and so wrong.
+#[test]
+fn winograd_matches_cpu_on_tile_counts_just_past_whole_subgroup_groups() {
+    for (tx, ty) in [(19, 27), (5, 103), (11, 47), (3, 173)] {
+        let (m, k) = (2, 3);
+        let s = Conv2dShape::new(1, ty * m, tx * m, Filter::new(3, 4, k));
+        assert_ne!((tx * ty) % 8, 0, "a tile count past a multiple of 8");
+        check_winograd(s, m, true, 1024, 90 + tx as u64);
+    }
+}
+
+/// By the exact factor (OpenCV's `resize(src, None, fx=, fy=)`: the source step is 1 / f, not
+/// source / output size): 1.5, 2.5, 8/3 and 3.5, wide and tall, and different x and y factors,
+/// on the CPU twin and the GPU.
+#[test]
+fn bicubic_matches_opencv_golden_values_by_the_exact_factor() {
+    use ten::op::Resize;
+    let v: serde_json::Value = serde_json::from_str(include_str!("data/bicubic_golden.json")).unwrap();
+    let e = engine();
+    let cases = v["factors"].as_array().unwrap();
+    assert_eq!(cases.len(), 9);
+    for c in cases {
+        let n = |k: &str| c[k].as_u64().unwrap() as usize;
+        let (w, h, ow, oh) = (n("w"), n("h"), n("out_w"), n("out_h"));
+        let (fx, fy) = (c["fx"].as_f64().unwrap(), c["fy"].as_f64().unwrap());
+        let f = |k: &str| c[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<f32>>();
+        let (src, dst) = (f("src"), f("dst"));
+        let r = Resize::by_factors(ow, oh, fx, fy);
+        let what = format!("{w}x{h} by fx {fx:.4} fy {fy:.4} -> {ow}x{oh}");
+        assert_close(
+            &format!("cpu::bicubic_region vs OpenCV {what}"),
+            &dst,
+            &cpu::bicubic_region(&src, 1, (w, h), r, (0, 0), (ow, oh)),
+            2e-6,
+            0.0,
+        );
+        let buf = upload("src", &src);
+        let out = dirty(Layout::new(1, 1, oh, ow));
+        e.run("test", |rec| bicubic(rec, &buf, &BicubicShape::resized(w, h, r), &out)).unwrap();
+        assert_close(&format!("bicubic GPU vs OpenCV {what}"), &dst, &read(&out), 2e-6, 0.0);
+        // Where the sizes do not give the factor exactly, the sizes' mapping is another function
+        // (the reason for the fx path).
+        if (ow as f64 / w as f64 - fx).abs() > 1e-9 || (oh as f64 / h as f64 - fy).abs() > 1e-9 {
+            let by_size = cpu::bicubic_to(&src, 1, w, h, ow, oh);
+            let worst = by_size.iter().zip(&dst).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+            assert!(worst > 1e-4, "{what}: the sizes' mapping matches OpenCV's fx too ({worst})");
+        }
+    }
+}
+
+/// A shader from the development hook's directory is compiled with every runtime check wgpu
+/// has (the trusted path is only for the text compiled in): one that reads 4096 elements past
+/// its buffer gets zeros or the buffer's own last element, never the neighbouring buffer's.
+#[test]
+fn an_overridden_shader_cannot_read_past_its_buffer() {
+    static SPECS: [&KernelSpec; 1] = [&sgd::SPEC];
+    let dir = tempfile::tempdir().unwrap();
+    let src = sgd::SPEC.source.replace("(g[i] + P.wd * wi)", "(g[i + 4096u] + P.wd * wi)");
+    assert_ne!(src, sgd::SPEC.source);
+    std::fs::write(dir.path().join("sgd.wgsl"), &src).unwrap();
+    let e = Engine::with_options(
+        &Default::default(),
+        &SPECS,
+        &EngineOptions { shader_dir: Some(dir.path().to_path_buf()), ..Default::default() },
+    )
+    .unwrap();
+    assert_eq!(e.trusted(&sgd::SPEC), Some(false), "an overridden shader takes the checked path");
+    // (An engine of its own: the test binary's follows TEN_SHADER_DIR, which the mutants set.)
+    let own = Engine::with_options(&Default::default(), &SPECS, &EngineOptions::default()).unwrap();
+    assert_eq!(own.trusted(&sgd::SPEC), Some(true), "the compiled-in shader takes the trusted one");
+    let n = 256;
+    let secret = e.upload("before", &vec![777.0; 8192]).unwrap();
+    let g: Vec<f32> = (0..n).map(|i| 1.0 + i as f32).collect();
+    let gb = e.upload("g", &g).unwrap();
+    let after = e.upload("after", &vec![777.0; 8192]).unwrap();
+    let (wb, vb) = (e.upload("w", &vec![0.0; n]).unwrap(), e.upload("v", &vec![0.0; n]).unwrap());
+    e.run("test", |rec| sgd::sgd(rec, n, SgdStep { lr: 1.0, momentum: 0.0, wd: 0.0 }, &wb, &gb, &vb)).unwrap();
+    let v = e.read(&vb, 0, n).unwrap();
+    for (i, x) in v.iter().enumerate() {
+        assert!(*x == 0.0 || g.contains(x), "v[{i}] = {x}: read from outside g (the neighbours hold 777)");
+    }
+    drop((secret, after));
 }

@@ -260,3 +260,49 @@ fn the_noisy_model_summary_counts_only_written_frames() {
         assert!(stderr(&o).contains("took 2 of 2 frames"), "{}", stderr(&o));
     }
 }
+
+/// The runner's builders commute: `with_noisy` called after `with_conv` or `paper_exact` keeps
+/// their settings for the model for noisy frames, so every order of the three gives the same
+/// bytes for a frame of either model.
+#[test]
+fn runner_builders_commute() {
+    use ten::ConvChoice;
+    let (clean, noisy) = frames();
+    let (main, other) = (Weights::he_init(2, 1), Weights::he_init(2, 2));
+    #[derive(Clone, Copy, Debug)]
+    enum B {
+        Noisy,
+        Direct,
+        Exact,
+    }
+    let build = |order: &[B]| {
+        let mut r = runner(Device::Gpu, main.clone());
+        for b in order {
+            r = match b {
+                B::Noisy => r.with_noisy(other.clone(), NOISY_FROM).unwrap(),
+                B::Direct => r.with_conv(ConvChoice::Direct),
+                B::Exact => r.paper_exact().unwrap(),
+            };
+        }
+        [r.upscale_by(&clean, Method::Ten, false).unwrap(), r.upscale_by(&noisy, Method::Ten, true).unwrap()]
+    };
+    let reference = build(&[B::Direct, B::Exact, B::Noisy]);
+    // The settings did take: neither direct nor exact is the default's output for the noisy model.
+    let plain = build(&[B::Noisy]);
+    assert_ne!(plain[1], reference[1], "paper-exact direct differs from the defaults");
+    let orders = [
+        [B::Direct, B::Noisy, B::Exact],
+        [B::Noisy, B::Direct, B::Exact],
+        [B::Noisy, B::Exact, B::Direct],
+        [B::Exact, B::Noisy, B::Direct],
+        [B::Exact, B::Direct, B::Noisy],
+    ];
+    for order in orders {
+        assert_eq!(build(&order), reference, "order {order:?} differs from {:?}", [B::Direct, B::Exact, B::Noisy]);
+    }
+    // Pairs: with_noisy after with_conv alone keeps direct (the default runs C2 by Winograd).
+    let direct = build(&[B::Noisy, B::Direct]);
+    assert_eq!(build(&[B::Direct, B::Noisy]), direct, "with_conv then with_noisy");
+    let exact = build(&[B::Noisy, B::Exact]);
+    assert_eq!(build(&[B::Exact, B::Noisy]), exact, "paper_exact then with_noisy");
+}

@@ -186,3 +186,123 @@ fn fixed_range_is_refused_for_files() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--raw"));
 }
+
+/// A writer the test can read after `stream::run` took it.
+#[derive(Clone, Default)]
+struct Shared(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+
+impl Write for Shared {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().unwrap().extend_from_slice(b);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Frames of W x H gray8, then (when `panic_after` is set) a read that panics.
+struct Frames {
+    data: std::io::Cursor<Vec<u8>>,
+    panic_after: bool,
+}
+
+impl Read for Frames {
+    fn read(&mut self, b: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.data.read(b)?;
+        if n == 0 && self.panic_after {
+            panic!("simulated bug in the reader");
+        }
+        Ok(n)
+    }
+}
+
+fn gray8_frames(n: usize) -> Vec<u8> {
+    (0..n * W * H).map(|i| (i * 7 % 251) as u8).collect()
+}
+
+fn stream_opts() -> ten::stream::StreamOptions {
+    ten::stream::StreamOptions { spec: format!("{W}x{H}:gray8").parse().unwrap(), range: StreamRange::Full, out: (2 * W, 2 * H), depth: 2 }
+}
+
+/// However a stream stops, every frame computed before the error is written first, and the
+/// error names the frame: an upscaler error on frame 4, a frame of the wrong size on frame 4, and
+/// a reader that panics after 5 frames (an error, never a clean end).
+#[test]
+fn a_stream_cut_short_writes_every_computed_frame_then_names_the_failure() {
+    for case in ["upscaler error", "wrong size", "reader panic"] {
+        let out = Shared::default();
+        let input = Frames { data: std::io::Cursor::new(gray8_frames(5)), panic_after: case == "reader panic" };
+        let mut k = 0;
+        let r = ten::stream::run("cam", input, out.clone(), stream_opts(), |p| {
+            k += 1;
+            match (case, k) {
+                ("upscaler error", 4) => Err(ten::Error::Gpu { what: "conv2d".into(), message: "simulated device fault".into() }),
+                ("wrong size", 4) => Ok(p.upscale(3)),
+                _ => Ok(p.upscale(2)),
+            }
+        });
+        let e = r.expect_err(case).to_string();
+        let frames = out.0.lock().unwrap().len() / (4 * W * H);
+        match case {
+            "reader panic" => {
+                assert!(e.contains("panicked"), "{case}: {e}");
+                assert_eq!(frames, 5, "{case}: every frame read was written");
+            }
+            _ => {
+                assert!(e.contains("frame 4"), "{case}: the error names the frame: {e}");
+                assert_eq!(frames, 3, "{case}: the 3 frames before the failure are written");
+            }
+        }
+        assert_eq!(out.0.lock().unwrap().len() % (4 * W * H), 0, "{case}: whole frames only");
+    }
+}
+
+/// A raw stream written to a file goes through the one atomic-write path of every output: its
+/// mode is what the umask makes of 0666, and SIGTERM mid-stream leaves neither the output nor a
+/// temporary file behind.
+#[test]
+fn a_raw_stream_to_a_file_follows_the_umask_and_leaves_nothing_on_sigterm() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = tempfile::tempdir().unwrap();
+    let spec = format!("{W}x{H}:gray8");
+    let ten = env!("CARGO_BIN_EXE_ten");
+    for (umask, mode) in [("022", 0o644), ("027", 0o640)] {
+        let out = d.path().join(format!("u{umask}.raw"));
+        let mut child = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(format!("umask {umask}; exec \"$0\" \"$@\""))
+            .arg(ten)
+            .args(["enhance", "--raw", &spec, "-", "-o", out.to_str().unwrap(), "--method", "bicubic", "--quiet"])
+            .env("TEN_TUNE", "off")
+            .stdin(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        child.stdin.take().unwrap().write_all(&gray8_frames(2)).unwrap();
+        let o = child.wait_with_output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let got = std::fs::metadata(&out).unwrap().permissions().mode() & 0o777;
+        assert_eq!(got, mode, "umask {umask}: mode {got:o}, expected {mode:o}");
+    }
+    let dir = d.path().join("sig");
+    std::fs::create_dir(&dir).unwrap();
+    let out = dir.join("out.raw");
+    let mut child = spawn(&["enhance", "--raw", &spec, "-", "-o", out.to_str().unwrap(), "--method", "bicubic", "--quiet"]);
+    let mut stdin = child.stdin.take().unwrap();
+    stdin.write_all(&gray8_frames(1)).unwrap();
+    // The stream is open (stdin stays open): wait for its temporary file, then stop it.
+    let t = Instant::now();
+    while std::fs::read_dir(&dir).unwrap().count() == 0 {
+        assert!(t.elapsed() < Duration::from_secs(60), "no temporary file appeared");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    assert!(child.try_wait().unwrap().is_none(), "the stream was still running when signalled");
+    assert!(std::process::Command::new("kill").arg("-TERM").arg(child.id().to_string()).status().unwrap().success());
+    let status = child.wait().unwrap();
+    drop(stdin);
+    assert_eq!(status.code(), Some(143), "SIGTERM's exit status");
+    let left: Vec<_> = std::fs::read_dir(&dir).unwrap().flatten().map(|e| e.file_name()).collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}

@@ -143,6 +143,51 @@ fn short_training_run_lowers_loss_and_beats_bicubic() {
     let gain = log[7]["val_gain_db"].as_f64().unwrap();
     assert!(gain > 0.3, "validation gain over bicubic after 200 steps: {gain} dB");
     assert!(train::best_path(&cfg.out).exists());
+    // Each line records the run's one algorithm per layer (the defaults here: C2 by F(4,5)).
+    for l in &log {
+        assert_eq!(l["conv"]["c1"]["forward"], "direct", "{l}");
+        assert_eq!(l["conv"]["c2"]["forward"], "winograd F(4,5)", "{l}");
+        assert!(l["conv"]["c1"].get("input_gradient").is_none() && l["conv"]["c4"]["input_gradient"].is_string(), "{l}");
+    }
+}
+
+/// The trainer decides each layer's algorithm once, from the tuned picks of the shapes its steps
+/// run: the forward layer's and the input gradient's (the transposed filter: 32 -> 64 for C2),
+/// which may differ; every step runs those, and the step still equals the CPU reference.
+#[test]
+fn the_trainer_decides_each_layers_algorithm_once_from_the_tuned_picks() {
+    use ten::engine::{Choice, Engine, Tuned};
+    use ten::net::conv::Algo;
+    use ten::op::Conv2dShape;
+    // An engine of its own: the picks installed here must not reach the other tests.
+    let e = Engine::new(&Default::default(), ten::kernels::all()).unwrap();
+    let (n, p) = (2usize, 17usize);
+    let c2 = ten::model::TEN[1].f;
+    let pick = |f, pick: &str| Choice {
+        kernel: Tuned::Conv,
+        shape: ten::kernels::conv2d::tune_key(&Conv2dShape::new(n, p, p, f)),
+        size: (p * p) as u64,
+        pick: pick.into(),
+    };
+    e.set_choices(vec![pick(c2, "direct"), pick(c2.transposed(), "winograd F(2,5)")]);
+    let w = Weights::he_init(2, 31);
+    let tr = Trainer::with_conv(&e, &w.params, n, p, ten::ConvChoice::Auto).unwrap();
+    let a = tr.algorithms();
+    assert_eq!((a[1].layer, a[1].forward, a[1].input_gradient), ("c2", Algo::Direct, Some(Algo::Winograd(2))), "{a:?}");
+    assert_eq!(a[0].input_gradient, None);
+    // The picks change after the trainer was made: its steps keep the algorithms it decided.
+    e.set_choices(vec![pick(c2, "winograd F(4,5)"), pick(c2.transposed(), "direct")]);
+    assert_eq!(tr.algorithms(), a);
+    let x = rand_vec(32, n * p * p, 0.0, 1.0);
+    let g = rand_vec(33, n * p * p, 0.0, 1.0);
+    let opt = Opt::Sgd(SgdStep { lr: 1e-3, momentum: 0.9, wd: 5e-4 });
+    let gl = tr.step(&e, &x, &g, Loss::Mean, opt).unwrap();
+    let (mut m, mut v) = (vec![0.0; param_count()], vec![0.0; param_count()]);
+    let (cl, cg, _) = reference::step(&w.params, &mut m, &mut v, reference::Batch { input: &x, gt: &g, n, p, margin: 0 }, Loss::Mean, opt);
+    assert!((gl - cl).abs() <= 1e-5 * cl, "loss GPU {gl} vs CPU {cl}");
+    let gmax = cg.iter().fold(0.0f32, |a, b| a.max(b.abs()));
+    assert_close("gradient with C2's input gradient by F(2,5)", &cg, &tr.read_grad(&e).unwrap(), 1e-4 * gmax, 1e-3);
+    assert_eq!(tr.algorithms_json()["c2"]["input_gradient"], "winograd F(2,5)");
 }
 
 /// Training by Winograd is training: the same seeded run by the direct kernels and by Winograd

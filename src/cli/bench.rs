@@ -152,7 +152,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let (w, h) = (lw * s, lh * s);
     let ws = Workspace::new(&engine, w.max(h))?;
     let lr = Plane::new(lw, lh, (0..lw * lh).map(|i| ((i * 7919) % 256) as f32 / 255.0).collect());
-    engine.write(ws.lowres(), 0, &lr.data);
+    engine.write(ws.lowres(), 0, &lr.data)?;
     let t = ws.tensors(w, h);
     let out = engine.storage("fma", 512 * 256 * 4)?;
     let mut peak_flops = 0.0;
@@ -283,14 +283,14 @@ fn bench_frames(a: &Args, n: usize, lw: usize, lh: usize) -> Result<ExitCode> {
     // timed batch.
     let method = a.method;
     for r in &runners {
-        batch::run(|p| r.upscale(p, method), &jobs[..1], &opts, |_| {});
+        batch::run(|p| r.upscale(p, method), &jobs[..1], &opts, |_| {})?;
     }
     let mut failures = Vec::new();
     let st = batch::run_on(runners.iter().map(|r| move |p: &ten::Plane| r.upscale(p, method)).collect(), &jobs, &opts, |o| {
         if let batch::Status::Failed(e) = &o.status {
             failures.push(e.to_string());
         }
-    });
+    })?;
     if let Some(e) = failures.first() {
         return Err(Error::Usage(format!("bench frame failed: {e}")));
     }

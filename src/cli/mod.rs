@@ -76,6 +76,7 @@ fn flag(s: ten::error::Setting) -> String {
         "Device::Cpu" => "`--device cpu`".into(),
         "Runner::new's budget" => "--memory-budget".into(),
         "Shard::parse" => "--shard".into(),
+        "Layout::KeepTree" => "--keep-tree".into(),
         "select's need" => "--scale".into(),
         "Config.wd" => "--weight-decay".into(),
         "Sampling::Grid.stride" => "--grid-stride".into(),

@@ -1,6 +1,9 @@
 //! cpu::bicubic: OpenCV INTER_CUBIC (Keys a = -0.75, half-pixel centres, clamped taps), by an
 //! integer factor (`bicubic`) or to any output size with independent x and y factors
-//! (`bicubic_to`, `bicubic_region`: `cv2.resize(src, (out_w, out_h), interpolation=INTER_CUBIC)`).
+//! (`bicubic_to`: `cv2.resize(src, (out_w, out_h), interpolation=INTER_CUBIC)`), or by an exact
+//! factor (`bicubic_region` with `op::Resize::by_factors`: `cv2.resize(src, None, fx=fx, fy=fy)`).
+
+use crate::kernels::op::Resize;
 
 /// Keys' cubic weights for the 4 taps at fractional offset t (OpenCV's interpolateCubic).
 pub(crate) fn cubic_weights(t: f64) -> [f64; 4] {
@@ -19,24 +22,25 @@ pub fn bicubic(src: &[f32], planes: usize, w: usize, h: usize, s: usize) -> Vec<
 /// Resizes each of `planes` w x h planes to ow x oh: destination pixel d samples source
 /// (d + 0.5) w / ow - 0.5 (likewise y), as OpenCV does when given the output size.
 pub fn bicubic_to(src: &[f32], planes: usize, w: usize, h: usize, ow: usize, oh: usize) -> Vec<f32> {
-    bicubic_region(src, planes, (w, h), (ow, oh), (0, 0), (ow, oh))
+    bicubic_region(src, planes, (w, h), Resize::to_size(ow, oh), (0, 0), (ow, oh))
 }
 
-/// The rw x rh window at output coordinates (x0, y0) of the resize of `planes` w x h planes to
-/// ow x oh. The window may reach outside the output (negative x0, or past ow): taps stay clamped
+/// The rw x rh window at output coordinates (x0, y0) of the resize `r` of `planes` w x h planes
+/// (destination d samples source (d + 0.5) ratio - 0.5, [`Resize::ratios`]). The window may reach outside the output (negative x0, or past ow): taps stay clamped
 /// to the source, so those pixels continue the image as if its edges were replicated (the
 /// network's border, `net::network::BORDER`).
 pub fn bicubic_region(
     src: &[f32],
     planes: usize,
     (w, h): (usize, usize),
-    (ow, oh): (usize, usize),
+    r: Resize,
     (x0, y0): (i64, i64),
     (rw, rh): (usize, usize),
 ) -> Vec<f32> {
     assert_eq!(src.len(), planes * w * h);
-    let taps = |d: i64, size: usize, out: usize| -> ([usize; 4], [f64; 4]) {
-        let f = (d as f64 + 0.5) * size as f64 / out as f64 - 0.5;
+    let (rx, ry) = r.ratios(w, h);
+    let taps = |d: i64, size: usize, ratio: f64| -> ([usize; 4], [f64; 4]) {
+        let f = (d as f64 + 0.5) * ratio - 0.5;
         let b = f.floor();
         let wts = cubic_weights(f - b);
         let mut idx = [0usize; 4];
@@ -45,8 +49,8 @@ pub fn bicubic_region(
         }
         (idx, wts)
     };
-    let xt: Vec<_> = (0..rw as i64).map(|x| taps(x0 + x, w, ow)).collect();
-    let yt: Vec<_> = (0..rh as i64).map(|y| taps(y0 + y, h, oh)).collect();
+    let xt: Vec<_> = (0..rw as i64).map(|x| taps(x0 + x, w, rx)).collect();
+    let yt: Vec<_> = (0..rh as i64).map(|y| taps(y0 + y, h, ry)).collect();
     let mut out = vec![0.0f32; planes * rw * rh];
     for p in 0..planes {
         let sp = &src[p * w * h..(p + 1) * w * h];

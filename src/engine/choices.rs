@@ -3,7 +3,7 @@
 //! per-adapter cache, and each launcher reads them for its own kernel (falling back to its rules
 //! where none is stored).
 
-use std::sync::RwLock;
+use std::sync::{Arc, Mutex};
 
 /// What a tuned choice picks between: the variants of `conv2d`, the mappings of
 /// `conv2d_backward_weight`, or a convolution's algorithm (`conv`: direct or Winograd).
@@ -78,23 +78,32 @@ pub struct Choice {
     pub pick: String,
 }
 
+/// The tuned choices, read by every dispatch (through `Caps::choice`, while a submission holds
+/// the engine's submission lock) and replaced by tuning. A read holds the lock only to clone an
+/// `Arc` and searches the snapshot outside it, so no lock is ever held while another is taken
+/// here: the engine's lock order (staging, then submissions, then this) cannot be broken from
+/// inside a recording, and a writer waiting here never stalls a reader that already holds it.
 #[derive(Default)]
-pub(super) struct Choices(RwLock<Vec<Choice>>);
+pub(super) struct Choices(Mutex<Arc<Vec<Choice>>>);
 
 impl Choices {
+    fn snapshot(&self) -> Arc<Vec<Choice>> {
+        self.0.lock().map(|g| g.clone()).unwrap_or_default()
+    }
+
     pub fn set(&self, v: Vec<Choice>) {
-        if let Ok(mut g) = self.0.write() {
-            *g = v;
+        if let Ok(mut g) = self.0.lock() {
+            *g = Arc::new(v);
         }
     }
 
     pub fn all(&self) -> Vec<Choice> {
-        self.0.read().map(|g| g.clone()).unwrap_or_default()
+        self.snapshot().as_ref().clone()
     }
 
     /// The pick for (kernel, shape) timed at the size nearest `size` (by ratio), if any.
     pub fn get(&self, kernel: Tuned, shape: ShapeKey, size: u64) -> Option<String> {
-        let g = self.0.read().ok()?;
+        let g = self.snapshot();
         let ratio = |s: u64| (s.max(1) as f64 / size.max(1) as f64).ln().abs();
         g.iter()
             .filter(|c| c.kernel == kernel && c.shape == shape)

@@ -37,9 +37,16 @@ pub struct Engine {
     info: wgpu::AdapterInfo,
     limits: wgpu::Limits,
     pipelines: Vec<Pipeline>,
-    lost: Arc<Mutex<Option<String>>>,
+    /// A lost device (sticky) and the errors raised outside any error scope (not sticky).
+    watch: Arc<Watch>,
     /// The params arena and bind-group cache, locked by each submission for its whole
     /// record-submit-wait (so `run` must not be called from inside its own recording closure).
+    ///
+    /// Lock order, the one order every path takes: `staging` (a read-back), then `submissions`
+    /// (its `run`), then `choices` (a dispatch asking for a tuned pick, held only to clone a
+    /// snapshot), then `watch`'s (held only to copy or set a message). `set_choices` takes
+    /// `choices` alone. tests/engine.rs runs readers, writers and tuning side by side and fails
+    /// on a timeout if an order comes back that can wait in a circle.
     submissions: Mutex<Submissions>,
     /// Read-back staging buffer, grown on demand and reused.
     staging: Mutex<Option<wgpu::Buffer>>,
@@ -170,7 +177,7 @@ impl Engine {
         }))
         .map_err(|e| Error::Device { adapter: info.name.clone(), reason: e.to_string() })?;
 
-        let lost = watch_device(&device);
+        let watch = watch_device(&device);
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let built = |sg: bool| -> Vec<Pipeline> {
             specs
@@ -207,7 +214,7 @@ impl Engine {
             info,
             limits,
             pipelines,
-            lost,
+            watch,
             submissions: Mutex::new(Submissions::default()),
             staging: Mutex::new(None),
             subgroups,
@@ -267,6 +274,12 @@ impl Engine {
         self.pipelines.iter().any(|p| std::ptr::eq(p.spec, spec))
     }
 
+    /// Whether `spec`'s pipeline was built through wgpu's trusted path: only from the shader text
+    /// compiled into the binary, never from a `TEN_SHADER_DIR` copy (None: not built).
+    pub fn trusted(&self, spec: &'static KernelSpec) -> Option<bool> {
+        self.pipelines.iter().find(|p| std::ptr::eq(p.spec, spec)).map(|p| p.trusted)
+    }
+
     /// The pipeline built for `spec` and its index, or why there is none.
     fn pipeline(&self, spec: &'static KernelSpec) -> Result<(usize, &Pipeline)> {
         self.pipelines.iter().enumerate().find(|(_, p)| std::ptr::eq(p.spec, spec)).ok_or_else(|| {
@@ -297,12 +310,14 @@ impl Engine {
 
     pub fn storage(&self, label: &str, bytes: u64) -> Result<wgpu::Buffer> {
         self.check_size(label, bytes)?;
-        Ok(self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(label),
-            size: bytes.max(16).div_ceil(16) * 16,
-            usage: STORAGE,
-            mapped_at_creation: false,
-        }))
+        self.scoped(label, || {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: bytes.max(16).div_ceil(16) * 16,
+                usage: STORAGE,
+                mapped_at_creation: false,
+            })
+        })
     }
 
     pub fn upload(&self, label: &str, data: &[f32]) -> Result<wgpu::Buffer> {
@@ -310,15 +325,19 @@ impl Engine {
         let mut v = data.to_vec();
         // Keep every buffer a multiple of 16 bytes so vec4 views are whole.
         v.resize(data.len().max(4).div_ceil(4) * 4, 0.0);
-        Ok(self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: bytemuck::cast_slice(&v),
-            usage: STORAGE,
-        }))
+        self.scoped(label, || {
+            self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytemuck::cast_slice(&v),
+                usage: STORAGE,
+            })
+        })
     }
 
-    pub fn write(&self, buffer: &wgpu::Buffer, offset_floats: usize, data: &[f32]) {
-        self.queue.write_buffer(buffer, (offset_floats * 4) as u64, bytemuck::cast_slice(data));
+    /// Queues a write of `data` at `offset_floats` of `buffer` (before the next submission); a
+    /// write past the buffer's end is this call's error.
+    pub fn write(&self, buffer: &wgpu::Buffer, offset_floats: usize, data: &[f32]) -> Result<()> {
+        self.scoped("writing a buffer", || self.queue.write_buffer(buffer, (offset_floats * 4) as u64, bytemuck::cast_slice(data)))
     }
 
     fn check_size(&self, label: &str, bytes: u64) -> Result<()> {
@@ -343,17 +362,43 @@ impl Engine {
         let mut rec = Recorder::new(self, state);
         let out = f(&mut rec);
         let (commands, mut state) = rec.finish();
+        let out = match out {
+            Ok(v) => v,
+            Err(e) => {
+                // A recording that failed is not submitted: its commands are dropped and the
+                // params it wrote are discarded; its scopes are closed (what they caught came
+                // from the same failed recording).
+                drop(commands);
+                state.discard();
+                let _ = pollster::block_on(val.pop());
+                let _ = pollster::block_on(oom.pop());
+                return Err(e);
+            }
+        };
         state.finish(&self.queue);
         self.queue.submit([commands]);
         let ev = pollster::block_on(val.pop());
         let eo = pollster::block_on(oom.pop());
-        let out = out?;
         if let Some(e) = ev.or(eo) {
             return Err(Error::Gpu { what: what.into(), message: e.to_string() });
         }
         self.wait()?;
         drop(state);
         Ok(out)
+    }
+
+    /// Runs `make` (buffer creation, a queue write) inside validation and out-of-memory scopes,
+    /// so that its error is this operation's, named by `what`, and not an uncaptured one.
+    fn scoped<T>(&self, what: &str, make: impl FnOnce() -> T) -> Result<T> {
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let val = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let v = make();
+        let ev = pollster::block_on(val.pop());
+        let eo = pollster::block_on(oom.pop());
+        match ev.or(eo) {
+            Some(e) => Err(Error::Gpu { what: what.into(), message: e.to_string() }),
+            None => Ok(v),
+        }
     }
 
     pub fn wait(&self) -> Result<()> {
@@ -363,11 +408,19 @@ impl Engine {
         self.check_lost()
     }
 
+    /// Only a lost device is sticky: every later operation fails with it.
     fn check_lost(&self) -> Result<()> {
-        if let Some(m) = self.lost.lock().ok().and_then(|g| g.clone()) {
+        if let Some(m) = self.watch.lost.lock().ok().and_then(|g| g.clone()) {
             return Err(Error::DeviceLost(m));
         }
         Ok(())
+    }
+
+    /// The errors wgpu raised outside any of this engine's error scopes since the last call (a
+    /// library user's own use of [`Engine::device`]), oldest first, at most 16 kept. They fail no
+    /// later operation: the engine's own work runs inside scopes and reports its own errors.
+    pub fn take_uncaptured(&self) -> Vec<String> {
+        self.watch.uncaptured.lock().map(|mut g| std::mem::take(&mut *g)).unwrap_or_default()
     }
 
     /// Copies `len` floats from `offset` (floats) of `buffer` to the host and returns them.
@@ -385,12 +438,14 @@ impl Engine {
         let bytes = (len * 4) as u64;
         let mut cache = self.staging.lock().map_err(|_| Error::Internal("staging buffer lock poisoned".into()))?;
         if cache.as_ref().is_none_or(|b| b.size() < bytes) {
-            *cache = Some(self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("readback"),
-                size: bytes.div_ceil(1 << 16) << 16,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            }));
+            *cache = Some(self.scoped("readback buffer", || {
+                self.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("readback"),
+                    size: bytes.div_ceil(1 << 16) << 16,
+                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                })
+            })?);
         }
         let staging = cache.as_ref().ok_or_else(|| Error::Internal("no staging buffer".into()))?;
         self.run("reading back", |rec| {
@@ -457,22 +512,32 @@ fn limits(adapter: &wgpu::Adapter, options: &EngineOptions) -> wgpu::Limits {
 }
 
 /// Where a lost device and errors outside an error scope are recorded (they must not panic the
-/// process): the next checked submission reports them.
-fn watch_device(device: &wgpu::Device) -> Arc<Mutex<Option<String>>> {
-    let lost = Arc::new(Mutex::new(None::<String>));
-    let l2 = lost.clone();
+/// process). A lost device fails every later operation; an uncaptured error is kept for
+/// [`Engine::take_uncaptured`] and fails nothing: one stray validation error must not poison the
+/// engine for the rest of the process.
+#[derive(Default)]
+struct Watch {
+    lost: Mutex<Option<String>>,
+    uncaptured: Mutex<Vec<String>>,
+}
+
+fn watch_device(device: &wgpu::Device) -> Arc<Watch> {
+    let watch = Arc::new(Watch::default());
+    let w = watch.clone();
     device.set_device_lost_callback(move |reason, msg| {
-        if let Ok(mut g) = l2.lock() {
+        if let Ok(mut g) = w.lost.lock() {
             *g = Some(format!("{reason:?}: {msg}"));
         }
     });
-    let l3 = lost.clone();
+    let w = watch.clone();
     device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
-        if let Ok(mut g) = l3.lock() {
-            g.get_or_insert_with(|| format!("uncaptured: {e}"));
+        if let Ok(mut g) = w.uncaptured.lock() {
+            if g.len() < 16 {
+                g.push(e.to_string());
+            }
         }
     }));
-    lost
+    watch
 }
 
 /// `TEN_NO_SUBGROUPS=1` (any value but empty or 0) builds an engine without subgroup kernels:

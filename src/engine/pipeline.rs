@@ -104,9 +104,14 @@ pub(super) struct Pipeline {
     pub spec: &'static KernelSpec,
     pub layout: wgpu::BindGroupLayout,
     pub pipeline: wgpu::ComputePipeline,
+    /// Built from the text compiled into the binary, through wgpu's trusted path (no loop
+    /// bounding; bounds checks kept).
+    pub trusted: bool,
 }
 
 /// Builds `spec`'s pipeline from `source` (its embedded text, or the development hook's copy).
+/// Only the text compiled into the binary (`source` is `spec.source`) gets the trusted path; any
+/// other text (`TEN_SHADER_DIR`) is compiled with every runtime check wgpu has.
 pub(super) fn build(device: &wgpu::Device, spec: &'static KernelSpec, source: &str) -> Pipeline {
     let entries: Vec<wgpu::BindGroupLayoutEntry> = spec
         .bindings
@@ -134,16 +139,21 @@ pub(super) fn build(device: &wgpu::Device, spec: &'static KernelSpec, source: &s
         immediate_size: 0,
     });
     let desc = wgpu::ShaderModuleDescriptor { label: Some(spec.name), source: wgpu::ShaderSource::Wgsl(spec.text(source)) };
-    // Our own shaders only, every loop bounded by its params: wgpu's default loop bounding adds a
-    // second exit to every loop, which keeps Mesa's NIR from unrolling the tap loops and costs
-    // lavapipe a masked update per iteration (conv2d 64->32 5x5 ran at half speed with it).
-    // Bounds checks stay on.
-    let checks = wgpu::ShaderRuntimeChecks { force_loop_bounding: false, ..wgpu::ShaderRuntimeChecks::checked() };
-    // SAFETY: ten's shaders are compiled into its binary (no user input; the TEN_SHADER_DIR
-    // development hook reads a developer's copies of the same files) and every loop in them
-    // runs to a bound taken from its params, so none can spin forever; bounds checks are kept.
-    // `Engine::new` documents the same duty for specs a library user passes.
-    let module = unsafe { device.create_shader_module_trusted(desc, checks) };
+    let trusted = std::ptr::eq(source, spec.source);
+    let module = if trusted {
+        // Our own shaders only, every loop bounded by its params: wgpu's default loop bounding adds a
+        // second exit to every loop, which keeps Mesa's NIR from unrolling the tap loops and costs
+        // lavapipe a masked update per iteration (conv2d 64->32 5x5 ran at half speed with it).
+        // Bounds checks stay on.
+        let checks = wgpu::ShaderRuntimeChecks { force_loop_bounding: false, ..wgpu::ShaderRuntimeChecks::checked() };
+        // SAFETY: this is the text compiled into the binary (`source` is `spec.source`, no user
+        // input) and every loop in it runs to a bound taken from its params, so none can spin
+        // forever; bounds checks are kept. `Engine::new` documents the same duty for specs a
+        // library user passes.
+        unsafe { device.create_shader_module_trusted(desc, checks) }
+    } else {
+        device.create_shader_module(desc)
+    };
     let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some(spec.name),
         layout: Some(&pl),
@@ -152,5 +162,5 @@ pub(super) fn build(device: &wgpu::Device, spec: &'static KernelSpec, source: &s
         compilation_options: wgpu::PipelineCompilationOptions { constants: spec.constants, ..Default::default() },
         cache: None,
     });
-    Pipeline { spec, layout, pipeline }
+    Pipeline { spec, layout, pipeline, trusted }
 }

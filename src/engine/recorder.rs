@@ -63,6 +63,15 @@ impl Submissions {
         self.groups.retain(|_, (_, last)| serial - *last <= KEEP);
     }
 
+    /// Forgets the params of a recording that is not submitted (nothing is uploaded).
+    pub(super) fn discard(&mut self) {
+        for (_, data) in self.chunks.iter_mut() {
+            data.clear();
+        }
+        self.cur = 0;
+        self.serial += 1;
+    }
+
     /// Writes `bytes` into the next `slot` of the params arena (a new chunk when the current one
     /// is full): the chunk and the offset within it.
     fn write_params(&mut self, device: &wgpu::Device, bytes: &[u8], slot: u64, name: &str) -> Result<(usize, u32)> {

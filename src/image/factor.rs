@@ -7,6 +7,8 @@
 use std::fmt;
 use std::str::FromStr;
 
+use crate::kernels::op::Resize;
+
 /// The largest factor: past x8 the 15-px receptive field sees less than two input pixels.
 pub const MAX_FACTOR: f64 = 8.0;
 
@@ -155,6 +157,17 @@ impl Target {
             Target::Width(ow) => (ow, keep(h, ow, w)),
             Target::Height(oh) => (keep(w, oh, h), oh),
         }
+    }
+
+    /// [`Target::checked_out_size`] with how output pixels map onto the input: by the exact
+    /// factor when the target is one (OpenCV's fx/fy), by the sizes otherwise (OpenCV's dsize);
+    /// see [`Resize`].
+    pub fn checked_resize(self, w: usize, h: usize) -> Result<Resize, String> {
+        let (ow, oh) = self.checked_out_size(w, h)?;
+        Ok(match self {
+            Target::Factor(f) => Resize::by_factors(ow, oh, f.value(), f.value()),
+            _ => Resize::to_size(ow, oh),
+        })
     }
 
     /// The output of a w x h input if it enlarges both sides by at most [`MAX_FACTOR`], else

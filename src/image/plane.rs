@@ -45,6 +45,11 @@ impl Plane {
     }
     /// Bicubic resize to ow x oh on the CPU (OpenCV INTER_CUBIC given the output size).
     pub fn resize(&self, ow: usize, oh: usize) -> Plane {
-        Plane::new(ow, oh, crate::cpu::bicubic_to(&self.data, 1, self.w, self.h, ow, oh))
+        self.resized(crate::kernels::op::Resize::to_size(ow, oh))
+    }
+    /// Bicubic resize by `r` on the CPU: to its size, mapped by its sizes or its exact factor
+    /// (`kernels::op::Resize`).
+    pub fn resized(&self, r: crate::kernels::op::Resize) -> Plane {
+        Plane::new(r.w, r.h, crate::cpu::bicubic_region(&self.data, 1, (self.w, self.h), r, (0, 0), r.size()))
     }
 }

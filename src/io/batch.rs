@@ -18,14 +18,7 @@ use crate::image::imageio::{self, Frame, LoadLimits, Range};
 use crate::image::plane::Plane;
 use crate::image::render::{compare, Colormap};
 
-/// Where a job's image comes from and where its result goes.
-#[derive(Clone, Debug)]
-pub struct Job {
-    /// An image file, or `-` for standard input.
-    pub input: PathBuf,
-    /// The output file, or `-` for standard output (PNG).
-    pub output: PathBuf,
-}
+pub use crate::io::outputs::Job;
 
 impl Job {
     fn stdin(&self) -> bool {
@@ -190,7 +183,7 @@ fn load(job: &Job, o: &Options) -> Result<Frame> {
 fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane) -> Result<()> {
     let out = &job.output;
     if !job.stdout() {
-        let side = |suffix: &str| out.with_extension(format!("{suffix}.png"));
+        let side = |suffix: &str| crate::io::outputs::side_output(out, suffix);
         let write =
             |path: PathBuf, img: image::RgbImage| imageio::save_png(&path, &image::DynamicImage::ImageRgb8(img), o.overwrite, o.png);
         if o.compare {
@@ -214,7 +207,12 @@ fn save(job: &Job, o: &Options, frame: &Frame, luma: Plane) -> Result<()> {
 /// Runs every job through load -> `enhance` (an upscaler of the luma plane, e.g.
 /// [`crate::Runner::enhance`]) -> save; `report` sees each outcome in input order, as soon as it
 /// and every earlier one are final. One device: [`run_on`] with one enhancer.
-pub fn run(enhance: impl FnMut(&Plane) -> Result<Plane> + Send, jobs: &[Job], o: &Options, report: impl FnMut(&Outcome) + Send) -> Stats {
+pub fn run(
+    enhance: impl FnMut(&Plane) -> Result<Plane> + Send,
+    jobs: &[Job],
+    o: &Options,
+    report: impl FnMut(&Outcome) + Send,
+) -> Result<Stats> {
     run_on(vec![enhance], jobs, o, report)
 }
 
@@ -225,30 +223,43 @@ pub fn run(enhance: impl FnMut(&Plane) -> Result<Plane> + Send, jobs: &[Job], o:
 /// `o.loaders` loader threads and `o.savers` saver threads share the work round-robin: job i is
 /// loaded by loader i % L and saved by saver i % S; compute threads take frames in input order
 /// (one at a time, under a lock), so every queue stays bounded by `depth`.
+///
+/// A stage that panics (a bug in an enhancer, a reporter or here) stops the batch: no stage
+/// starts another job, the frames already computed are still saved, and the result is an
+/// [`Error::Internal`] naming the stage and its message. Nothing waits on a dead stage: each
+/// queue's far end closes when its stage ends, panicking or not.
 pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
     enhancers: Vec<E>,
     jobs: &[Job],
     o: &Options,
     report: impl FnMut(&Outcome) + Send,
-) -> Stats {
+) -> Result<Stats> {
     let t0 = Instant::now();
+    let abort = Abort::default();
+    let abort = &abort;
     let mut stats = std::thread::scope(|scope| {
-        let (from_loaders, loaders) = spawn_loaders(scope, jobs, o);
+        let (from_loaders, loaders) = spawn_loaders(scope, jobs, o, abort);
         let (otx, outcomes) = sync_channel::<(Outcome, Duration)>(o.depth.max(1) * o.savers.max(1));
-        let (to_savers, savers) = spawn_savers(scope, o, &otx);
+        let (to_savers, savers) = spawn_savers(scope, o, &otx, abort);
         drop(otx);
-        let reporter = scope.spawn(move || put_in_order(outcomes, jobs.len(), report));
-        let feed = std::sync::Arc::new(std::sync::Mutex::new((0usize, from_loaders)));
+        let reporter = scope.spawn(move || abort.guard("the reporter", || put_in_order(outcomes, jobs.len(), report)).unwrap_or_default());
+        // The compute threads own the loaders' queues: when the last one ends, the loaders'
+        // sends fail and they end too.
+        let feed = std::sync::Arc::new(std::sync::Mutex::new(Feed { next: 0, queues: from_loaders }));
         let computes: Vec<_> = enhancers
             .into_iter()
             .enumerate()
             .map(|(device, enhance)| {
                 let (feed, to_savers) = (feed.clone(), to_savers.clone());
-                scope.spawn(move || compute(device, enhance, &feed, &to_savers, jobs.len()))
+                let stage = format!("the compute stage of device {device}");
+                scope.spawn(move || {
+                    abort.guard(&stage, || compute(device, enhance, &feed, &to_savers, jobs.len(), abort)).unwrap_or_default()
+                })
             })
             .collect();
-        let devices: Vec<DeviceStats> = computes.into_iter().map(joined).collect();
+        drop(feed);
         drop(to_savers);
+        let devices: Vec<DeviceStats> = computes.into_iter().map(joined).collect();
         let load = loaders.into_iter().map(joined).sum();
         savers.into_iter().for_each(joined);
         let mut st = joined(reporter);
@@ -258,22 +269,73 @@ pub fn run_on<R: Into<Enhanced>, E: FnMut(&Plane) -> Result<R> + Send>(
         st
     });
     stats.wall = t0.elapsed();
-    stats
+    match abort.why() {
+        Some(why) => Err(Error::Internal(format!(
+            "batch stopped: {why}; {} outputs were written before it, the others were not (rerun with {} to finish)",
+            stats.done,
+            crate::error::Setting("Options.skip_existing")
+        ))),
+        None => Ok(stats),
+    }
 }
 
-/// A stage's result. A panicking stage is a bug: it is re-raised rather than a partial batch
-/// reported as done.
-fn joined<T>(h: std::thread::ScopedJoinHandle<'_, T>) -> T {
-    h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))
+/// The first panic of any stage, and the flag the others stop at.
+#[derive(Default)]
+struct Abort {
+    raised: std::sync::atomic::AtomicBool,
+    why: std::sync::Mutex<Option<String>>,
 }
 
-/// A frame through the network: the loaded frame, its result, the compute seconds, the device,
-/// the model's label and whether it measured noisy with no model for noisy frames.
-type Computed = (Frame, Plane, f64, usize, Option<&'static str>, bool);
+impl Abort {
+    /// Runs one stage's body; a panic raises the flag (keeping the first message) instead of
+    /// unwinding into the scope, which would wait on the other stages.
+    fn guard<T>(&self, stage: &str, body: impl FnOnce() -> T) -> Option<T> {
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(body)) {
+            Ok(v) => Some(v),
+            Err(p) => {
+                let msg = p
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| p.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "a panic without a message".into());
+                if let Ok(mut w) = self.why.lock() {
+                    w.get_or_insert(format!("{stage} panicked: {msg}"));
+                }
+                self.raised.store(true, std::sync::atomic::Ordering::SeqCst);
+                None
+            }
+        }
+    }
+    fn raised(&self) -> bool {
+        self.raised.load(std::sync::atomic::Ordering::SeqCst)
+    }
+    fn why(&self) -> Option<String> {
+        self.why.lock().ok().and_then(|w| w.clone())
+    }
+}
 
-/// The frames the loaders hand on, and where the compute threads take the next one: (the next
-/// index in input order, one queue per loader).
-type Feed = std::sync::Mutex<(usize, Vec<Receiver<Item<Frame>>>)>;
+/// A stage's result (its panics are caught by [`Abort::guard`], so a join does not fail).
+fn joined<T: Default>(h: std::thread::ScopedJoinHandle<'_, T>) -> T {
+    h.join().unwrap_or_default()
+}
+
+/// A frame through the network, on its way to a saver.
+struct Computed {
+    frame: Frame,
+    luma: Plane,
+    seconds: f64,
+    device: usize,
+    model: Option<&'static str>,
+    measured_noisy: bool,
+}
+
+/// The frames the loaders hand on, and where the compute threads take the next one.
+struct Feed {
+    /// The next index in input order.
+    next: usize,
+    /// One queue per loader; job i comes from queue i % L.
+    queues: Vec<Receiver<Item<Frame>>>,
+}
 
 /// `o.loaders` threads; loader k reads jobs k, k + L, ... into its own queue, and returns its
 /// busy time.
@@ -281,6 +343,7 @@ fn spawn_loaders<'s, 'e>(
     scope: &'s std::thread::Scope<'s, 'e>,
     jobs: &'e [Job],
     o: &'e Options,
+    abort: &'e Abort,
 ) -> (Vec<Receiver<Item<Frame>>>, Vec<std::thread::ScopedJoinHandle<'s, Duration>>) {
     let nl = o.loaders.max(1);
     let mut queues = Vec::new();
@@ -289,56 +352,74 @@ fn spawn_loaders<'s, 'e>(
         let (tx, rx): (SyncSender<Item<Frame>>, Receiver<Item<Frame>>) = sync_channel(o.depth.max(1));
         queues.push(rx);
         loaders.push(scope.spawn(move || {
-            let mut busy = Duration::ZERO;
-            for (index, job) in jobs.iter().enumerate().skip(k).step_by(nl) {
-                let t = Instant::now();
-                // After a stop request no new input is read: the frames in flight finish.
-                let data = if crate::util::interrupt::requested().is_some() {
-                    Err(Status::Interrupted)
-                } else {
-                    precheck(job, o).and_then(|_| load(job, o).map_err(Status::Failed))
-                };
-                busy += t.elapsed();
-                if tx.send(Item { index, job: job.clone(), data }).is_err() {
-                    break;
-                }
-            }
-            busy
+            abort
+                .guard(&format!("loader {k}"), || {
+                    let mut busy = Duration::ZERO;
+                    for (index, job) in jobs.iter().enumerate().skip(k).step_by(nl) {
+                        if abort.raised() {
+                            break;
+                        }
+                        let t = Instant::now();
+                        // After a stop request no new input is read: the frames in flight finish.
+                        let data = if crate::util::interrupt::requested().is_some() {
+                            Err(Status::Interrupted)
+                        } else {
+                            precheck(job, o).and_then(|_| load(job, o).map_err(Status::Failed))
+                        };
+                        busy += t.elapsed();
+                        if tx.send(Item { index, job: job.clone(), data }).is_err() {
+                            break;
+                        }
+                    }
+                    busy
+                })
+                .unwrap_or_default()
         }));
     }
     (queues, loaders)
 }
 
 /// `o.savers` threads; job i is saved by saver i % S, which sends its outcome (and the time
-/// it took) to `outcomes`.
+/// it took) to `outcomes`. Savers save what reaches them even after a stage panicked: those
+/// frames were computed.
 fn spawn_savers<'s, 'e>(
     scope: &'s std::thread::Scope<'s, 'e>,
     o: &'e Options,
     outcomes: &SyncSender<(Outcome, Duration)>,
+    abort: &'e Abort,
 ) -> (Vec<SyncSender<Item<Computed>>>, Vec<std::thread::ScopedJoinHandle<'s, ()>>) {
     let mut queues = Vec::new();
     let mut savers = Vec::new();
-    for _ in 0..o.savers.max(1) {
+    for k in 0..o.savers.max(1) {
         let (tx, rx): (SyncSender<Item<Computed>>, Receiver<Item<Computed>>) = sync_channel(o.depth.max(1));
         let otx = outcomes.clone();
         queues.push(tx);
         savers.push(scope.spawn(move || {
-            for it in rx {
-                let t = Instant::now();
-                let status = match it.data {
-                    Ok((frame, luma, secs, device, model, measured_noisy)) => {
-                        let (width, height) = (luma.w, luma.h);
-                        match save(&it.job, o, &frame, luma) {
-                            Ok(()) => Status::Done { width, height, compute_seconds: secs, device, model, measured_noisy },
-                            Err(e) => Status::Failed(e),
+            abort.guard(&format!("saver {k}"), || {
+                for it in rx {
+                    let t = Instant::now();
+                    let status = match it.data {
+                        Ok(c) => {
+                            let (width, height) = (c.luma.w, c.luma.h);
+                            match save(&it.job, o, &c.frame, c.luma) {
+                                Ok(()) => Status::Done {
+                                    width,
+                                    height,
+                                    compute_seconds: c.seconds,
+                                    device: c.device,
+                                    model: c.model,
+                                    measured_noisy: c.measured_noisy,
+                                },
+                                Err(e) => Status::Failed(e),
+                            }
                         }
+                        Err(st) => st,
+                    };
+                    if otx.send((Outcome { index: it.index, job: it.job, status }, t.elapsed())).is_err() {
+                        break;
                     }
-                    Err(st) => st,
-                };
-                if otx.send((Outcome { index: it.index, job: it.job, status }, t.elapsed())).is_err() {
-                    break;
                 }
-            }
+            });
         }));
     }
     (queues, savers)
@@ -354,12 +435,7 @@ fn put_in_order(outcomes: Receiver<(Outcome, Duration)>, n: usize, mut report: i
         st.save += busy;
         waiting.insert(out.index, out);
         while let Some(out) = waiting.remove(&next) {
-            match out.status {
-                Status::Done { .. } => st.done += 1,
-                Status::Skipped => st.skipped += 1,
-                Status::Failed(_) => st.failed += 1,
-                Status::Interrupted => st.interrupted += 1,
-            }
+            tally(&mut st, &out);
             report(&out);
             next += 1;
         }
@@ -367,28 +443,45 @@ fn put_in_order(outcomes: Receiver<(Outcome, Duration)>, n: usize, mut report: i
             break;
         }
     }
+    // After a stage stopped the batch, outcomes behind a missing one still count (and are
+    // reported): their outputs were written.
+    for out in waiting.into_values() {
+        tally(&mut st, &out);
+        report(&out);
+    }
     st
+}
+
+/// Counts one outcome in `st`.
+fn tally(st: &mut Stats, out: &Outcome) {
+    match out.status {
+        Status::Done { .. } => st.done += 1,
+        Status::Skipped => st.skipped += 1,
+        Status::Failed(_) => st.failed += 1,
+        Status::Interrupted => st.interrupted += 1,
+    }
 }
 
 /// One compute thread: the next frame in input order goes to whichever is free.
 fn compute<R: Into<Enhanced>>(
     device: usize,
     mut enhance: impl FnMut(&Plane) -> Result<R>,
-    feed: &Feed,
+    feed: &std::sync::Mutex<Feed>,
     to_savers: &[SyncSender<Item<Computed>>],
     n: usize,
+    abort: &Abort,
 ) -> DeviceStats {
     let mut dev = DeviceStats::default();
-    loop {
+    while !abort.raised() {
         let it = {
             let Ok(mut g) = feed.lock() else { break };
-            let i = g.0;
+            let i = g.next;
             if i >= n {
                 break;
             }
-            g.0 += 1;
-            let nl = g.1.len();
-            let Ok(it) = g.1[i % nl].recv() else { break };
+            g.next += 1;
+            let nl = g.queues.len();
+            let Ok(it) = g.queues[i % nl].recv() else { break };
             it
         };
         let data = it.data.and_then(|frame| {
@@ -399,7 +492,7 @@ fn compute<R: Into<Enhanced>>(
             dev.frames += r.is_ok() as usize;
             r.map(|e| {
                 let e = e.into();
-                (frame, e.plane, dt.as_secs_f64(), device, e.model, e.measured_noisy)
+                Computed { frame, luma: e.plane, seconds: dt.as_secs_f64(), device, model: e.model, measured_noisy: e.measured_noisy }
             })
             .map_err(Status::Failed)
         });

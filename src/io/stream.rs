@@ -190,8 +190,19 @@ pub struct StreamOptions {
     pub depth: usize,
 }
 
+/// What the reader stage sends on: a frame, or the stream's clean end. An error is its last
+/// message; a channel that closes without either means the reader died (a panic), which is an
+/// error, never a clean end.
+enum FromReader {
+    Frame(Item),
+    Failed(Error),
+    End,
+}
+
 /// Runs the stream: frames from `input` (named `source` in errors) through `upscale` to
-/// `output`.
+/// `output`. However the stream stops (the reader's error, `upscale`'s, a frame of the wrong
+/// size), every frame computed before it is written and flushed first; the error names the
+/// frame (counting from 1).
 pub fn run<R, W>(
     source: &str,
     input: R,
@@ -205,7 +216,7 @@ where
 {
     let StreamOptions { spec, range, out, depth } = o;
     let depth = depth.max(1);
-    let (to_compute, from_reader) = sync_channel::<Result<Item>>(depth);
+    let (to_compute, from_reader) = sync_channel::<FromReader>(depth);
     let (to_writer, from_compute) = sync_channel::<Item>(depth);
     let src = source.to_string();
     // The reader is not joined: it may sit in a read of a stream that never ends after a later
@@ -213,18 +224,34 @@ where
     std::thread::spawn(move || read_frames(input, spec, range, &src, &to_compute));
     let writer = std::thread::spawn(move || write_frames(output, spec, from_compute));
     let mut failed = None;
-    for item in from_reader {
-        let item = match item {
-            Ok(it) => it,
-            Err(e) => {
+    let mut frames = 0u64;
+    loop {
+        let item = match from_reader.recv() {
+            Ok(FromReader::Frame(it)) => it,
+            Ok(FromReader::End) => break,
+            Ok(FromReader::Failed(e)) => {
                 failed = Some(e);
                 break;
             }
+            Err(_) => {
+                failed = Some(Error::Internal(format!(
+                    "stream: the reader of {source} stopped after frame {frames} without an end (it panicked)"
+                )));
+                break;
+            }
         };
-        let up = upscale(&item.plane)?;
-        if (up.w, up.h) != out {
-            return Err(Error::Internal(format!("stream: frame {} came out {}x{}", item.n + 1, up.w, up.h)));
-        }
+        frames = item.n + 1;
+        let up = match upscale(&item.plane) {
+            Ok(up) if (up.w, up.h) == out => up,
+            Ok(up) => {
+                failed = Some(Error::Internal(format!("stream: frame {frames} came out {}x{}, not {}x{}", up.w, up.h, out.0, out.1)));
+                break;
+            }
+            Err(e) => {
+                failed = Some(at_frame(e, frames, source));
+                break;
+            }
+        };
         if to_writer.send(Item { plane: up, ..item }).is_err() {
             break;
         }
@@ -239,15 +266,31 @@ where
     }
 }
 
+/// `e`, raised on frame `n` of `source`, saying so (its kind kept).
+fn at_frame(e: Error, n: u64, source: &str) -> Error {
+    match e {
+        Error::Gpu { what, message } => Error::Gpu { what: format!("{what} (frame {n} of {source})"), message },
+        Error::Internal(m) => Error::Internal(format!("frame {n} of {source}: {m}")),
+        Error::Memory(m) => Error::Memory(format!("frame {n} of {source}: {m}")),
+        Error::Shape(m) => Error::Shape(format!("frame {n} of {source}: {m}")),
+        Error::Usage(m) => Error::Usage(format!("frame {n} of {source}: {m}")),
+        Error::DeviceLost(m) => Error::DeviceLost(format!("frame {n} of {source}: {m}")),
+        other => Error::Image { path: source.into(), reason: format!("frame {n}: {other}") },
+    }
+}
+
 /// The reader stage: frames of `input` mapped to planes (by `range`), sent on until the stream
-/// ends, an error (sent on as the last item) or a later stage hangs up.
-fn read_frames(mut input: impl Read, spec: RawSpec, range: StreamRange, src: &str, to_compute: &SyncSender<Result<Item>>) {
+/// ends (then `End`), an error (sent on as the last message) or a later stage hangs up.
+fn read_frames(mut input: impl Read, spec: RawSpec, range: StreamRange, src: &str, to_compute: &SyncSender<FromReader>) {
     let mut buf = vec![0u8; spec.w * spec.h * spec.fmt.bytes()];
     let mut running = RunningRange::default();
     let full = spec.fmt.max();
     for n in 0u64.. {
         let item = match read_frame(&mut input, &mut buf, n, src) {
-            Ok(None) => return,
+            Ok(None) => {
+                let _ = to_compute.send(FromReader::End);
+                return;
+            }
             Err(e) => Err(e),
             // v / max: the file path's own conversion, so a stream gives the bytes
             // single-file runs give; the counts are only read when a range stretches them.
@@ -271,8 +314,11 @@ fn read_frames(mut input: impl Read, spec: RawSpec, range: StreamRange, src: &st
                 }
             },
         };
-        let end = item.is_err();
-        if to_compute.send(item).is_err() || end {
+        let (msg, end) = match item {
+            Ok(it) => (FromReader::Frame(it), false),
+            Err(e) => (FromReader::Failed(e), true),
+        };
+        if to_compute.send(msg).is_err() || end {
             return;
         }
     }

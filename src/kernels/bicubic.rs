@@ -1,6 +1,6 @@
 //! bicubic launcher: `shaders/bicubic.wgsl`, OpenCV-equivalent INTER_CUBIC upscaling of a crop of
 //! the low-resolution image into one tile of the padded activation layout, by any factor (the
-//! full output size gives the x and y factors).
+//! shape's ratios: by the sizes, or by the exact factor, `op::Resize`).
 
 use super::{groups, KernelSpec};
 use crate::engine::tensor::{GpuTensor, Rect};
@@ -36,12 +36,12 @@ pub static SPEC: KernelSpec = spec!(
 /// The module's pipelines, for [`super::all`].
 pub static SPECS: &[&[KernelSpec]] = &[std::slice::from_ref(&SPEC)];
 
-/// Source samples [lo, hi) that bicubic needs to produce destination [d0, d1) of a resize from
-/// `src` to `out` samples (taps floor(f)-1 .. floor(f)+2 of f = (d + 0.5) src / out - 0.5,
-/// clamped), with one more each side: the shader computes f in f32, whose floor can fall one
-/// sample below or above the exact one where f is (nearly) whole.
-pub fn source_span(d0: i64, d1: i64, src: usize, out: usize) -> (usize, usize) {
-    let f = |d: i64| ((d as f64 + 0.5) * src as f64 / out as f64 - 0.5).floor() as i64;
+/// Source samples [lo, hi) that bicubic needs to produce destination [d0, d1) of a resize of
+/// `src` samples by `ratio` source samples per output pixel (taps floor(f)-1 .. floor(f)+2 of
+/// f = (d + 0.5) ratio - 0.5, clamped), with one more each side: the shader computes f in f32,
+/// whose floor can fall one sample below or above the exact one where f is (nearly) whole.
+pub fn source_span(d0: i64, d1: i64, src: usize, ratio: f64) -> (usize, usize) {
+    let f = |d: i64| ((d as f64 + 0.5) * ratio - 0.5).floor() as i64;
     let lo = (f(d0) - 2).clamp(0, src as i64 - 1) as usize;
     let hi = (f(d1 - 1) + 3).clamp(0, src as i64 - 1) as usize + 1;
     (lo, hi)
@@ -50,8 +50,8 @@ pub fn source_span(d0: i64, d1: i64, src: usize, out: usize) -> (usize, usize) {
 /// The crop of the source of `shape` (its `crop` and `dst` aside) that a w x h destination
 /// tile at output coordinates (x0, y0) needs.
 pub fn source_crop_of(shape: &BicubicShape, (x0, y0): (i64, i64), (w, h): (usize, usize)) -> Rect {
-    let (sx0, sx1) = source_span(x0, x0 + w as i64, shape.src_w, shape.out_w);
-    let (sy0, sy1) = source_span(y0, y0 + h as i64, shape.src_h, shape.out_h);
+    let (sx0, sx1) = source_span(x0, x0 + w as i64, shape.src_w, shape.ratio_x);
+    let (sy0, sy1) = source_span(y0, y0 + h as i64, shape.src_h, shape.ratio_y);
     Rect { x: sx0, y: sy0, w: sx1 - sx0, h: sy1 - sy0 }
 }
 
@@ -64,7 +64,7 @@ pub fn source_crop(dst: Rect, s: usize, src_w: usize, src_h: usize) -> Rect {
 /// Resizes `src` (planes of `shape.crop`, a crop of the full source) into the tile `out` (n*c
 /// planes) whose top-left pixel is `shape.dst` of the full output.
 pub fn bicubic(rec: &mut Recorder, src: &wgpu::Buffer, shape: &BicubicShape, out: &GpuTensor) -> Result<()> {
-    let BicubicShape { src_w, src_h, crop, out_w, out_h, dst: (dst_x0, dst_y0) } = *shape;
+    let BicubicShape { src_w, src_h, crop, out_w, out_h, ratio_x, ratio_y, dst: (dst_x0, dst_y0) } = *shape;
     let l = out.layout;
     let planes = l.n * l.c;
     if out_w == 0 || out_h == 0 || crop.w == 0 || crop.h == 0 || (src.size() as usize) < planes * crop.w * crop.h * 4 {
@@ -88,8 +88,8 @@ pub fn bicubic(rec: &mut Recorder, src: &wgpu::Buffer, shape: &BicubicShape, out
         pitch: l.pitch() as u32,
         rows: l.rows() as u32,
         // In f64 before the one rounding to f32: at an integer factor s, exactly f32(1/s).
-        ratio_x: (src_w as f64 / out_w as f64) as f32,
-        ratio_y: (src_h as f64 / out_h as f64) as f32,
+        ratio_x: ratio_x as f32,
+        ratio_y: ratio_y as f32,
         _pad0: 0,
         _pad1: 0,
     };

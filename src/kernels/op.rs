@@ -94,18 +94,69 @@ impl Conv2dShape {
     }
 }
 
+/// Where a resize's output pixels sample its source: the output size and, when the caller gave
+/// a factor, the source step per output pixel. Destination pixel d samples source
+/// (d + 0.5) * ratio - 0.5. With `ratio` None the ratio is source / output size, OpenCV's
+/// `resize(src, dsize)` (and PyTorch's `size=`); with a factor f it is 1 / f, OpenCV's
+/// `resize(src, None, fx=f, fy=f)` (PyTorch's `scale_factor=f, recompute_scale_factor=False`).
+/// At a whole factor the two are the same number.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Resize {
+    pub w: usize,
+    pub h: usize,
+    /// (x, y) source samples per output pixel; None: by the sizes.
+    pub ratio: Option<(f64, f64)>,
+}
+
+impl Resize {
+    /// To `w` x `h`, mapped by the sizes.
+    pub fn to_size(w: usize, h: usize) -> Resize {
+        Resize { w, h, ratio: None }
+    }
+
+    /// To `w` x `h`, mapped by the factors `fx`, `fy` (the size is the caller's rounding of
+    /// source x factor).
+    pub fn by_factors(w: usize, h: usize, fx: f64, fy: f64) -> Resize {
+        Resize { w, h, ratio: Some((1.0 / fx, 1.0 / fy)) }
+    }
+
+    /// The (x, y) ratios for a `src_w` x `src_h` source.
+    pub fn ratios(self, src_w: usize, src_h: usize) -> (f64, f64) {
+        self.ratio.unwrap_or((src_w as f64 / self.w as f64, src_h as f64 / self.h as f64))
+    }
+
+    /// The same resize of the transposed image (sides and ratios swapped).
+    pub fn transposed(self) -> Resize {
+        Resize { w: self.h, h: self.w, ratio: self.ratio.map(|(x, y)| (y, x)) }
+    }
+
+    pub fn size(self) -> (usize, usize) {
+        (self.w, self.h)
+    }
+}
+
+/// An output size, mapped by the sizes.
+impl From<(usize, usize)> for Resize {
+    fn from((w, h): (usize, usize)) -> Resize {
+        Resize::to_size(w, h)
+    }
+}
+
 /// A bicubic tile: the full source is `src_w` x `src_h`; the buffer holds `crop` of it; the
 /// output tile's top-left pixel is `dst` = (x, y) of the source resized to `out_w` x `out_h`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BicubicShape {
     /// The full source.
     pub src_w: usize,
     pub src_h: usize,
     /// The part of the source the buffer holds.
     pub crop: Rect,
-    /// The full output: the factors are out_w / src_w and out_h / src_h.
+    /// The full output.
     pub out_w: usize,
     pub out_h: usize,
+    /// Source samples per output pixel, x and y ([`Resize::ratios`]).
+    pub ratio_x: f64,
+    pub ratio_y: f64,
     /// Output coordinates of the tile's top-left pixel; negative inside the border the network
     /// adds around an image (`net::network::BORDER`).
     pub dst: (i64, i64),
@@ -119,7 +170,13 @@ impl BicubicShape {
 
     /// The whole source resized to out_w x out_h into a tile at the origin.
     pub fn to_size(src_w: usize, src_h: usize, out_w: usize, out_h: usize) -> BicubicShape {
-        BicubicShape { src_w, src_h, crop: Rect { x: 0, y: 0, w: src_w, h: src_h }, out_w, out_h, dst: (0, 0) }
+        Self::resized(src_w, src_h, Resize::to_size(out_w, out_h))
+    }
+
+    /// The whole source resized by `r` into a tile at the origin.
+    pub fn resized(src_w: usize, src_h: usize, r: Resize) -> BicubicShape {
+        let (ratio_x, ratio_y) = r.ratios(src_w, src_h);
+        BicubicShape { src_w, src_h, crop: Rect { x: 0, y: 0, w: src_w, h: src_h }, out_w: r.w, out_h: r.h, ratio_x, ratio_y, dst: (0, 0) }
     }
 }
 

@@ -266,7 +266,12 @@ pub fn winograd_variant(
         rec.dispatch(input, &pi, &[&x.buffer, &scratch.v], [groups(tc, 64), s.f.cin as u32, 1])?;
         let pg = WinogradGemmParams { cin: s.f.cin as u32, cout: s.f.cout as u32, tc: tc as u32, _pad0: 0 };
         if sg {
-            rec.dispatch(&SPEC_GEMM_SG, &pg, &[&wf.u, &scratch.v, &scratch.m], [groups(s.f.cout, 8), groups(tc / 8, 64), (a * a) as u32])?;
+            rec.dispatch(
+                &SPEC_GEMM_SG,
+                &pg,
+                &[&wf.u, &scratch.v, &scratch.m],
+                [groups(s.f.cout, 8), groups(tc.div_ceil(8), 64), (a * a) as u32],
+            )?;
         } else {
             rec.dispatch(&SPEC_GEMM, &pg, &[&wf.u, &scratch.v, &scratch.m], [groups(s.f.cout, 8), groups(tc / 4, 64), (a * a) as u32])?;
         }

@@ -10,7 +10,7 @@ use crate::kernels::bicubic::{bicubic, source_crop_of};
 use crate::kernels::conv2d::conv2d;
 use crate::kernels::conv2d_pack::conv2d_pack;
 use crate::kernels::flat_correct::{flat_correct, TableShape};
-use crate::kernels::op::{BicubicShape, Conv2dShape};
+use crate::kernels::op::{BicubicShape, Conv2dShape, Resize};
 use crate::kernels::winograd::WinogradScratch;
 use crate::net::conv::{algo, winograd_kernels, Algo, ConvChoice, WinogradSet};
 use crate::net::flat::FlatTable;
@@ -44,12 +44,15 @@ pub struct Convs<'a> {
     pub params: &'a wgpu::Buffer,
     pub winograd: Option<(&'a WinogradSet, &'a WinogradScratch)>,
     pub choice: ConvChoice,
+    /// Each layer's algorithm decided already (the trainer's, fixed for its run): when given,
+    /// `choice` is not consulted.
+    pub algos: Option<[Algo; LAYERS]>,
 }
 
 impl<'a> Convs<'a> {
     /// The direct kernels only.
     pub fn direct(packed: &'a [wgpu::Buffer], params: &'a wgpu::Buffer) -> Convs<'a> {
-        Convs { packed, params, winograd: None, choice: ConvChoice::Direct }
+        Convs { packed, params, winograd: None, choice: ConvChoice::Direct, algos: None }
     }
 }
 
@@ -61,7 +64,8 @@ pub fn forward_layer(rec: &mut Recorder, c: &Convs, acts: &[GpuTensor], i: usize
         _ => return Err(Error::Shape(format!("forward: no layer {i} among {} activations", acts.len()))),
     };
     let shape = Conv2dShape::new(x.layout.n, x.layout.h, x.layout.w, l.f);
-    match (algo(rec.caps(), c.choice, &shape), c.winograd) {
+    let a = c.algos.map_or_else(|| algo(rec.caps(), c.choice, &shape), |a| a[i]);
+    match (a, c.winograd) {
         (Algo::Direct, _) => conv2d(rec, x, p, l.f.k, l.relu, y),
         (Algo::Winograd(m), Some((set, scratch))) => {
             set.convolve(rec, (i, m), (x, y), c.params, Some(slots()[i].offset + l.f.weights()), l.relu, scratch)
@@ -150,6 +154,7 @@ impl GpuNet {
             params: &self.params,
             winograd: self.scratch.as_ref().map(|s| (&self.winograd, s)),
             choice: self.conv,
+            algos: None,
         }
     }
 
@@ -218,7 +223,7 @@ impl Workspace {
     /// `lr` by the model's scale; returns the region's output, row-major.
     pub fn forward_region(&self, engine: &Engine, net: &GpuNet, lr: &Plane, region: Rect) -> Result<Vec<f32>> {
         let lay = Layout::new(1, 1, region.h, region.w);
-        let out = (lr.w * net.scale, lr.h * net.scale);
+        let out = Resize::to_size(lr.w * net.scale, lr.h * net.scale);
         self.run_region(engine, net, lr, out, (region, (region.x as i64, region.y as i64)), true, |v| lay.unpad(v))
     }
 
@@ -232,7 +237,7 @@ impl Workspace {
         engine: &Engine,
         net: &GpuNet,
         lr: &Plane,
-        out: (usize, usize),
+        out: Resize,
         (region, dst): (Rect, (i64, i64)),
         convs: bool,
         take: impl FnOnce(&[f32]) -> T,
@@ -240,16 +245,16 @@ impl Workspace {
         if !self.fits(region.w, region.h) {
             return Err(Error::Shape(format!("tile {region:?} larger than the workspace ({0}x{0})", self.region)));
         }
-        let whole = BicubicShape::to_size(lr.w, lr.h, out.0, out.1);
+        let whole = BicubicShape::resized(lr.w, lr.h, out);
         let crop = source_crop_of(&whole, dst, (region.w, region.h));
         if (crop.w * crop.h * 4) as u64 > self.lr.size() {
             return Err(Error::Shape(format!("crop {crop:?} larger than the workspace")));
         }
         // The whole plane (one tile per frame) goes up as it is, without a cropped copy.
         if (crop.w, crop.h) == (lr.w, lr.h) {
-            engine.write(&self.lr, 0, &lr.data);
+            engine.write(&self.lr, 0, &lr.data)?;
         } else {
-            engine.write(&self.lr, 0, &lr.crop(crop.x, crop.y, crop.w, crop.h).data);
+            engine.write(&self.lr, 0, &lr.crop(crop.x, crop.y, crop.w, crop.h).data)?;
         }
         let lay = |c: usize| Layout::new(1, c, region.h, region.w);
         let t = self.tensors(region.w, region.h);
@@ -297,22 +302,22 @@ pub fn enhance(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane) -> Res
 /// Enhances `lr` to an output of `out` = (w, h) pixels (any factors) on the GPU, tile by tile.
 /// The tiles cover only the image itself: the [`BORDER`] is what their halos read, never an
 /// output.
-pub fn enhance_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: (usize, usize)) -> Result<Plane> {
-    tiled(engine, net, ws, lr, out, BORDER, true)
+pub fn enhance_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: impl Into<Resize>) -> Result<Plane> {
+    tiled(engine, net, ws, lr, out.into(), BORDER, true)
 }
 
 /// The network as the paper states it (`--paper-exact`): bicubic, then the four convolutions
 /// with their zero padding at the image's own edge, no [`BORDER`]; `net` should come from
 /// [`GpuNet::without_flat`] (no flat-input correction either). Weights trained elsewhere give
 /// the outputs their trainers saw.
-pub fn enhance_exact_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: (usize, usize)) -> Result<Plane> {
-    tiled(engine, net, ws, lr, out, 0, true)
+pub fn enhance_exact_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: impl Into<Resize>) -> Result<Plane> {
+    tiled(engine, net, ws, lr, out.into(), 0, true)
 }
 
 /// [`enhance_exact_to`] on the CPU reference: the same pass as [`enhance_cpu_with`], with no
 /// border and no correction.
-pub fn enhance_cpu_exact_to(w: &Weights, lr: &Plane, out: (usize, usize)) -> Plane {
-    cpu_pass(w, &FlatTable::zero(), lr, out, 0)
+pub fn enhance_cpu_exact_to(w: &Weights, lr: &Plane, out: impl Into<Resize>) -> Plane {
+    cpu_pass(w, &FlatTable::zero(), lr, out.into(), 0)
 }
 
 /// The bicubic upscale alone on the GPU (`--method bicubic`), through the same tiles and
@@ -322,16 +327,16 @@ pub fn upscale_bicubic(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane
 }
 
 /// [`upscale_bicubic`] to an output of `out` pixels.
-pub fn upscale_bicubic_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: (usize, usize)) -> Result<Plane> {
-    tiled(engine, net, ws, lr, out, 0, false)
+pub fn upscale_bicubic_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: impl Into<Resize>) -> Result<Plane> {
+    tiled(engine, net, ws, lr, out.into(), 0, false)
 }
 
 /// Runs the `out`-sized resize of `lr` with a border of `q` pixels each side in tiles shaped by
 /// [`crate::net::tiling::shaped`]; returns the image without the border.
-fn tiled(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: (usize, usize), q: usize, convs: bool) -> Result<Plane> {
-    let keep = Rect { x: q, y: q, w: out.0, h: out.1 };
+fn tiled(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: Resize, q: usize, convs: bool) -> Result<Plane> {
+    let keep = Rect { x: q, y: q, w: out.w, h: out.h };
     let mut img = Plane::zeros(keep.w, keep.h);
-    for t in shaped(out.0 + 2 * q, out.1 + 2 * q, keep, |rw, rh| ws.fits(rw, rh)) {
+    for t in shaped(out.w + 2 * q, out.h + 2 * q, keep, |rw, rh| ws.fits(rw, rh)) {
         let (r, c) = (t.region, t.core);
         let lay = Layout::new(1, 1, r.h, r.w);
         let dst = (r.x as i64 - q as i64, r.y as i64 - q as i64);
@@ -354,21 +359,21 @@ pub fn enhance_cpu(w: &Weights, lr: &Plane) -> Plane {
 }
 
 /// [`enhance_cpu`] to an output of `out` pixels.
-pub fn enhance_cpu_to(w: &Weights, lr: &Plane, out: (usize, usize)) -> Plane {
+pub fn enhance_cpu_to(w: &Weights, lr: &Plane, out: impl Into<Resize>) -> Plane {
     enhance_cpu_with(w, &FlatTable::of(w), lr, out)
 }
 
 /// [`enhance_cpu_to`] with `table` as the flat-input correction.
-pub fn enhance_cpu_with(w: &Weights, table: &FlatTable, lr: &Plane, out: (usize, usize)) -> Plane {
-    cpu_pass(w, table, lr, out, BORDER)
+pub fn enhance_cpu_with(w: &Weights, table: &FlatTable, lr: &Plane, out: impl Into<Resize>) -> Plane {
+    cpu_pass(w, table, lr, out.into(), BORDER)
 }
 
 /// The CPU pass of [`tiled`]: the `out`-sized resize of `lr` with a border of `q` pixels each
 /// side, the network, the correction by `table`; the image without the border.
-fn cpu_pass(w: &Weights, table: &FlatTable, lr: &Plane, out: (usize, usize), q: usize) -> Plane {
-    let (uw, uh) = (out.0 + 2 * q, out.1 + 2 * q);
+fn cpu_pass(w: &Weights, table: &FlatTable, lr: &Plane, out: Resize, q: usize) -> Plane {
+    let (uw, uh) = (out.w + 2 * q, out.h + 2 * q);
     let up = crate::cpu::bicubic_region(&lr.data, 1, (lr.w, lr.h), out, (-(q as i64), -(q as i64)), (uw, uh));
     let mut y = forward_cpu(&w.params, up.clone(), 1, uh, uw).pop().unwrap_or_default();
     crate::cpu::flat_correct(&up, &table.values, table.lo, table.step, &mut y);
-    Plane::new(uw, uh, y).crop(q, q, out.0, out.1)
+    Plane::new(uw, uh, y).crop(q, q, out.w, out.h)
 }

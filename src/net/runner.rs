@@ -6,11 +6,12 @@ use crate::engine::{AdapterChoice, Engine};
 use crate::error::Result;
 use crate::image::factor::{Factor, Target};
 use crate::image::plane::Plane;
+use crate::kernels::op::Resize;
 use crate::net::model::Weights;
 use crate::net::network::{enhance_cpu_exact_to, enhance_cpu_to, enhance_exact_to, enhance_to, upscale_bicubic_to, GpuNet, Workspace};
 
-type GpuEnhance = fn(&Engine, &GpuNet, &Workspace, &Plane, (usize, usize)) -> Result<Plane>;
-type CpuEnhance = fn(&Weights, &Plane, (usize, usize)) -> Plane;
+type GpuEnhance = fn(&Engine, &GpuNet, &Workspace, &Plane, Resize) -> Result<Plane>;
+type CpuEnhance = fn(&Weights, &Plane, Resize) -> Plane;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
@@ -79,6 +80,9 @@ pub struct Runner {
     /// The network as the paper states it: no border, no flat-input correction
     /// ([`Runner::paper_exact`]).
     exact: bool,
+    /// How the convolutions run ([`Runner::with_conv`]); kept so that a model added later
+    /// ([`Runner::with_noisy`]) runs the same way: the builders commute.
+    conv: crate::net::conv::ConvChoice,
 }
 
 // One per runner, never in bulk: the GPU variant's size (two models' buffers inline) costs nothing.
@@ -111,7 +115,7 @@ impl Runner {
     /// The CPU reference; `fallback` says why a GPU was not used, when that was not asked for.
     pub fn cpu(weights: Weights, fallback: Option<String>) -> Runner {
         let target = Target::Factor(Factor::int(weights.scale as usize));
-        Runner { backend: Backend::Cpu { weights, fallback, noisy: None }, target, exact: false }
+        Runner { backend: Backend::Cpu { weights, fallback, noisy: None }, target, exact: false, conv: Default::default() }
     }
 
     pub fn on(engine: Box<Engine>, weights: Weights, budget: u64) -> Result<Runner> {
@@ -121,6 +125,7 @@ impl Runner {
             backend: Backend::Gpu { engine, net, ws, noisy: None },
             target: Target::Factor(Factor::int(weights.scale as usize)),
             exact: false,
+            conv: Default::default(),
         })
     }
 
@@ -150,7 +155,7 @@ impl Runner {
             }
             cpu => cpu,
         };
-        Runner { backend, ..self }
+        Runner { backend, conv: choice, ..self }
     }
 
     /// The runner enhancing to `target` instead of by its model's scale.
@@ -168,7 +173,11 @@ impl Runner {
         }
         let backend = match self.backend {
             Backend::Gpu { engine, net, ws, .. } => {
-                let n = GpuNet::new(&engine, &weights)?;
+                // The settings of the builders called before this one apply to it too.
+                let mut n = GpuNet::new(&engine, &weights)?.with_conv(self.conv);
+                if self.exact {
+                    n = n.without_flat(&engine)?;
+                }
                 Backend::Gpu { engine, net, ws, noisy: Some((n, from)) }
             }
             Backend::Cpu { weights: w, fallback, .. } => Backend::Cpu { weights: w, fallback, noisy: Some((weights, from)) },
@@ -261,17 +270,17 @@ impl Runner {
     /// [`Runner::upscale`] with the model chosen by the caller: the one for noisy frames when
     /// `noisy` and the runner has one (a stream decides once, on its first frame).
     pub fn upscale_by(&self, lr: &Plane, method: Method, noisy: bool) -> Result<Plane> {
-        let out = self.target.checked_out_size(lr.w, lr.h).map_err(crate::error::Error::Usage)?;
+        let out = self.target.checked_resize(lr.w, lr.h).map_err(crate::error::Error::Usage)?;
         match (method, &self.backend) {
             (Method::Ten, _) => self.enhance_by(lr, out, noisy),
             // One model for all eight views of the frame; each view's output is that view of
             // the output size (a transpose swaps the sides).
             (Method::TenX8, _) => crate::net::dihedral::ensemble_views(lr, |v, k| {
-                let o = if k & 4 != 0 { (out.1, out.0) } else { out };
+                let o = if k & 4 != 0 { out.transposed() } else { out };
                 self.enhance_by(v, o, noisy)
             }),
             (Method::Bicubic, Backend::Gpu { engine, net, ws, .. }) => upscale_bicubic_to(engine, net, ws, lr, out),
-            (Method::Bicubic, Backend::Cpu { .. }) => Ok(lr.resize(out.0, out.1)),
+            (Method::Bicubic, Backend::Cpu { .. }) => Ok(lr.resized(out)),
         }
     }
 
@@ -286,15 +295,18 @@ impl Runner {
     /// Enhances one plane (values in [0, 1]) by the runner's factor: with the model for noisy
     /// frames when there is one and the plane measures noisy ([`Runner::picks_noisy`]).
     pub fn enhance(&self, lr: &Plane) -> Result<Plane> {
-        let out = self.target.checked_out_size(lr.w, lr.h).map_err(crate::error::Error::Usage)?;
+        let out = self.target.checked_resize(lr.w, lr.h).map_err(crate::error::Error::Usage)?;
         self.enhance_by(lr, out, self.picks_noisy(lr))
     }
 
     /// Enhances to `out` with the model for noisy frames (when `noisy` and there is one) or the
     /// main one.
-    fn enhance_by(&self, lr: &Plane, out: (usize, usize), noisy: bool) -> Result<Plane> {
-        let (gpu, cpu): (GpuEnhance, CpuEnhance) =
-            if self.exact { (enhance_exact_to, enhance_cpu_exact_to) } else { (enhance_to, enhance_cpu_to) };
+    fn enhance_by(&self, lr: &Plane, out: Resize, noisy: bool) -> Result<Plane> {
+        let (gpu, cpu): (GpuEnhance, CpuEnhance) = if self.exact {
+            (|e, n, ws, lr, out| enhance_exact_to(e, n, ws, lr, out), |w, lr, out| enhance_cpu_exact_to(w, lr, out))
+        } else {
+            (|e, n, ws, lr, out| enhance_to(e, n, ws, lr, out), |w, lr, out| enhance_cpu_to(w, lr, out))
+        };
         match &self.backend {
             Backend::Gpu { engine, noisy: Some((n, _)), ws, .. } if noisy => gpu(engine, n, ws, lr, out),
             Backend::Gpu { engine, net, ws, .. } => gpu(engine, net, ws, lr, out),

@@ -408,6 +408,8 @@ struct Outputs<'a> {
     manifest: String,
     commit: String,
     init: String,
+    /// The trainer's algorithm per layer (`Trainer::algorithms_json`), on every log line.
+    conv: serde_json::Value,
 }
 
 impl Outputs<'_> {
@@ -448,6 +450,7 @@ impl Outputs<'_> {
         let per = validate_by_factor(v.engine, w, v.pairs, v.ws)?;
         let (pb, pm) = means(&per);
         let mut line = fields;
+        line["conv"] = self.conv.clone();
         line["val_psnr_bicubic"] = pb.into();
         line["val_psnr_model"] = pm.into();
         line["val_gain_db"] = (pm - pb).into();
@@ -536,7 +539,7 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
     let Checkpoint { mut weights, progress: mut prog, m, v } = start(cfg, on)?;
     let trainer = Trainer::with_conv(engine, &weights.params, cfg.batch, cfg.patch, cfg.conv)?.with_margin(cfg.loss_margin);
     if let (Some(m), Some(v)) = (m, v) {
-        trainer.set_opt_state(engine, &m, &v);
+        trainer.set_opt_state(engine, &m, &v)?;
     }
     let vmax = val.iter().map(|p| p.gt.w.max(p.gt.h)).max().unwrap_or(16) + 2 * crate::net::model::RADIUS;
     let ws = Workspace::new(
@@ -546,7 +549,7 @@ pub fn run_with(engine: &Engine, cfg: &Config, on: &mut dyn FnMut(Event)) -> Res
     let log_path = cfg.out.join("log.jsonl");
     let log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(|e| Error::io(&log_path, e))?;
     let init = weights.meta.get("init").cloned().unwrap_or_default();
-    let mut out = Outputs { cfg, log, manifest, commit: checkpoint::git_commit(), init };
+    let mut out = Outputs { cfg, log, manifest, commit: checkpoint::git_commit(), init, conv: trainer.algorithms_json() };
     let vset = Validation { engine, pairs: &val, ws: &ws };
     if cfg.validate_first && prog.step == 0 {
         // Epoch 0: the starting model on --val, the best so far until an epoch beats it.

@@ -69,7 +69,9 @@ pub struct Trainer {
     scratch: wgpu::Buffer,
     /// How the convolutions run; the Winograd filters of the forward layers and of the input
     /// gradients that take Winograd, transformed on the device every step, and their scratch.
-    conv: ConvChoice,
+    /// Each layer's algorithm, decided once when the trainer is made: the forward convolution
+    /// and the input gradient (`None` for C1, whose input needs none). Every step runs these.
+    algos: [LayerAlgos; LAYERS],
     fwd_wino: WinogradSet,
     dx_wino: WinogradSet,
     wino_scratch: Option<WinogradScratch>,
@@ -80,6 +82,15 @@ pub struct Trainer {
     /// Gradients w.r.t. the output, then each hidden activation from the last to the first.
     grads: Vec<GpuTensor>,
     gt: GpuTensor,
+}
+
+/// The algorithms one layer of a training step runs, decided when the trainer is made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LayerAlgos {
+    pub layer: &'static str,
+    pub forward: Algo,
+    /// `None` for the first layer (its input needs no gradient).
+    pub input_gradient: Option<Algo>,
 }
 
 /// One timed stage of `Trainer::profile`.
@@ -111,16 +122,23 @@ impl Trainer {
         let ss = slots();
         let scratch_v = ss.iter().map(|s| scratch_len(*s)).max().unwrap_or(0);
         let part_v = ss.iter().map(|s| partial_len(batch, s.f)).max().unwrap_or(0);
-        let tile = |f| match algo(engine, conv, &Conv2dShape::new(batch, patch, patch, f)) {
+        // The one decision per layer: the shapes the steps run (the input gradient's is the
+        // transposed filter's), looked up once.
+        let at = |f| algo(engine, conv, &Conv2dShape::new(batch, patch, patch, f));
+        let algos: [LayerAlgos; LAYERS] = std::array::from_fn(|i| LayerAlgos {
+            layer: TEN[i].name,
+            forward: at(TEN[i].f),
+            input_gradient: (i > 0).then(|| at(TEN[i].f.transposed())),
+        });
+        let tile = |a: Algo| match a {
             Algo::Winograd(m) => Some(m),
             Algo::Direct => None,
         };
-        let fwd_wino = WinogradSet::on_device(engine, false, |_, f| tile(f))?;
-        // C1's input needs no gradient.
-        let dx_wino = WinogradSet::on_device(engine, true, |i, f| tile(f).filter(|_| i > 0))?;
+        let fwd_wino = WinogradSet::on_device(engine, false, |i, _| tile(algos[i].forward))?;
+        let dx_wino = WinogradSet::on_device(engine, true, |i, _| algos[i].input_gradient.and_then(tile))?;
         let wino_scratch = if !(fwd_wino.is_empty() && dx_wino.is_empty()) { Some(winograd_scratch(engine, SCRATCH_TILES)?) } else { None };
         Ok(Trainer {
-            conv,
+            algos,
             fwd_wino,
             dx_wino,
             wino_scratch,
@@ -142,13 +160,36 @@ impl Trainer {
     }
 
     /// The same trainer with a loss margin of `margin` pixels (see its field).
+    /// Each layer's algorithms, as every step runs them.
+    pub fn algorithms(&self) -> [LayerAlgos; LAYERS] {
+        self.algos
+    }
+
+    /// [`Trainer::algorithms`] as `log.jsonl` records them: `{"c2": {"forward": "winograd F(4,5)",
+    /// "input_gradient": "direct"}, ...}`.
+    pub fn algorithms_json(&self) -> serde_json::Value {
+        let m: serde_json::Map<String, serde_json::Value> = self
+            .algos
+            .iter()
+            .zip(TEN)
+            .map(|(a, l)| {
+                let mut v = serde_json::json!({"forward": a.forward.name(l.f.k)});
+                if let Some(g) = a.input_gradient {
+                    v["input_gradient"] = g.name(l.f.k).into();
+                }
+                (a.layer.to_string(), v)
+            })
+            .collect();
+        m.into()
+    }
+
     pub fn with_margin(self, margin: usize) -> Trainer {
         Trainer { margin, ..self }
     }
 
-    pub fn set_opt_state(&self, engine: &Engine, m: &[f32], v: &[f32]) {
-        engine.write(&self.m, 0, m);
-        engine.write(&self.v, 0, v);
+    pub fn set_opt_state(&self, engine: &Engine, m: &[f32], v: &[f32]) -> Result<()> {
+        engine.write(&self.m, 0, m)?;
+        engine.write(&self.v, 0, v)
     }
 
     fn upload_batch(&self, engine: &Engine, input: &[f32], gt: &[f32]) -> Result<()> {
@@ -156,8 +197,8 @@ impl Trainer {
         if input.len() != l.count() || gt.len() != l.count() {
             return Err(Error::Shape(format!("batch of {} / {} values for {l:?}", input.len(), gt.len())));
         }
-        engine.write(&self.acts[0].buffer, 0, &l.pad(input));
-        engine.write(&self.gt.buffer, 0, &l.pad(gt));
+        engine.write(&self.acts[0].buffer, 0, &l.pad(input))?;
+        engine.write(&self.gt.buffer, 0, &l.pad(gt))?;
         Ok(())
     }
 
@@ -185,7 +226,8 @@ impl Trainer {
                     packed: &self.packed,
                     params: &self.params,
                     winograd: self.wino_scratch.as_ref().map(|s| (&self.fwd_wino, s)),
-                    choice: self.conv,
+                    choice: ConvChoice::Direct,
+                    algos: Some(self.algos.map(|a| a.forward)),
                 };
                 forward_layer(rec, &convs, &self.acts, i - 1)?;
                 let f = l.f;
@@ -206,9 +248,8 @@ impl Trainer {
                 let mut f = Conv2dShape::new(n, p, p, l.f).flops();
                 if li > 0 {
                     let dx = &self.grads[LAYERS - li];
-                    let shape = Conv2dShape::new(n, p, p, l.f.transposed());
-                    match (algo(rec.caps(), self.conv, &shape), &self.wino_scratch) {
-                        (Algo::Winograd(m), Some(scratch)) => {
+                    match (self.algos[li].input_gradient, &self.wino_scratch) {
+                        (Some(Algo::Winograd(m)), Some(scratch)) => {
                             self.dx_wino.convolve(rec, (li, m), (dy, dx), &self.params, None, false, scratch)?
                         }
                         _ => conv2d_backward_input(rec, dy, &self.params, ss[li], &self.scratch, dx)?,

@@ -4,11 +4,32 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// Variables of the environment that change what `ten` does, which a test's child never
+/// inherits (a test that wants one sets it on the command): the convolution algorithm, the
+/// shader-directory hook, the subgroup switch, the adapter and backend choice, and the job-array
+/// indices `--shard auto` reads.
+const SEALED: [&str; 6] = ["TEN_CONV", "TEN_SHADER_DIR", "TEN_NO_SUBGROUPS", "WGPU_ADAPTER_NAME", "WGPU_BACKEND", "JOB_COMPLETION_INDEX"];
+
 /// The `ten` binary with kernel tuning off (`TEN_TUNE=off`: the launchers' rules, so outputs
-/// never depend on timings and no test waits for a tuning pass) and a private cache directory.
-/// Tests of tuning pass `--tune` themselves, which wins over the variable.
+/// never depend on timings and no test waits for a tuning pass), a private cache directory and
+/// a sealed environment ([`SEALED`], and every `SLURM_*` variable). Tests of tuning pass `--tune`
+/// themselves, which wins over the variable.
 pub fn bin() -> Command {
+    // Only scripts/mutants.sh sets the shader hook, and only for tests/kernels.rs: anywhere else
+    // it would run every CLI test on other shaders than the binary's.
+    assert!(
+        std::env::var_os("TEN_SHADER_DIR").is_none(),
+        "TEN_SHADER_DIR is set: the CLI tests run the shaders compiled into ten (scripts/mutants.sh sets it for tests/kernels.rs only)"
+    );
     let mut c = Command::new(env!("CARGO_BIN_EXE_ten"));
+    for k in SEALED {
+        c.env_remove(k);
+    }
+    for (k, _) in std::env::vars_os() {
+        if k.to_string_lossy().starts_with("SLURM_") {
+            c.env_remove(k);
+        }
+    }
     c.env("TEN_TUNE", "off").env("XDG_CACHE_HOME", std::env::temp_dir().join(format!("ten-test-cache-{}", std::process::id())));
     c
 }

@@ -112,3 +112,13 @@ pub fn assert_close(what: &str, expected: &[f32], actual: &[f32], atol: f32, rto
         assert!(ok && a.is_finite(), "{what}: first mismatch at index {i}: expected {e}, actual {a} (atol {atol}, rtol {rtol})");
     }
 }
+
+/// Runs `f` on a thread of its own and fails (instead of hanging the suite) if it takes longer
+/// than `secs`: for tests of code that must not deadlock or hang.
+pub fn within<T: Send + 'static>(secs: u64, what: &str, f: impl FnOnce() -> T + Send + 'static) -> T {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(f());
+    });
+    rx.recv_timeout(std::time::Duration::from_secs(secs)).unwrap_or_else(|_| panic!("{what}: still running after {secs} s (hung)"))
+}

@@ -25,7 +25,30 @@ for (w, h, ow, oh) in [(12, 8, 18, 12), (13, 7, 33, 18), (9, 6, 24, 16), (10, 8,
     src = rng.random((h, w), dtype=np.float32)
     dst = cv2.resize(src, (ow, oh), interpolation=cv2.INTER_CUBIC)
     sizes.append({"w": w, "h": h, "out_w": ow, "out_h": oh, "src": src.flatten().tolist(), "dst": dst.flatten().tolist()})
+# By the exact factor (resize(src, None, fx=, fy=): the source step is 1 / f, not src / dst),
+# drawn after the sizes above so that those stay as they were: 1.5, 2.5, 8/3 and 3.5, wide and
+# tall, and one with different x and y factors.
+factors = []
+for (w, h, fx, fy) in [(12, 7, 1.5, 1.5), (7, 12, 1.5, 1.5), (10, 9, 2.5, 2.5), (9, 10, 2.5, 2.5), (13, 7, 8 / 3, 8 / 3),
+                       (7, 13, 8 / 3, 8 / 3), (10, 6, 3.5, 3.5), (6, 10, 3.5, 3.5), (11, 5, 8 / 3, 1.5)]:
+    src = rng.random((h, w), dtype=np.float32)
+    dst = cv2.resize(src, None, fx=fx, fy=fy, interpolation=cv2.INTER_CUBIC)
+    factors.append({"w": w, "h": h, "fx": fx, "fy": fy, "out_w": dst.shape[1], "out_h": dst.shape[0],
+                    "src": src.flatten().tolist(), "dst": dst.flatten().tolist()})
 out = os.path.join(os.path.dirname(__file__), "bicubic_golden.json")
 with open(out, "w") as f:
-    json.dump({"opencv": cv2.__version__, "cases": cases, "sizes": sizes}, f)
-print(out, cv2.__version__, len(cases), len(sizes))
+    json.dump({"opencv": cv2.__version__, "cases": cases, "sizes": sizes, "factors": factors}, f)
+print(out, cv2.__version__, len(cases), len(sizes), len(factors))
+
+# 8-bit frames by the exact factor, as `ten enhance --scale F --method bicubic` is checked
+# (tests/cli_enhance.rs): a 96x62 crop of camera_256.png and its transpose, each at 1.5, 2.5,
+# 8/3 and 3.5 (sides chosen so that no output side is a half: OpenCV rounds halves to even).
+here = os.path.dirname(__file__)
+fx_dir = os.path.join(here, "bicubic_fx")
+os.makedirs(fx_dir, exist_ok=True)
+cam = cv2.imread(os.path.join(here, "camera_256.png"), cv2.IMREAD_GRAYSCALE)
+for name, img in [("wide", cam[40:102, 60:156]), ("tall", np.ascontiguousarray(cam[40:102, 60:156].T))]:
+    cv2.imwrite(os.path.join(fx_dir, f"{name}.png"), img)
+    for label, f in [("1.5", 1.5), ("2.5", 2.5), ("8-3", 8 / 3), ("3.5", 3.5)]:
+        cv2.imwrite(os.path.join(fx_dir, f"{name}_x{label}.png"), cv2.resize(img, None, fx=f, fy=f, interpolation=cv2.INTER_CUBIC))
+print(fx_dir)

@@ -2,11 +2,12 @@
 //! the batch pipeline (`ten::batch`), and the report: a line per file (or `--json`), a summary,
 //! the `--manifest` lines.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use ten::batch::{self, Job, Outcome, Stats, Status};
 use ten::imageio::{self, LoadLimits, Range};
+use ten::io::outputs::{self, Layout, Sides};
 use ten::io::shard::Shard;
 use ten::net::select::Models;
 use ten::stream::StreamRange;
@@ -35,7 +36,7 @@ pub(super) fn run(a: &Args, weights: Models, unserved: bool) -> Result<ExitCode>
             crate::cli::report_tune(r.tune(a.tune.mode, w, h)?, a.quiet);
         }
     }
-    let jobs = plan.jobs(&a.output);
+    let jobs = std::mem::take(&mut plan.jobs);
     let method = a.method;
     // With --model auto each frame's measured noise picks its model: each file's record names
     // it, and the summary says how many of the written frames went to the model for noisy
@@ -53,16 +54,16 @@ pub(super) fn run(a: &Args, weights: Models, unserved: bool) -> Result<ExitCode>
         })
         .collect();
     let mut report = Report::new(a, plan.manifest.take(), &weights, &runners, jobs.len());
-    let stats = batch::run_on(compute, &jobs, &options(a, plan.range), |o| report.record(o));
+    let stats = batch::run_on(compute, &jobs, &options(a, plan.range), |o| report.record(o))?;
     report.finish(a, &stats, &runners, auto, plan.share.as_ref())
 }
 
 /// Which files a batch reads and how its output is named, checked before any work.
 struct Plan {
     files: Vec<PathBuf>,
+    /// Each file and its output, planned (collisions refused) before any work.
+    jobs: Vec<Job>,
     share: Option<Share>,
-    /// One input to one named output file (or standard input / output).
-    single: bool,
     range: Range,
     manifest: Option<ten::io::manifest::Manifest>,
 }
@@ -78,13 +79,14 @@ impl Plan {
         let keyed = if stdin { vec![(a.inputs[0].clone(), a.inputs[0].clone())] } else { collect_inputs(&a.inputs)? };
         let of = keyed.len();
         let shard = a.shard.as_deref().map(|spec| Shard::parse(spec, |k| std::env::var(k).ok())).transpose()?;
-        let files: Vec<PathBuf> = keyed.into_iter().filter(|(_, rel)| shard.is_none_or(|s| s.takes(rel))).map(|(f, _)| f).collect();
+        let takes: Vec<bool> = keyed.iter().map(|(_, rel)| shard.is_none_or(|s| s.takes(rel))).collect();
+        let all: Vec<PathBuf> = keyed.into_iter().map(|(f, _)| f).collect();
+        let files: Vec<PathBuf> = all.iter().zip(&takes).filter(|(_, &t)| t).map(|(f, _)| f.clone()).collect();
         let share = shard.map(|shard| Share { shard, inputs: files.len(), of });
         let to_stdout = a.output.as_os_str() == "-";
         if a.manifest.is_some() && (stdin || to_stdout) {
             return Err(Error::Usage("--manifest records files: not with - (standard input or output)".into()));
         }
-        let manifest = a.manifest.as_deref().map(ten::io::manifest::Manifest::open).transpose()?;
         let single = stdin || (files.len() == 1 && a.inputs.len() == 1 && !a.inputs[0].is_dir() && !a.output.is_dir());
         if single && !to_stdout {
             // A one-file run names its output: an extension ten cannot write is a usage error,
@@ -94,27 +96,23 @@ impl Plan {
         if to_stdout && (!single || a.json) {
             return Err(Error::Usage("-o - (standard output) takes exactly one input and no --json".into()));
         }
-        if !single {
+        let jobs = if single {
+            files.iter().map(|f| Job { input: f.clone(), output: a.output.clone() }).collect()
+        } else {
+            let layout = if a.keep_tree { Layout::KeepTree } else { Layout::Flat };
+            let sides = Sides { compare: a.compare, colormap: a.colormap.map(|m| m.name()) };
+            // Planned over every input, not only this shard's: each task of a job array refuses
+            // the same collisions, so none writes over another's output.
+            let planned = outputs::plan(&all, &a.output, layout, sides)?;
+            let jobs: Vec<Job> = planned.into_iter().zip(&takes).filter(|(_, &t)| t).map(|(j, _)| j).collect();
             std::fs::create_dir_all(&a.output).map_err(|e| Error::io(&a.output, e))?;
-        }
-        Ok(Plan { files, share, single, range, manifest })
-    }
-
-    /// Each file and its output: `output` itself for a single file, else the file's stem in the
-    /// `output` folder with its own extension where ten writes it, else `.png`.
-    fn jobs(&self, output: &Path) -> Vec<Job> {
-        let out = |f: &Path| {
-            if self.single {
-                return output.to_path_buf();
+            for dir in jobs.iter().filter_map(|j| j.output.parent()).collect::<std::collections::BTreeSet<_>>() {
+                std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
             }
-            let ext = f
-                .extension()
-                .and_then(|e| e.to_str())
-                .filter(|e| imageio::EXTS.contains(&e.to_ascii_lowercase().as_str()))
-                .unwrap_or("png");
-            output.join(Path::new(f.file_stem().unwrap_or_default()).with_extension(ext))
+            jobs
         };
-        self.files.iter().map(|f| Job { input: f.clone(), output: out(f) }).collect()
+        let manifest = a.manifest.as_deref().map(ten::io::manifest::Manifest::open).transpose()?;
+        Ok(Plan { files, jobs, share, range, manifest })
     }
 }
 

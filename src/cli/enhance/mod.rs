@@ -77,6 +77,11 @@ pub struct Args {
     /// Replace existing output files.
     #[arg(long)]
     overwrite: bool,
+    /// Mirror the inputs' folders under the output folder (`a/x.png` -> OUT/a/x.png) instead of
+    /// writing every output straight into it; inputs whose outputs would share a name are
+    /// refused before any work either way.
+    #[arg(long)]
+    keep_tree: bool,
     /// Leave inputs whose output already exists alone (counted as skipped): re-running an
     /// interrupted batch does only what is missing.
     #[arg(long, conflicts_with = "overwrite")]
@@ -191,7 +196,12 @@ pub fn load_models(path: &Option<PathBuf>, need: Need, model: &ModelChoice) -> R
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let weights = load_models(&a.weights, need_of(&a.geometry, first_frame(&a)), &a.model)?;
+    let weights = match load_models(&a.weights, need_of(&a.geometry, first_frame(&a)), &a.model) {
+        // `--method bicubic` runs no model: a factor no model serves (x1.5) is no reason to
+        // refuse it. The runner still holds one (the shipped x2), which it never runs.
+        Err(Error::Usage(_)) if a.method == Method::Bicubic && a.weights.is_none() => bicubic_only()?,
+        r => r?,
+    };
     // --model auto at a scale with no model for noisy frames: frames that measure noisy get
     // the photo-trained model, which sharpens their noise; the run says so.
     let unserved = a.weights.is_none() && a.model == ModelChoice::Auto && weights.noisy.is_none() && a.method.uses_network();
@@ -199,11 +209,19 @@ pub fn run(a: Args) -> Result<ExitCode> {
         return Err(Error::Usage("--compare puts bicubic beside TEN; with --method bicubic there is nothing to compare".into()));
     }
     if let Some(spec) = a.raw {
+        // A raw stream ends at once on SIGTERM/SIGINT, its temporary output removed.
+        super::signals::install_immediate();
         return raw::run(&a, spec, weights, unserved);
     }
     // A batch stops cleanly on SIGTERM/SIGINT (a raw stream keeps the default: it ends at once).
     super::signals::install();
     files::run(&a, weights, unserved)
+}
+
+/// The models of a `--method bicubic` run with no `--weights`: the shipped x2 model, never run.
+fn bicubic_only() -> Result<Models> {
+    let main = Weights::shipped(2).ok_or_else(|| Error::Internal("no shipped x2 model".into()))??;
+    Ok(Models { main, noisy: None, main_name: "none (bicubic)".into(), noisy_name: None })
 }
 
 /// The warning for frames that measure noisy at a factor with no model for noisy frames.

@@ -60,14 +60,12 @@ pub(super) fn run(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> R
     let stats = if to_stdout {
         ten::stream::run(&source, input, std::io::stdout(), opts, up)?
     } else {
-        // A temporary file beside the output, renamed over it only when the whole stream went
-        // through: a failed stream leaves nothing.
-        let dir = a.output.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-        let tmp = tempfile::Builder::new().suffix(".tmp").tempfile_in(dir).map_err(|e| Error::io(dir, e))?;
-        let file = tmp.reopen().map_err(|e| Error::io(tmp.path(), e))?;
-        let stats = ten::stream::run(&source, input, file, opts, up)?;
-        let kept = if a.overwrite { tmp.persist(&a.output) } else { tmp.persist_noclobber(&a.output) };
-        kept.map_err(|e| Error::io(&a.output, e.error))?;
+        // Written atomically (`ten::atomic`, as image outputs are): renamed over the output only
+        // when the whole stream went through, removed on a stop by signal; a failed stream
+        // leaves nothing.
+        let file = ten::atomic::AtomicFile::create(&a.output, a.overwrite)?;
+        let stats = ten::stream::run(&source, input, file.handle()?, opts, up)?;
+        file.commit(a.overwrite)?;
         stats
     };
     if !a.quiet && runner.has_noisy() && method.uses_network() {
