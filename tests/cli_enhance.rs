@@ -650,3 +650,32 @@ fn colour_recombines_as_opencvs_ycrcb_round_trip() {
     }
     assert!(same as f64 >= 0.95 * n as f64, "colour x2: only {same} of {n} channel values identical");
 }
+
+/// `--scale 1.5` (once refused: below x2 every model run at the factor loses to bicubic) runs
+/// the shipped x2 model and area-downscales its output: within one count of the area downscale
+/// of `--scale 2`'s own output (16-bit frames spanning 7000-12760 counts, so that the network's
+/// overshoot is kept, not clipped, in both), and `--json` says which model and strategy ran.
+#[test]
+fn a_factor_below_two_runs_the_x2_model_then_the_area_downscale() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("in.png");
+    image::ImageBuffer::<image::Luma<u16>, _>::from_fn(41, 30, |x, y| image::Luma([7000 + ((x * 37 + y * 101) % 97) as u16 * 60]))
+        .save(&input)
+        .unwrap();
+    let (x15, x2) = (d.path().join("x15.png"), d.path().join("x2.png"));
+    let o = ten(&["enhance", s(&input), "-o", s(&x15), "--scale", "1.5", "--json", "--model", "clean"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(doc["files"][0]["strategy"], "native x2 + area", "{doc}");
+    assert_eq!(doc["summary"]["strategy"], "native x2 + area", "{doc}");
+    let o = ten(&["enhance", s(&input), "-o", s(&x2), "--scale", "2", "--model", "clean"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (a, b) = (image::open(&x15).unwrap().to_luma16(), image::open(&x2).unwrap().to_luma16());
+    assert_eq!((a.width(), a.height(), b.width(), b.height()), (62, 45, 82, 60));
+    let hr: Vec<f32> = b.as_raw().iter().map(|&v| v as f32).collect();
+    let expected = ten::cpu::area(&hr, (82, 60), (62, 45));
+    for (i, (&e, &v)) in expected.iter().zip(a.as_raw()).enumerate() {
+        // Each side rounds to whole counts once: half a count each.
+        assert!((e - v as f32).abs() <= 1.0 + 1e-2, "pixel {i}: expected {e:.2} (area of the x2 output), actual {v}");
+    }
+}

@@ -16,6 +16,7 @@ use std::sync::OnceLock;
 
 use ten::cpu;
 use ten::engine::{Engine, EngineOptions, KernelSpec};
+use ten::kernels::area::area;
 use ten::kernels::bicubic::{bicubic, source_crop};
 use ten::kernels::conv2d::{conv2d_variant, plan, Launch, Variant};
 use ten::kernels::conv2d_backward_input::{conv2d_backward_input, scratch_len};
@@ -236,6 +237,54 @@ fn bicubic_matches_cpu_on_a_tile_of_a_crop() {
         expected.extend_from_slice(&full[y * w * s + tile.x..y * w * s + tile.x + tile.w]);
     }
     assert_close("bicubic tile", &expected, &read(&out), 1e-5, 0.0);
+}
+
+/// The area downscale of a seeded w x h plane to ow x oh on the GPU into a poisoned output.
+fn gpu_area(src: &[f32], (w, h): (usize, usize), (ow, oh): (usize, usize)) -> Vec<f32> {
+    let (buf, out) = (upload("src", src), upload("dst", &vec![POISON; ow * oh]));
+    engine().run("test", |rec| area(rec, &buf, (w, h), &out, (ow, oh))).unwrap();
+    read_flat(&out, ow * oh)
+}
+
+#[test]
+fn area_matches_cpu_on_odd_shapes() {
+    // x2 -> 1.5, x3 -> 2.5, x4 -> 3.5 at odd sides, wider than a workgroup, one row, one column,
+    // the same size, and a large ratio (7.3) whose boxes span many pixels.
+    for (i, &(w, h, ow, oh)) in
+        [(26, 14, 19, 10), (39, 21, 32, 17), (52, 28, 45, 24), (13, 1, 7, 1), (1, 13, 1, 9), (9, 7, 9, 7), (73, 22, 10, 3)]
+            .iter()
+            .enumerate()
+    {
+        let src = rand_vec(400 + i as u64, w * h, 0.0, 1.0);
+        let what = format!("area {w}x{h} -> {ow}x{oh}");
+        assert_close(&what, &cpu::area(&src, (w, h), (ow, oh)), &gpu_area(&src, (w, h), (ow, oh)), 2e-6, 1e-6);
+    }
+}
+
+#[test]
+fn area_matches_opencv_golden_values() {
+    let v: serde_json::Value = serde_json::from_str(include_str!("data/area_golden.json")).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 9);
+    for c in cases {
+        let n = |k: &str| c[k].as_u64().unwrap() as usize;
+        let (w, h, ow, oh) = (n("w"), n("h"), n("out_w"), n("out_h"));
+        let f = |k: &str| c[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<f32>>();
+        let (src, dst) = (f("src"), f("dst"));
+        // OpenCV sums in f32 with its own order: 2e-6 on [0, 1] data.
+        assert_close(&format!("cpu::area vs OpenCV {w}x{h} -> {ow}x{oh}"), &dst, &cpu::area(&src, (w, h), (ow, oh)), 2e-6, 0.0);
+        assert_close(&format!("area GPU vs OpenCV {w}x{h} -> {ow}x{oh}"), &dst, &gpu_area(&src, (w, h), (ow, oh)), 2e-6, 0.0);
+    }
+}
+
+#[test]
+fn area_refuses_an_upscale_and_an_empty_side() {
+    let (buf, out) = (upload("src", &[0.5; 64]), upload("dst", &[0.0; 64]));
+    for (src, dst) in [((4, 4), (5, 4)), ((4, 4), (4, 5)), ((4, 4), (0, 2)), ((8, 8), (4, 4))] {
+        let r = engine().run("test", |rec| area(rec, &buf, src, &out, dst));
+        // 8x8 from a 64-float source fits; the others are refused by shape.
+        assert_eq!(r.is_ok(), src == (8, 8), "area {src:?} -> {dst:?}: {r:?}");
+    }
 }
 
 #[test]

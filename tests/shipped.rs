@@ -193,25 +193,90 @@ fn the_multi_scale_noisy_model_serves_noisy_frames_at_every_factor() {
     assert_eq!(noisy_name(Need::Factor(ten::Factor::int(2))).as_deref(), Some("x2_noisy"), "x2 keeps its own");
 }
 
-/// The clean multi-scale model: `--model auto|clean` gives it the factors between the whole ones
-/// (where it beats the per-scale model below on `val/`), the per-scale models keep x2, x3 and
-/// x4, and below x2 no clean model runs by default; on the photo it beats bicubic by the margin
-/// at x2.5 and x3.5, GPU and CPU reference.
+/// The clean default between and below the shipped factors: `--model auto|clean` runs the
+/// per-scale model of the whole factor above (at least x2) and area-downscales its output
+/// (`Strategy::Native`, measured on `val/` and `thermal-val/`, docs/results.md); x2, x3 and x4
+/// keep their own models; past x4 the x4 model runs, then bicubic the rest of the way; a model
+/// asked for by name runs at the factor (direct), as before.
 #[test]
-fn the_multi_scale_model_serves_the_factors_between_and_none_runs_below_x2() {
-    use ten::net::select::{clean_name, select, ModelChoice, Need};
+fn the_clean_default_between_and_below_the_shipped_factors_is_the_model_above_then_area() {
+    use ten::net::select::{clean_name, select, ModelChoice, Need, Strategy};
     let need = |f: &str| Need::Factor(f.parse().unwrap());
-    for f in ["2.5", "8/3", "3.5"] {
-        assert_eq!(clean_name(need(f)).as_deref(), Some("multi"), "x{f}");
+    for (f, n) in [("1.1", 2), ("1.5", 2), ("1.75", 2), ("2.25", 3), ("2.5", 3), ("8/3", 3), ("3.5", 4), ("3.75", 4)] {
+        let m = select(None, need(f), &ModelChoice::Auto).unwrap_or_else(|e| panic!("x{f}: {e}"));
+        assert_eq!((m.main_name.as_str(), m.strategy), (format!("shipped x{n}").as_str(), Strategy::Native(n)), "x{f}");
+        assert_eq!(clean_name(need(f)), Some(format!("x{n}")), "x{f}");
     }
     for s in ["2", "3", "4"] {
-        assert_eq!(clean_name(need(s)), Some(format!("x{s}")), "x{s}");
+        let m = select(None, need(s), &ModelChoice::Clean).unwrap();
+        assert_eq!((m.main_name, m.strategy), (format!("shipped x{s}"), Strategy::Direct), "x{s}");
     }
-    assert_eq!(clean_name(need("4.5")).as_deref(), Some("x4"), "past the range: the model below");
-    assert_eq!(clean_name(need("1.5")), None);
-    let err = select(None, need("1.5"), &ModelChoice::Auto).err().map(|e| e.to_string()).unwrap_or_default();
-    assert!(err.contains("loses to bicubic"), "{err}");
-    assert!(select(None, need("1.5"), &ModelChoice::Named("multi".into())).is_ok(), "by name it still runs");
+    for f in ["4.5", "6", "8"] {
+        let past = select(None, need(f), &ModelChoice::Clean).unwrap_or_else(|e| panic!("x{f}: {e}"));
+        assert_eq!((past.main_name.as_str(), past.strategy), ("shipped x4", Strategy::NativeUp(4)), "x{f}: x4, then bicubic");
+    }
+    let named = select(None, need("2.5"), &ModelChoice::Named("multi".into())).unwrap();
+    assert_eq!((named.main_name.as_str(), named.strategy), ("shipped multi", Strategy::Direct), "by name it runs at the factor");
+}
+
+/// The strategy runs what it says on both backends: the runner's x1.5 and x2.5 outputs are the
+/// native model's x2 and x3 outputs area-downscaled (GPU within 1e-4 of the CPU reference,
+/// which is exactly its twin's area of the reference x2 output), and they beat bicubic on a
+/// crop of the photo by the margin.
+#[test]
+fn the_native_strategy_is_the_model_above_then_the_area_downscale() {
+    use ten::net::select::Strategy;
+    use ten::runner::Runner;
+    for (f, n) in [("1.5", 2usize), ("2.5", 3)] {
+        let factor: ten::Factor = f.parse().unwrap();
+        let w = Weights::shipped(n as u32).unwrap().unwrap();
+        // A 160x120 crop keeps the CPU reference's x3 pass short.
+        let (gt, low) = ten::degrade::degrade_by(&camera().crop(48, 64, 160, 120), factor, Degrade::Bicubic);
+        let target = ten::Target::Factor(factor);
+        let cpu = Runner::cpu(w.clone(), None).with_target(target).with_strategy(Strategy::Native(n));
+        let gpu = Runner::on(Box::new(ten::engine::Engine::new(&Default::default(), ten::kernels::all()).unwrap()), w.clone(), 64 << 20)
+            .unwrap()
+            .with_target(target)
+            .with_strategy(Strategy::Native(n));
+        let (oc, og) = (cpu.enhance(&low).unwrap(), gpu.enhance(&low).unwrap());
+        assert_eq!((oc.w, oc.h), (gt.w, gt.h), "x{f}: output size");
+        let twin = ten::network::enhance_cpu_to(&w, &low, (low.w * n, low.h * n)).area_to(gt.w, gt.h);
+        common::assert_close(&format!("x{f} CPU runner vs area of the x{n} reference"), &twin.data, &oc.data, 0.0, 0.0);
+        common::assert_close(&format!("x{f} GPU runner vs CPU runner"), &oc.data, &og.data, 1e-4, 0.0);
+        let border = factor.value().ceil() as usize;
+        let pb = psnr(&low.resize(gt.w, gt.h), &gt, border);
+        for (dev, out) in [("GPU", &og), ("CPU reference", &oc)] {
+            let pt = psnr(out, &gt, border);
+            eprintln!("x{f} {dev}: bicubic {pb:.2} dB, x{n} + area {pt:.2}");
+            assert!(pt - pb >= MARGIN_DB, "x{f} on {dev}: {pt:.2} dB vs bicubic {pb:.2}");
+        }
+    }
+}
+
+/// Past x4: the x4 model's output, then bicubic the rest of the way (CPU exactly the reference's
+/// x4 output resized by `cpu::bicubic`; GPU within 1e-4 of it).
+#[test]
+fn past_x4_the_x4_model_runs_then_bicubic() {
+    use ten::net::select::Strategy;
+    use ten::runner::Runner;
+    let w = Weights::shipped(4).unwrap().unwrap();
+    let factor: ten::Factor = "5".parse().unwrap();
+    let (gt, low) = ten::degrade::degrade_by(&camera().crop(48, 64, 160, 120), factor, Degrade::Bicubic);
+    let target = ten::Target::Factor(factor);
+    let cpu = Runner::cpu(w.clone(), None).with_target(target).with_strategy(Strategy::NativeUp(4));
+    let engine = ten::engine::Engine::new(&Default::default(), ten::kernels::all()).unwrap();
+    let gpu = Runner::on(Box::new(engine), w.clone(), 64 << 20).unwrap().with_target(target).with_strategy(Strategy::NativeUp(4));
+    let (oc, og) = (cpu.enhance(&low).unwrap(), gpu.enhance(&low).unwrap());
+    assert_eq!((oc.w, oc.h), (gt.w, gt.h), "output size");
+    let twin = ten::network::enhance_cpu_to(&w, &low, (low.w * 4, low.h * 4)).resize(gt.w, gt.h);
+    common::assert_close("x5 CPU runner vs bicubic of the x4 reference", &twin.data, &oc.data, 0.0, 0.0);
+    common::assert_close("x5 GPU runner vs CPU runner", &oc.data, &og.data, 1e-4, 0.0);
+}
+
+/// The clean multi-scale model, asked for by name, still beats bicubic at x2.5 and x3.5 on the
+/// photo by the margin, GPU and CPU reference.
+#[test]
+fn the_multi_scale_model_by_name_beats_bicubic_between_the_whole_factors() {
     let multi = Weights::shipped_named("multi").expect("ten_multi.safetensors is shipped").unwrap();
     let e = common::engine();
     let ws = Workspace::new(e, 400).unwrap();

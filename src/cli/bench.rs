@@ -167,6 +167,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let shape = BicubicShape { crop: source_crop(Rect { x: 0, y: 0, w, h }, s, lw, lh), ..BicubicShape::whole(lw, lh, s) };
     let tb = median(&engine, a.runs, |rec| bicubic(rec, ws.lowres(), &shape, &t[0]))?;
     rep.row("bicubic", tb, None, None)?;
+    bench_area(&engine, &a, &mut rep, &t[0].buffer, (w, h), s)?;
     let mut total = 0.0;
     let mut picks = serde_json::Map::new();
     for (i, l) in TEN.iter().enumerate() {
@@ -211,6 +212,21 @@ pub fn run(a: Args) -> Result<ExitCode> {
         "conv2d_variants": Variant::available(&engine).iter().map(|v| v.name()).collect::<Vec<_>>()}),
     )?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The area downscale that serves x(s - 0.5) from the x s model's `w` x `h` output
+/// (`Strategy::Native`): the kernel alone on `src` (any buffer of w x h floats), then as the
+/// runner runs it (upload, kernel, read back).
+fn bench_area(engine: &Engine, a: &Args, rep: &mut Report, src: &wgpu::Buffer, (w, h): (usize, usize), s: usize) -> Result<()> {
+    let shrink = |side: usize| (side as f64 * (s as f64 - 0.5) / s as f64).round() as usize;
+    let (ow, oh) = (shrink(w), shrink(h));
+    let out = engine.storage("area output", (ow * oh * 4) as u64)?;
+    let ta = median(engine, a.runs, |rec| ten::kernels::area::area(rec, src, (w, h), &out, (ow, oh)))?;
+    rep.row(&format!("area {w}x{h} -> {ow}x{oh}"), ta, None, None)?;
+    let hr = Plane::new(w, h, vec![0.5; w * h]);
+    ten::network::downscale_area(engine, &hr, (ow, oh))?;
+    let tio = median_seconds(a.runs, || ten::network::downscale_area(engine, &hr, (ow, oh)).map(|_| ()))?;
+    rep.row(&format!("area {w}x{h} -> {ow}x{oh} (+io)"), tio, None, None)
 }
 
 fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {
@@ -307,7 +323,13 @@ fn frame_runners(a: &Args, lw: usize, lh: usize) -> Result<Vec<ten::Runner>> {
     let need = Need::Factor(ten::Factor::int(a.scale as usize));
     let models = match select(None, need, &ModelChoice::Auto) {
         Ok(m) => m,
-        Err(Error::Usage(_)) => Models { main: Weights::he_init(a.scale, 1), noisy: None, main_name: "he-init".into(), noisy_name: None },
+        Err(Error::Usage(_)) => Models {
+            main: Weights::he_init(a.scale, 1),
+            noisy: None,
+            main_name: "he-init".into(),
+            noisy_name: None,
+            strategy: Default::default(),
+        },
         Err(e) => return Err(e),
     };
     let runners = super::runners(Device::Gpu, &a.adapter, &models, ten::runner::DEFAULT_BUDGET_MIB << 20)?;

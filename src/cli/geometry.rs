@@ -8,8 +8,9 @@ use ten::{Factor, Target};
 #[derive(clap::Args, Debug, Clone)]
 pub struct Geometry {
     /// Upscaling factor in (1, 8]: a whole 2..=8, or any factor such as 2.5 or 8/3 (output sides
-    /// round(side x factor)); default 2. Shipped: x2, x3 and x4 models, and a multi-scale model
-    /// for every factor from 1.5 to 4 (see --model).
+    /// round(side x factor)); default 2. Shipped: x2, x3 and x4 models; at any other factor the
+    /// model of the whole factor above runs and its output is area-downscaled (past x4: the x4
+    /// model, then bicubic); a multi-scale model from 1.5 to 4 by name (see --model).
     #[arg(short, long, value_name = "FACTOR", conflicts_with_all = ["size", "width", "height"])]
     pub scale: Option<Factor>,
     /// Output size WxH (each side 1..=65536): every image is resized to it, with its own x and

@@ -52,4 +52,9 @@ impl Plane {
     pub fn resized(&self, r: crate::kernels::op::Resize) -> Plane {
         Plane::new(r.w, r.h, crate::cpu::bicubic_region(&self.data, 1, (self.w, self.h), r, (0, 0), r.size()))
     }
+    /// The area downscale of the plane to `w` x `h` (`cpu::area`, OpenCV's INTER_AREA when
+    /// shrinking); each side at most the plane's.
+    pub fn area_to(&self, w: usize, h: usize) -> Plane {
+        Plane::new(w, h, crate::cpu::area(&self.data, (self.w, self.h), (w, h)))
+    }
 }

@@ -61,6 +61,7 @@ macro_rules! per_k {
 }
 
 pub mod adam;
+pub mod area;
 pub mod bicubic;
 pub mod conv2d;
 pub mod conv2d_backward_input;
@@ -85,6 +86,7 @@ pub fn all() -> &'static [&'static KernelSpec] {
             conv2d::SPECS,
             conv2d_pack::SPECS,
             bicubic::SPECS,
+            area::SPECS,
             fma_peak::SPECS,
             conv2d_backward_weight::SPECS,
             relu_backward::SPECS,

@@ -6,6 +6,7 @@ use crate::engine::tensor::{GpuTensor, Layout, Rect};
 use crate::engine::{Engine, Recorder};
 use crate::error::{Error, Result};
 use crate::image::plane::Plane;
+use crate::kernels::area::area;
 use crate::kernels::bicubic::{bicubic, source_crop_of};
 use crate::kernels::conv2d::conv2d;
 use crate::kernels::conv2d_pack::conv2d_pack;
@@ -329,6 +330,16 @@ pub fn upscale_bicubic(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane
 /// [`upscale_bicubic`] to an output of `out` pixels.
 pub fn upscale_bicubic_to(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: impl Into<Resize>) -> Result<Plane> {
     tiled(engine, net, ws, lr, out.into(), 0, false)
+}
+
+/// The area downscale of `hr` to `out` = (w, h) pixels on the GPU (`kernels::area`): what
+/// follows a native model's output where a run asks for a smaller factor
+/// ([`crate::net::select::Strategy::Native`]). The CPU twin is [`Plane::area_to`].
+pub fn downscale_area(engine: &Engine, hr: &Plane, (w, h): (usize, usize)) -> Result<Plane> {
+    let src = engine.upload("area source", &hr.data)?;
+    let dst = engine.storage("area output", (w * h * 4) as u64)?;
+    engine.run("area downscale", |rec| area(rec, &src, (hr.w, hr.h), &dst, (w, h)))?;
+    Ok(Plane::new(w, h, engine.read(&dst, 0, w * h)?))
 }
 
 /// Runs the `out`-sized resize of `lr` with a border of `q` pixels each side in tiles shaped by

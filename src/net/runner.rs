@@ -8,7 +8,10 @@ use crate::image::factor::{Factor, Target};
 use crate::image::plane::Plane;
 use crate::kernels::op::Resize;
 use crate::net::model::Weights;
-use crate::net::network::{enhance_cpu_exact_to, enhance_cpu_to, enhance_exact_to, enhance_to, upscale_bicubic_to, GpuNet, Workspace};
+use crate::net::network::{
+    downscale_area, enhance_cpu_exact_to, enhance_cpu_to, enhance_exact_to, enhance_to, upscale_bicubic_to, GpuNet, Workspace,
+};
+use crate::net::select::Strategy;
 
 type GpuEnhance = fn(&Engine, &GpuNet, &Workspace, &Plane, Resize) -> Result<Plane>;
 type CpuEnhance = fn(&Weights, &Plane, Resize) -> Plane;
@@ -83,6 +86,9 @@ pub struct Runner {
     /// How the convolutions run ([`Runner::with_conv`]); kept so that a model added later
     /// ([`Runner::with_noisy`]) runs the same way: the builders commute.
     conv: crate::net::conv::ConvChoice,
+    /// How the main model serves the target ([`Runner::with_strategy`]); the model for noisy
+    /// frames always runs at the target itself.
+    strategy: Strategy,
 }
 
 // One per runner, never in bulk: the GPU variant's size (two models' buffers inline) costs nothing.
@@ -115,7 +121,13 @@ impl Runner {
     /// The CPU reference; `fallback` says why a GPU was not used, when that was not asked for.
     pub fn cpu(weights: Weights, fallback: Option<String>) -> Runner {
         let target = Target::Factor(Factor::int(weights.scale as usize));
-        Runner { backend: Backend::Cpu { weights, fallback, noisy: None }, target, exact: false, conv: Default::default() }
+        Runner {
+            backend: Backend::Cpu { weights, fallback, noisy: None },
+            target,
+            exact: false,
+            conv: Default::default(),
+            strategy: Strategy::Direct,
+        }
     }
 
     pub fn on(engine: Box<Engine>, weights: Weights, budget: u64) -> Result<Runner> {
@@ -126,6 +138,7 @@ impl Runner {
             target: Target::Factor(Factor::int(weights.scale as usize)),
             exact: false,
             conv: Default::default(),
+            strategy: Strategy::Direct,
         })
     }
 
@@ -156,6 +169,18 @@ impl Runner {
             cpu => cpu,
         };
         Runner { backend, conv: choice, ..self }
+    }
+
+    /// The runner serving its target by `strategy`: with [`Strategy::Native`] n the main model
+    /// runs at n (its own factor), then the area downscale brings each output to the target's
+    /// size (`net::select` says where that beats running the model at the target).
+    pub fn with_strategy(self, strategy: Strategy) -> Runner {
+        Runner { strategy, ..self }
+    }
+
+    /// How the main model serves the target.
+    pub fn strategy(&self) -> Strategy {
+        self.strategy
     }
 
     /// The runner enhancing to `target` instead of by its model's scale.
@@ -300,8 +325,40 @@ impl Runner {
     }
 
     /// Enhances to `out` with the model for noisy frames (when `noisy` and there is one) or the
-    /// main one.
+    /// main one, by the runner's strategy (the main model's native factor, then the area
+    /// downscale, where it has one).
     fn enhance_by(&self, lr: &Plane, out: Resize, noisy: bool) -> Result<Plane> {
+        let n = match self.strategy {
+            Strategy::Native(n) | Strategy::NativeUp(n) if !(noisy && self.has_noisy()) => n,
+            _ => return self.enhance_model(lr, out, noisy),
+        };
+        let hr = self.enhance_model(lr, Resize::from((lr.w * n, lr.h * n)), false)?;
+        if (hr.w, hr.h) == (out.w, out.h) {
+            return Ok(hr);
+        }
+        // Growing the rest of the way is bicubic's (through the tiles of `--method bicubic`),
+        // shrinking the area downscale's.
+        if out.w >= hr.w && out.h >= hr.h {
+            return match &self.backend {
+                Backend::Gpu { engine, net, ws, .. } => upscale_bicubic_to(engine, net, ws, &hr, (out.w, out.h)),
+                Backend::Cpu { .. } => Ok(hr.resize(out.w, out.h)),
+            };
+        }
+        if !crate::kernels::area::fits((hr.w, hr.h), (out.w, out.h)) {
+            return Err(crate::error::Error::Usage(format!(
+                "the native x{n} output {}x{} cannot be area-downscaled to {}x{}",
+                hr.w, hr.h, out.w, out.h
+            )));
+        }
+        match &self.backend {
+            Backend::Gpu { engine, .. } => downscale_area(engine, &hr, (out.w, out.h)),
+            Backend::Cpu { .. } => Ok(hr.area_to(out.w, out.h)),
+        }
+    }
+
+    /// Enhances to `out` with the model for noisy frames (when `noisy` and there is one) or the
+    /// main one, that model run at the output's own factor.
+    fn enhance_model(&self, lr: &Plane, out: Resize, noisy: bool) -> Result<Plane> {
         let (gpu, cpu): (GpuEnhance, CpuEnhance) = if self.exact {
             (|e, n, ws, lr, out| enhance_exact_to(e, n, ws, lr, out), |w, lr, out| enhance_cpu_exact_to(w, lr, out))
         } else {

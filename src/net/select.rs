@@ -2,15 +2,17 @@
 //! by name), shared by `enhance`, `eval` and `bench`. The library states what is missing in its
 //! own terms; the CLI adds the flag names.
 //!
-//! The clean model for a factor f of at least [`CLEAN_FROM`]: the per-scale model `x<s>` where f
-//! is a whole s listed in [`PER_SCALE_DEFAULT`] and one is shipped; else the multi-scale model
-//! `multi` where f lies in its trained range; else the per-scale model of f if there is one; else
-//! the per-scale model of floor(f) (on `val/` the multi-scale model gains +0.99 dB at x2.5 and
-//! at x3.5, where the x2 model gains +0.86 and the x3 model +0.87, docs/usage.md). The model
-//! for noisy frames: `x<s>-noisy` at a whole s that has one, else `multi-noisy` within its range,
-//! else `x<floor(f)>-noisy`. Output sizes (`--size`, `--width`, `--height`) without a factor to go
-//! by: the multi-scale models serve them.
-
+//! The clean model for a factor f ([`pick_clean`]): at a whole factor s of [`PER_SCALE_DEFAULT`]
+//! its own per-scale model `x<s>`; at any other factor f in (1, 4) the per-scale model of the
+//! whole factor above, ceil(f) (at least 2), run at its own factor and then area-downscaled to
+//! the asked size ([`Strategy::Native`]: on `val/` and `thermal-val/` it beats the multi-scale
+//! model run at f, and it gains over bicubic below x2 where every model run at f loses;
+//! docs/results.md); else the multi-scale model `multi` where f lies in its trained range; else
+//! the per-scale model of floor(f). The model for noisy frames: `x<s>-noisy` at a whole s that
+//! has one, else `multi-noisy` within its range, else `x<floor(f)>-noisy`, always run at f.
+//! Output sizes (`--size`, `--width`, `--height`) without a factor to go by: the multi-scale
+//! models serve them.
+//!
 use std::path::Path;
 use std::str::FromStr;
 
@@ -52,12 +54,57 @@ impl FromStr for ModelChoice {
 }
 
 /// The model that runs, and with [`ModelChoice::Auto`] the one for noisy frames beside it, each
-/// with the name runs report (`shipped x2`, a file's path).
+/// with the name runs report (`shipped x2`, a file's path), and how the main model serves the
+/// factor.
 pub struct Models {
     pub main: Weights,
     pub noisy: Option<Weights>,
     pub main_name: String,
     pub noisy_name: Option<String>,
+    pub strategy: Strategy,
+}
+
+/// How a model serves a factor.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Strategy {
+    /// The model runs at the factor itself: bicubic to the output size, then the network.
+    #[default]
+    Direct,
+    /// The model runs at its own whole factor `n` (at least the one asked for), then an area
+    /// downscale (`kernels::area`, OpenCV's INTER_AREA) brings its output to the asked size.
+    Native(usize),
+    /// The model runs at its own whole factor `n` (below the one asked for), then bicubic
+    /// upscales its output the rest of the way.
+    NativeUp(usize),
+}
+
+impl Strategy {
+    /// The name `--json` reports: `direct`, `native x3 + area`.
+    pub fn name(self) -> String {
+        match self {
+            Strategy::Direct => "direct".into(),
+            Strategy::Native(n) => format!("native x{n} + area"),
+            Strategy::NativeUp(n) => format!("native x{n} + bicubic"),
+        }
+    }
+}
+
+/// The largest factor with a shipped per-scale model: past it [`Strategy::NativeUp`] runs it.
+pub const LARGEST_NATIVE: usize = 4;
+
+/// The strategy of the clean default at factor `f` (measured on `val/` and `thermal-val/` by
+/// `scripts/experiments/factor-strategies.sh`, docs/results.md): [`Strategy::Direct`] at the
+/// whole factors of [`PER_SCALE_DEFAULT`]; [`Strategy::Native`] with ceil(f) (at least 2) at
+/// any other factor in (1, 4); [`Strategy::NativeUp`] with the x4 model past it.
+pub fn strategy_for(f: Factor) -> Strategy {
+    let v = f.value();
+    if f.integer().is_some_and(|s| PER_SCALE_DEFAULT.contains(&s)) || v <= 1.0 {
+        return Strategy::Direct;
+    }
+    if v > LARGEST_NATIVE as f64 {
+        return Strategy::NativeUp(LARGEST_NATIVE);
+    }
+    Strategy::Native((v.ceil() as usize).max(2))
 }
 
 /// What a run asks a model for: one factor, or output sizes whose factors vary.
@@ -137,19 +184,31 @@ fn pick(need: Need, kind: &str, prefer_own: bool) -> Option<Result<(String, Weig
     None
 }
 
-/// The clean model: its own per-scale model first at the whole factors of
-/// [`PER_SCALE_DEFAULT`]; none below [`CLEAN_FROM`].
-fn pick_clean(need: Need) -> Option<Result<(String, Weights)>> {
+/// The clean model and its strategy: its own per-scale model first at the whole factors of
+/// [`PER_SCALE_DEFAULT`]; the native model above at the factors [`strategy_for`] says (where it
+/// is shipped); none below [`CLEAN_FROM`] otherwise.
+fn pick_clean(need: Need) -> Option<Result<((String, Weights), Strategy)>> {
+    if let Need::Factor(f) = need {
+        let st = strategy_for(f);
+        if let Strategy::Native(n) | Strategy::NativeUp(n) = st {
+            match shipped(&format!("x{n}")) {
+                Some(Ok(m)) => return Some(Ok((m, st))),
+                Some(Err(e)) => return Some(Err(e)),
+                None => {}
+            }
+        }
+    }
     if need.below_clean() {
         return None;
     }
-    pick(need, "", need.whole().is_some_and(|s| PER_SCALE_DEFAULT.contains(&s)))
+    pick(need, "", need.whole().is_some_and(|s| PER_SCALE_DEFAULT.contains(&s))).map(|r| r.map(|m| (m, Strategy::Direct)))
 }
 
-/// The smallest factor a shipped clean model serves by default: below it every one of them
-/// loses to bicubic on `val/` (at x1.5 the multi-scale model -0.79 dB, x2 -2.60, x3 -8.15;
-/// weights/README.md), so `--model auto|clean` refuses and points at `--method bicubic`
-/// (`--model multi` still runs it).
+/// The smallest factor a shipped clean model serves run at the factor itself: below it every
+/// one of them loses to bicubic on `val/` (at x1.5 the multi-scale model -1.17 dB, the x2 model
+/// -2.60, docs/results.md). Below it the default is the x2 model then the area downscale
+/// ([`strategy_for`]); were no x2 model shipped, `--model auto|clean` would refuse and point at
+/// `--method bicubic` (`--model multi` runs it at the factor).
 pub const CLEAN_FROM: f64 = 2.0;
 
 /// The model for noisy frames: its own per-scale model first at every whole factor.
@@ -159,7 +218,7 @@ fn pick_noisy(need: Need) -> Option<Result<(String, Weights)>> {
 
 /// The name of the shipped clean model for `need`, if one serves it (`x2`, `multi`...).
 pub fn clean_name(need: Need) -> Option<String> {
-    pick_clean(need).and_then(|r| r.ok()).map(|(n, _)| n)
+    pick_clean(need).and_then(|r| r.ok()).map(|((n, _), _)| n)
 }
 
 /// The name of the shipped model for noisy frames for `need`, if one serves it (`x2_noisy`,
@@ -183,12 +242,15 @@ pub fn select(path: Option<&Path>, need: Need, choice: &ModelChoice) -> Result<M
             };
             return Err(Error::weights(p, format!("model is for x{}, {asked}", w.factors())));
         }
-        return Ok(Models { main: w, noisy: None, main_name: p.display().to_string(), noisy_name: None });
+        return Ok(Models { main: w, noisy: None, main_name: p.display().to_string(), noisy_name: None, strategy: Strategy::Direct });
     }
     let missing = |what: String| Error::Usage(format!("{what} (shipped: {})", Weights::shipped_names().join(", ")));
-    let (main, noisy) = match choice {
-        ModelChoice::Named(n) => (shipped(n).ok_or_else(|| missing(format!("no model {n} is shipped")))??, None),
-        ModelChoice::Noisy => (pick_noisy(need).ok_or_else(|| missing(format!("no model for noisy frames is shipped for {need}")))??, None),
+    let ((main, strategy), noisy) = match choice {
+        ModelChoice::Named(n) => ((shipped(n).ok_or_else(|| missing(format!("no model {n} is shipped")))??, Strategy::Direct), None),
+        ModelChoice::Noisy => (
+            (pick_noisy(need).ok_or_else(|| missing(format!("no model for noisy frames is shipped for {need}")))??, Strategy::Direct),
+            None,
+        ),
         ModelChoice::Clean | ModelChoice::Auto => {
             let none = if need.below_clean() {
                 format!("no shipped clean model serves {need}: below x{CLEAN_FROM} each loses to bicubic")
@@ -207,5 +269,5 @@ pub fn select(path: Option<&Path>, need: Need, choice: &ModelChoice) -> Result<M
         Some((n, w)) => (Some(display(&n)), Some(w)),
         None => (None, None),
     };
-    Ok(Models { main: main.1, noisy, main_name: display(&main.0), noisy_name })
+    Ok(Models { main: main.1, noisy, main_name: display(&main.0), noisy_name, strategy })
 }

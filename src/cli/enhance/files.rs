@@ -198,6 +198,9 @@ struct Report {
     target: ten::Target,
     manifest: Option<ten::io::manifest::Manifest>,
     model_names: ModelNames,
+    /// How the main model serves the factor (`direct`, `native x3 + area`); frames that go to
+    /// the model for noisy frames run it directly.
+    strategy: String,
     describe: Vec<String>,
     records: Vec<serde_json::Value>,
     failed: Vec<PathBuf>,
@@ -227,6 +230,7 @@ impl Report {
             manifest,
             jobs,
             model_names: ModelNames::new(weights),
+            strategy: weights.strategy.name(),
             describe: runners.iter().map(|r| r.describe()).collect(),
             records: Vec::new(),
             failed: Vec::new(),
@@ -266,6 +270,7 @@ impl Report {
                 if let Some(m) = model {
                     r["model"] = (*m).into();
                 }
+                r["strategy"] = if *model == Some("noisy") { "direct".into() } else { self.strategy.clone().into() };
                 r
             }
             Status::Skipped => serde_json::json!({"input": input, "output": output, "status": "skipped"}),
@@ -326,7 +331,7 @@ impl Report {
             "images_per_second": stats.frames_per_second(), "gpu_idle_share": stats.gpu_idle_share(),
             "compute_seconds": stats.compute.as_secs_f64(), "load_seconds": stats.load.as_secs_f64(),
             "save_seconds": stats.save.as_secs_f64(),
-            "noisy_model_frames": self.noisy_frames,
+            "noisy_model_frames": self.noisy_frames, "strategy": self.strategy,
             "shard": share.map(|s| serde_json::json!({"index": s.shard.index, "count": s.shard.count,
                      "source": s.shard.source.name(), "inputs": s.inputs, "of": s.of})),
             "noisy_frames_without_model": self.without_model,

@@ -33,8 +33,8 @@ pub struct Args {
     /// Which shipped model: auto (per frame, the model for noisy frames where the frame measures
     /// noisy and one is shipped for the factor, else the photo-trained one), clean (the
     /// photo-trained model for the factor), noisy (trained with sensor noise), or one shipped
-    /// model by name: x2, x3, x4, x2-noisy, multi-noisy (a name that is not shipped is refused
-    /// with the list).
+    /// model by name, run at the factor itself: x2, x3, x4, multi, x2-noisy, multi-noisy (a
+    /// name that is not shipped is refused with the list).
     #[arg(long, default_value = "auto", value_parser = |s: &str| s.parse::<ModelChoice>())]
     model: ModelChoice,
     /// Run the network as the paper states it: zero padding at the image's edge, no
@@ -221,7 +221,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
 /// The models of a `--method bicubic` run with no `--weights`: the shipped x2 model, never run.
 fn bicubic_only() -> Result<Models> {
     let main = Weights::shipped(2).ok_or_else(|| Error::Internal("no shipped x2 model".into()))??;
-    Ok(Models { main, noisy: None, main_name: "none (bicubic)".into(), noisy_name: None })
+    Ok(Models { main, noisy: None, main_name: "none (bicubic)".into(), noisy_name: None, strategy: Default::default() })
 }
 
 /// The warning for frames that measure noisy at a factor with no model for noisy frames.

@@ -128,7 +128,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         let weights = super::enhance::load_models(&a.weights, Need::Factor(f), &a.model)?;
         let runner = super::runner(a.device, &a.adapter, &weights, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
         let runner = super::finish_runner(runner, Target::Factor(f), a.paper_exact, a.conv)?;
-        errln!("ten: {} ({}, x{f})", runner.describe(), weights.main_name);
+        errln!("ten: {} ({}, x{f}, {})", runner.describe(), weights.main_name, weights.strategy.name());
         let (w, h) = files.iter().find_map(|p| image::image_dimensions(p).ok()).map_or((256, 256), |(w, h)| (w as usize, h as usize));
         super::report_tune(runner.tune(a.tune.mode, w, h)?, a.quiet);
         let bar = (!a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
@@ -164,7 +164,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             docs.push(serde_json::json!({
                 "data": a.data.display().to_string(), "scale": factor_json(f), "degrade": format!("{:?}", a.degrade).to_lowercase(),
                 "noise_sigma_levels": a.noise, "noise_seed": a.noise_seed, "method": a.method.name(),
-                "model": model_json(&a.model), "model_name": weights.main_name, "paper_exact": a.paper_exact,
+                "model": model_json(&a.model), "model_name": weights.main_name, "strategy": weights.strategy.name(), "paper_exact": a.paper_exact,
                 "noisy_model_images": rows.iter().filter(|r| r.noisy_model).count(),
                 "images": rows.iter().map(|r| r.json()).collect::<Vec<_>>(), "mean": m.json(),
             }));
