@@ -81,6 +81,8 @@ pub enum Status {
         model: Option<&'static str>,
         /// The enhancer measured the frame noisy ([`Enhanced::measured_noisy`]).
         measured_noisy: bool,
+        /// The noise the enhancer measured in the frame ([`Enhanced::noise`]).
+        noise: Option<f64>,
     },
     /// `--skip-existing` and the output was there.
     Skipped,
@@ -97,11 +99,14 @@ pub struct Enhanced {
     pub plane: Plane,
     pub model: Option<&'static str>,
     pub measured_noisy: bool,
+    /// The noise sigma measured in the low-resolution frame (8-bit levels), where the enhancer
+    /// measured it (`--model auto` decides by it).
+    pub noise: Option<f64>,
 }
 
 impl From<Plane> for Enhanced {
     fn from(plane: Plane) -> Self {
-        Enhanced { plane, model: None, measured_noisy: false }
+        Enhanced { plane, model: None, measured_noisy: false, noise: None }
     }
 }
 
@@ -327,6 +332,7 @@ struct Computed {
     device: usize,
     model: Option<&'static str>,
     measured_noisy: bool,
+    noise: Option<f64>,
 }
 
 /// The frames the loaders hand on, and where the compute threads take the next one.
@@ -409,6 +415,7 @@ fn spawn_savers<'s, 'e>(
                                     device: c.device,
                                     model: c.model,
                                     measured_noisy: c.measured_noisy,
+                                    noise: c.noise,
                                 },
                                 Err(e) => Status::Failed(e),
                             }
@@ -492,7 +499,15 @@ fn compute<R: Into<Enhanced>>(
             dev.frames += r.is_ok() as usize;
             r.map(|e| {
                 let e = e.into();
-                Computed { frame, luma: e.plane, seconds: dt.as_secs_f64(), device, model: e.model, measured_noisy: e.measured_noisy }
+                Computed {
+                    frame,
+                    luma: e.plane,
+                    seconds: dt.as_secs_f64(),
+                    device,
+                    model: e.model,
+                    measured_noisy: e.measured_noisy,
+                    noise: e.noise,
+                }
             })
             .map_err(Status::Failed)
         });

@@ -48,8 +48,10 @@ pub(super) fn run(a: &Args, weights: Models, unserved: bool) -> Result<ExitCode>
             move |p: &ten::Plane| {
                 let noisy = r.chooses_noisy(p, method);
                 let plane = r.upscale_by(p, method, noisy)?;
+                // What the choice went by, for the report (a few ms against the network's time).
+                let sigma = (auto || unserved).then(|| ten::degrade::noise_sigma(p));
                 let measured_noisy = unserved && ten::runner::measures_noisy(p, ten::runner::NOISY_FROM);
-                Ok(batch::Enhanced { plane, model: auto.then_some(if noisy { "noisy" } else { "clean" }), measured_noisy })
+                Ok(batch::Enhanced { plane, model: auto.then_some(if noisy { "noisy" } else { "clean" }), measured_noisy, noise: sigma })
             }
         })
         .collect();
@@ -250,7 +252,7 @@ impl Report {
     fn record(&mut self, o: &Outcome) {
         let (input, output) = (o.job.input.display().to_string(), o.job.output.display().to_string());
         let record = match &o.status {
-            Status::Done { width, height, compute_seconds, device, model, measured_noisy } => {
+            Status::Done { width, height, compute_seconds, device, model, measured_noisy, noise } => {
                 self.noisy_frames += usize::from(*model == Some("noisy"));
                 self.without_model += usize::from(*measured_noisy);
                 if let Some(m) = &self.manifest {
@@ -271,6 +273,9 @@ impl Report {
                     r["model"] = (*m).into();
                 }
                 r["strategy"] = if *model == Some("noisy") { "direct".into() } else { self.strategy.clone().into() };
+                if let Some(n) = noise {
+                    r["noise_sigma_levels"] = (*n).into();
+                }
                 r
             }
             Status::Skipped => serde_json::json!({"input": input, "output": output, "status": "skipped"}),
