@@ -115,12 +115,12 @@ pub struct Outcome {
     pub warnings: Vec<String>,
 }
 
-/// Timed runs per candidate (the best counts); a candidate slower than `CUT` times the best so
-/// far after its first run is not run again. Frames are timed on a crop of at most `PROXY` x
+/// Timed runs per candidate, after one untimed warm-up (the best counts); a candidate slower
+/// than `CUT` times the best so far after its first timed run is not run again. Frames are timed on a crop of at most `PROXY` x
 /// `PROXY` pixels of the tile (what each variant costs per pixel settles well below a whole
 /// 640x512 frame, which takes seconds per layer on lavapipe), and the choice is kept for the
 /// proxy's size (the launchers look up the nearest size, so it serves every larger tile).
-const RUNS: usize = 2;
+const RUNS: usize = 3;
 const CUT: f64 = 1.5;
 pub const PROXY: usize = 256;
 
@@ -367,10 +367,13 @@ fn time_algos(
 }
 
 /// The best of [`RUNS`] timed runs (one only when the first is [`CUT`] times slower than the
-/// best candidate so far). Pipelines are built with the engine, so a first run pays no
-/// compilation.
+/// best candidate so far), after one untimed run: a pipeline's first dispatch pays what later
+/// ones do not (lavapipe compiles the shader to machine code then, the driver allocates its
+/// scratch), and timing it made the tuner prefer whichever kernel had already run (c2 direct
+/// 179 ms against Winograd F(4,5)'s cold 860 ms, where warm F(4,5) is the faster).
 fn best_time(so_far: &[(String, f64)], mut run: impl FnMut() -> Result<()>) -> Result<f64> {
     let best_other = so_far.iter().map(|t| t.1).fold(f64::INFINITY, f64::min);
+    run()?;
     let mut best = f64::INFINITY;
     for i in 0..RUNS {
         let t0 = Instant::now();
@@ -381,4 +384,24 @@ fn best_time(so_far: &[(String, f64)], mut run: impl FnMut() -> Result<()>) -> R
         }
     }
     Ok(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The first (cold) run is never timed: a candidate whose first run is slow and whose later
+    /// runs are fast is timed fast and is not cut after its first run.
+    #[test]
+    fn a_cold_first_run_is_not_timed() {
+        let mut calls = 0;
+        let t = best_time(&[("other".into(), 0.05)], || {
+            calls += 1;
+            std::thread::sleep(std::time::Duration::from_millis(if calls == 1 { 300 } else { 1 }));
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(calls, 1 + RUNS, "one warm-up and {RUNS} timed runs");
+        assert!(t < 0.1, "timed {t:.3} s: the cold run counted");
+    }
 }
