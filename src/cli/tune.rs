@@ -48,7 +48,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             e.times.iter().map(|(v, t)| format!("{v} {:.2}{}", t * 1e3, if *v == e.pick { "*" } else { "" })).collect();
         outln!("{:<28} {:<22} {:<12} {}", e.role, e.kernel.name(), e.shape.to_string(), times.join("  "))?;
     }
-    outln!("times in ms (best of up to 2 runs), * = pick; tuning took {:.1} s", o.seconds)?;
+    outln!("times in ms (best of up to {} runs after a warm-up), * = pick; tuning took {:.1} s", ten::tune::RUNS, o.seconds)?;
     match &o.cache {
         Some(p) => outln!("cache: {}", p.display())?,
         None => outln!("cache: none (no $XDG_CACHE_HOME or $HOME)")?,

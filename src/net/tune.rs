@@ -120,7 +120,7 @@ pub struct Outcome {
 /// `PROXY` pixels of the tile (what each variant costs per pixel settles well below a whole
 /// 640x512 frame, which takes seconds per layer on lavapipe), and the choice is kept for the
 /// proxy's size (the launchers look up the nearest size, so it serves every larger tile).
-const RUNS: usize = 3;
+pub const RUNS: usize = 3;
 const CUT: f64 = 1.5;
 pub const PROXY: usize = 256;
 
