@@ -689,3 +689,14 @@ fn a_factor_below_two_runs_the_x2_model_then_the_area_downscale() {
     assert!(sigma >= 0.0, "{doc}");
     assert_eq!((f["model"].as_str().unwrap_or(""), f["strategy"].as_str().unwrap_or("")), expected, "{doc}");
 }
+
+/// `-q` on success prints nothing at all: no adapter line, no tuning line, no summary.
+#[test]
+fn quiet_prints_nothing_on_success() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("in.png");
+    gray_png(&input, 12, 9);
+    let o = ten(&["enhance", s(&input), "-o", s(&d.path().join("out.png")), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!((stderr(&o).as_str(), o.stdout.len()), ("", 0), "-q printed something");
+}

@@ -332,7 +332,7 @@ fn frame_runners(a: &Args, lw: usize, lh: usize) -> Result<Vec<ten::Runner>> {
         },
         Err(e) => return Err(e),
     };
-    let runners = super::runners(Device::Gpu, &a.adapter, &models, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
+    let runners = super::runners(Device::Gpu, &a.adapter, &models, ten::runner::DEFAULT_BUDGET_MIB << 20, false)?;
     let runners: Vec<ten::Runner> = runners.into_iter().map(|r| r.with_conv(a.conv)).collect();
     if a.method.uses_network() {
         for r in &runners {

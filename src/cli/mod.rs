@@ -140,13 +140,22 @@ fn adapters(spec: &Option<String>) -> Vec<Option<String>> {
     }
 }
 
-/// One runner per adapter of `--adapter` (see [`adapters`]), each announced on stderr.
-fn runners(device: ten::Device, adapter: &Option<String>, models: &ten::net::select::Models, budget: u64) -> ten::Result<Vec<ten::Runner>> {
+/// One runner per adapter of `--adapter` (see [`adapters`]), each announced on stderr unless
+/// `quiet`.
+fn runners(
+    device: ten::Device,
+    adapter: &Option<String>,
+    models: &ten::net::select::Models,
+    budget: u64,
+    quiet: bool,
+) -> ten::Result<Vec<ten::Runner>> {
     adapters(adapter)
         .iter()
         .map(|name| {
             let r = runner(device, name, models, budget)?;
-            errln!("ten: {}", r.describe());
+            if !quiet {
+                errln!("ten: {}", r.describe());
+            }
             Ok(r)
         })
         .collect()

@@ -21,7 +21,7 @@ pub(super) fn run(a: &Args, weights: Models, unserved: bool) -> Result<ExitCode>
     let target = a.geometry.target();
     let mut plan = Plan::new(a)?;
     // One runner per adapter of --adapter (`0,1`, `all`): frames go to whichever is free.
-    let runners = crate::cli::runners(a.device, &a.adapter, &weights, a.memory_budget << 20)?
+    let runners = crate::cli::runners(a.device, &a.adapter, &weights, a.memory_budget << 20, a.quiet)?
         .into_iter()
         .map(|r| crate::cli::finish_runner(r, target, a.paper_exact, a.conv))
         .collect::<Result<Vec<_>>>()?;
