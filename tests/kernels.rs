@@ -683,6 +683,27 @@ fn check_adam(n: usize, scale: f32, eps: f32, seed: u64) {
     assert_close(&what("v"), &v, &read_flat(&vb, n), 1e-8 * scale * scale, 1e-5);
 }
 
+/// The CPU reference the Adam kernel is held to, against values worked out by hand (so that a
+/// wrong bias correction, shared by both, cannot pass): a constant gradient moves the weight by
+/// lr at every step (the corrected moments are g and g^2 exactly), and gradients 1, -2, 0.5 from
+/// w = 0 with lr 0.01 give w = -0.01, -0.0063390, -0.0049721 (t = 1, 2, 3; beta1 0.9, beta2
+/// 0.999, eps 1e-8, no decay).
+#[test]
+fn adam_reference_matches_hand_computed_steps() {
+    let step = |t| AdamStep { lr: 0.1, beta1: AdamStep::BETA1, beta2: AdamStep::BETA2, eps: AdamStep::EPS, wd: 0.0, t };
+    let (mut w, mut m, mut v) = ([1.0f32, -3.0], [0.0f32; 2], [0.0f32; 2]);
+    for t in 1..=3u64 {
+        cpu::adam(&mut w, &[0.5, -4.0], &mut m, &mut v, step(t));
+        let expected = [1.0 - 0.1 * t as f32, -3.0 + 0.1 * t as f32];
+        assert_close(&format!("Adam, constant gradient, t = {t}"), &expected, &w, 1e-6, 0.0);
+    }
+    let (mut w, mut m, mut v) = ([0.0f32], [0.0f32], [0.0f32]);
+    for (t, g, expected) in [(1u64, 1.0f32, -0.01f32), (2, -2.0, -0.006_338_965), (3, 0.5, -0.004_972_058)] {
+        cpu::adam(&mut w, &[g], &mut m, &mut v, AdamStep { lr: 0.01, ..step(t) });
+        assert_close(&format!("Adam by hand, t = {t}"), &[expected], &w, 1e-7, 0.0);
+    }
+}
+
 #[test]
 fn adam_matches_cpu_over_steps() {
     check_adam(777, 1.0, 1e-8, 90);
