@@ -678,16 +678,16 @@ fn a_factor_below_two_runs_the_x2_model_then_the_area_downscale() {
         // Each side rounds to whole counts once: half a count each.
         assert!((e - v as f32).abs() <= 1.0 + 1e-2, "pixel {i}: expected {e:.2} (area of the x2 output), actual {v}");
     }
-    // --model auto: each file also says the noise it measured, and a frame given to the model
-    // for noisy frames runs it at the factor itself.
+    // --model auto: each file also says the noise it measured and the model it went to, which
+    // (x2's own for noisy frames too) runs at x2 before the area downscale.
     let o = ten(&["enhance", s(&input), "-o", s(&d.path().join("auto.png")), "--scale", "1.5", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let f = &doc["files"][0];
     let sigma = f["noise_sigma_levels"].as_f64().unwrap_or(-1.0);
-    let expected = if sigma >= ten::runner::NOISY_FROM { ("noisy", "direct") } else { ("clean", "native x2 + area") };
+    let expected = if sigma >= ten::runner::NOISY_FROM { "noisy" } else { "clean" };
     assert!(sigma >= 0.0, "{doc}");
-    assert_eq!((f["model"].as_str().unwrap_or(""), f["strategy"].as_str().unwrap_or("")), expected, "{doc}");
+    assert_eq!((f["model"].as_str().unwrap_or(""), f["strategy"].as_str().unwrap_or("")), (expected, "native x2 + area"), "{doc}");
 }
 
 /// `-q` on success prints nothing at all: no adapter line, no tuning line, no summary.

@@ -205,6 +205,11 @@ fn the_clean_default_between_and_below_the_shipped_factors_is_the_model_above_th
     for (f, n) in [("1.1", 2), ("1.5", 2), ("1.75", 2), ("2.25", 3), ("2.5", 3), ("8/3", 3), ("3.5", 4), ("3.75", 4)] {
         let m = select(None, need(f), &ModelChoice::Auto).unwrap_or_else(|e| panic!("x{f}: {e}"));
         assert_eq!((m.main_name.as_str(), m.strategy), (format!("shipped x{n}").as_str(), Strategy::Native(n)), "x{f}");
+        // The model for noisy frames the same way below x3 (x2's own below x2, the multi-scale
+        // one above), and at the factor itself from x3 to x4.
+        let noisy = if n == 2 { "shipped x2-noisy" } else { "shipped multi-noisy" };
+        let st = if n <= 3 { Strategy::Native(n) } else { Strategy::Direct };
+        assert_eq!((m.noisy_name.as_deref(), m.noisy_strategy), (Some(noisy), st), "x{f}, noisy frames");
         assert_eq!(clean_name(need(f)), Some(format!("x{n}")), "x{f}");
     }
     for s in ["2", "3", "4"] {

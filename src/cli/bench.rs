@@ -329,6 +329,7 @@ fn frame_runners(a: &Args, lw: usize, lh: usize) -> Result<Vec<ten::Runner>> {
             main_name: "he-init".into(),
             noisy_name: None,
             strategy: Default::default(),
+            noisy_strategy: Default::default(),
         },
         Err(e) => return Err(e),
     };

@@ -89,7 +89,8 @@ fn flag(s: ten::error::Setting) -> String {
 /// `--model auto` found one: warns on stderr when `--device auto` fell back to the CPU.
 fn runner(device: ten::Device, adapter: &Option<String>, models: &ten::net::select::Models, budget: u64) -> ten::Result<ten::Runner> {
     let mut r = ten::Runner::new(device, &ten::AdapterChoice { name: adapter.clone() }, models.main.clone(), budget)?
-        .with_strategy(models.strategy);
+        .with_strategy(models.strategy)
+        .with_noisy_strategy(models.noisy_strategy);
     if let Some(n) = &models.noisy {
         r = r.with_noisy(n.clone(), ten::runner::NOISY_FROM)?;
     }

@@ -86,9 +86,10 @@ pub struct Runner {
     /// How the convolutions run ([`Runner::with_conv`]); kept so that a model added later
     /// ([`Runner::with_noisy`]) runs the same way: the builders commute.
     conv: crate::net::conv::ConvChoice,
-    /// How the main model serves the target ([`Runner::with_strategy`]); the model for noisy
-    /// frames always runs at the target itself.
+    /// How the main model serves the target ([`Runner::with_strategy`]), and the model for
+    /// noisy frames ([`Runner::with_noisy_strategy`]).
     strategy: Strategy,
+    noisy_strategy: Strategy,
 }
 
 // One per runner, never in bulk: the GPU variant's size (two models' buffers inline) costs nothing.
@@ -127,6 +128,7 @@ impl Runner {
             exact: false,
             conv: Default::default(),
             strategy: Strategy::Direct,
+            noisy_strategy: Strategy::Direct,
         }
     }
 
@@ -139,6 +141,7 @@ impl Runner {
             exact: false,
             conv: Default::default(),
             strategy: Strategy::Direct,
+            noisy_strategy: Strategy::Direct,
         })
     }
 
@@ -176,6 +179,12 @@ impl Runner {
     /// size (`net::select` says where that beats running the model at the target).
     pub fn with_strategy(self, strategy: Strategy) -> Runner {
         Runner { strategy, ..self }
+    }
+
+    /// The runner serving its target by `strategy` with the model for noisy frames (as
+    /// [`Runner::with_strategy`] does with the main one).
+    pub fn with_noisy_strategy(self, noisy_strategy: Strategy) -> Runner {
+        Runner { noisy_strategy, ..self }
     }
 
     /// How the main model serves the target.
@@ -325,14 +334,15 @@ impl Runner {
     }
 
     /// Enhances to `out` with the model for noisy frames (when `noisy` and there is one) or the
-    /// main one, by the runner's strategy (the main model's native factor, then the area
-    /// downscale, where it has one).
+    /// main one, by that model's strategy (its native factor, then the area downscale or
+    /// bicubic, where it has one).
     fn enhance_by(&self, lr: &Plane, out: Resize, noisy: bool) -> Result<Plane> {
-        let n = match self.strategy {
-            Strategy::Native(n) | Strategy::NativeUp(n) if !(noisy && self.has_noisy()) => n,
-            _ => return self.enhance_model(lr, out, noisy),
+        let noisy = noisy && self.has_noisy();
+        let n = match if noisy { self.noisy_strategy } else { self.strategy } {
+            Strategy::Native(n) | Strategy::NativeUp(n) => n,
+            Strategy::Direct => return self.enhance_model(lr, out, noisy),
         };
-        let hr = self.enhance_model(lr, Resize::from((lr.w * n, lr.h * n)), false)?;
+        let hr = self.enhance_model(lr, Resize::from((lr.w * n, lr.h * n)), noisy)?;
         if (hr.w, hr.h) == (out.w, out.h) {
             return Ok(hr);
         }

@@ -62,6 +62,8 @@ pub struct Models {
     pub main_name: String,
     pub noisy_name: Option<String>,
     pub strategy: Strategy,
+    /// How the model for noisy frames serves the factor.
+    pub noisy_strategy: Strategy,
 }
 
 /// How a model serves a factor.
@@ -211,9 +213,35 @@ fn pick_clean(need: Need) -> Option<Result<((String, Weights), Strategy)>> {
 /// `--method bicubic` (`--model multi` runs it at the factor).
 pub const CLEAN_FROM: f64 = 2.0;
 
-/// The model for noisy frames: its own per-scale model first at every whole factor.
-fn pick_noisy(need: Need) -> Option<Result<(String, Weights)>> {
-    pick(need, "_noisy", need.whole().is_some())
+/// The strategy of the model for noisy frames at factor `f`: [`strategy_for`]'s, but run at
+/// the factor itself from x3 to x4, where the multi-scale model for noisy frames loses 0.06-0.13
+/// dB when run at x4 and area-downscaled (at x1.5 and x2.5 running at the factor above gains
+/// 0.2-3.3 dB; docs/results.md).
+pub fn noisy_strategy_for(f: Factor) -> Strategy {
+    match strategy_for(f) {
+        Strategy::Native(n) if n > 3 => Strategy::Direct,
+        st => st,
+    }
+}
+
+/// The model for noisy frames and its strategy: at the factors [`noisy_strategy_for`] serves by
+/// a native factor n, the model for noisy frames of n (`x<n>-noisy`, else the multi-scale one
+/// where it serves n) run at n; otherwise its own per-scale model first at every whole factor,
+/// run at the factor.
+fn pick_noisy(need: Need) -> Option<Result<((String, Weights), Strategy)>> {
+    if let Need::Factor(f) = need {
+        let st = noisy_strategy_for(f);
+        if let Strategy::Native(n) | Strategy::NativeUp(n) = st {
+            for name in [format!("x{n}_noisy"), "multi_noisy".to_string()] {
+                match shipped(&name) {
+                    Some(Ok(m)) if Need::Factor(Factor::int(n)).served_by(&m.1) => return Some(Ok((m, st))),
+                    Some(Err(e)) => return Some(Err(e)),
+                    _ => {}
+                }
+            }
+        }
+    }
+    pick(need, "_noisy", need.whole().is_some()).map(|r| r.map(|m| (m, Strategy::Direct)))
 }
 
 /// The name of the shipped clean model for `need`, if one serves it (`x2`, `multi`...).
@@ -224,7 +252,7 @@ pub fn clean_name(need: Need) -> Option<String> {
 /// The name of the shipped model for noisy frames for `need`, if one serves it (`x2_noisy`,
 /// `multi_noisy`...).
 pub fn noisy_name(need: Need) -> Option<String> {
-    pick_noisy(need).and_then(|r| r.ok()).map(|(n, _)| n)
+    pick_noisy(need).and_then(|r| r.ok()).map(|((n, _), _)| n)
 }
 
 /// The setting that asks for a factor ([`select`]'s `need`; `--scale` on the command line).
@@ -242,15 +270,19 @@ pub fn select(path: Option<&Path>, need: Need, choice: &ModelChoice) -> Result<M
             };
             return Err(Error::weights(p, format!("model is for x{}, {asked}", w.factors())));
         }
-        return Ok(Models { main: w, noisy: None, main_name: p.display().to_string(), noisy_name: None, strategy: Strategy::Direct });
+        return Ok(Models {
+            main: w,
+            noisy: None,
+            main_name: p.display().to_string(),
+            noisy_name: None,
+            strategy: Strategy::Direct,
+            noisy_strategy: Strategy::Direct,
+        });
     }
     let missing = |what: String| Error::Usage(format!("{what} (shipped: {})", Weights::shipped_names().join(", ")));
     let ((main, strategy), noisy) = match choice {
         ModelChoice::Named(n) => ((shipped(n).ok_or_else(|| missing(format!("no model {n} is shipped")))??, Strategy::Direct), None),
-        ModelChoice::Noisy => (
-            (pick_noisy(need).ok_or_else(|| missing(format!("no model for noisy frames is shipped for {need}")))??, Strategy::Direct),
-            None,
-        ),
+        ModelChoice::Noisy => (pick_noisy(need).ok_or_else(|| missing(format!("no model for noisy frames is shipped for {need}")))??, None),
         ModelChoice::Clean | ModelChoice::Auto => {
             let none = if need.below_clean() {
                 format!("no shipped clean model serves {need}: below x{CLEAN_FROM} each loses to bicubic")
@@ -265,9 +297,9 @@ pub fn select(path: Option<&Path>, need: Need, choice: &ModelChoice) -> Result<M
             (main, noisy)
         }
     };
-    let (noisy_name, noisy) = match noisy {
-        Some((n, w)) => (Some(display(&n)), Some(w)),
-        None => (None, None),
+    let (noisy_name, noisy, noisy_strategy) = match noisy {
+        Some(((n, w), st)) => (Some(display(&n)), Some(w), st),
+        None => (None, None, Strategy::Direct),
     };
-    Ok(Models { main: main.1, noisy, main_name: display(&main.0), noisy_name, strategy })
+    Ok(Models { main: main.1, noisy, main_name: display(&main.0), noisy_name, strategy, noisy_strategy })
 }

@@ -200,9 +200,10 @@ struct Report {
     target: ten::Target,
     manifest: Option<ten::io::manifest::Manifest>,
     model_names: ModelNames,
-    /// How the main model serves the factor (`direct`, `native x3 + area`); frames that go to
-    /// the model for noisy frames run it directly.
+    /// How the main model and the one for noisy frames serve the factor (`direct`, `native x3
+    /// + area`).
     strategy: String,
+    noisy_strategy: String,
     describe: Vec<String>,
     records: Vec<serde_json::Value>,
     failed: Vec<PathBuf>,
@@ -233,6 +234,7 @@ impl Report {
             jobs,
             model_names: ModelNames::new(weights),
             strategy: weights.strategy.name(),
+            noisy_strategy: weights.noisy_strategy.name(),
             describe: runners.iter().map(|r| r.describe()).collect(),
             records: Vec::new(),
             failed: Vec::new(),
@@ -272,7 +274,7 @@ impl Report {
                 if let Some(m) = model {
                     r["model"] = (*m).into();
                 }
-                r["strategy"] = if *model == Some("noisy") { "direct".into() } else { self.strategy.clone().into() };
+                r["strategy"] = if *model == Some("noisy") { &self.noisy_strategy } else { &self.strategy }.clone().into();
                 if let Some(n) = noise {
                     r["noise_sigma_levels"] = (*n).into();
                 }

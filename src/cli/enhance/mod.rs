@@ -221,7 +221,14 @@ pub fn run(a: Args) -> Result<ExitCode> {
 /// The models of a `--method bicubic` run with no `--weights`: the shipped x2 model, never run.
 fn bicubic_only() -> Result<Models> {
     let main = Weights::shipped(2).ok_or_else(|| Error::Internal("no shipped x2 model".into()))??;
-    Ok(Models { main, noisy: None, main_name: "none (bicubic)".into(), noisy_name: None, strategy: Default::default() })
+    Ok(Models {
+        main,
+        noisy: None,
+        main_name: "none (bicubic)".into(),
+        noisy_name: None,
+        strategy: Default::default(),
+        noisy_strategy: Default::default(),
+    })
 }
 
 /// The warning for frames that measure noisy at a factor with no model for noisy frames.
