@@ -154,3 +154,36 @@ fn eval_method_ten_x8_is_reported_and_bicubic_is_refused() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--method bicubic"), "{}", stderr(&o));
 }
+
+/// `ten eval`'s PSNRs recomputed in the test from their definition (values rounded to 8 bits,
+/// a border of s pixels excluded, peak 255), on the degradation the library documents: bicubic
+/// to within 1e-6 dB, TEN (GPU in the binary, the CPU reference here) within 0.02 dB.
+#[test]
+fn eval_psnr_is_the_psnr_of_its_images() {
+    let d = tempfile::tempdir().unwrap();
+    let w = weights(d.path(), 2);
+    let gt = gray_pngs(d.path(), "gt", &[("a.png", 41, 30)]);
+    let o = ten(&["eval", "--data", s(&gt), "--scale", "2", "--weights", s(&w), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let row = &v["images"][0];
+    let truth = ten::imageio::load(&gt.join("a.png"), Default::default(), ten::imageio::Range::Full).unwrap().luma;
+    let (truth, low) = ten::degrade::degrade_by(&truth, ten::Factor::int(2), ten::degrade::Degrade::Bicubic);
+    let psnr = |a: &ten::Plane, b: &ten::Plane| {
+        let q = |x: f32| (x.clamp(0.0, 1.0) * 255.0).round() as f64;
+        let (mut se, mut n) = (0.0, 0usize);
+        for y in 2..a.h - 2 {
+            for x in 2..a.w - 2 {
+                se += (q(a.data[y * a.w + x]) - q(b.data[y * a.w + x])).powi(2);
+                n += 1;
+            }
+        }
+        10.0 * (255.0f64 * 255.0 / (se / n as f64)).log10()
+    };
+    let bicubic = psnr(&low.resize(truth.w, truth.h), &truth);
+    let model = ten::Weights::load(&w).unwrap();
+    let tenned = psnr(&ten::network::enhance_cpu_to(&model, &low, (truth.w, truth.h)), &truth);
+    let (eb, et) = (row["psnr_bicubic"].as_f64().unwrap(), row["psnr_ten"].as_f64().unwrap());
+    assert!((eb - bicubic).abs() < 1e-6, "bicubic: eval {eb}, recomputed {bicubic}");
+    assert!((et - tenned).abs() < 0.02, "TEN: eval {et}, recomputed {tenned}");
+}
