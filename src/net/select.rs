@@ -2,7 +2,7 @@
 //! by name), shared by `enhance`, `eval` and `bench`. The library states what is missing in its
 //! own terms; the CLI adds the flag names.
 //!
-//! The clean model for a factor f ([`pick_clean`]): at a whole factor s of [`PER_SCALE_DEFAULT`]
+//! The clean model for a factor f (`pick_clean`): at a whole factor s of [`PER_SCALE_DEFAULT`]
 //! its own per-scale model `x<s>`; at any other factor f in (1, 4) the per-scale model of the
 //! whole factor above, ceil(f) (at least 2), run at its own factor and then area-downscaled to
 //! the asked size ([`Strategy::Native`]: on `val/` and `thermal-val/` it beats the multi-scale
