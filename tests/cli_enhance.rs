@@ -86,9 +86,11 @@ fn missing_or_mismatched_weights_are_clear_errors_without_output() {
     let input = d.path().join("in.png");
     gray_png(&input, 8, 8);
     let out = d.path().join("out.png");
-    let o = ten(&["enhance", s(&input), "-o", s(&out), "--scale", "5"]);
+    // Every factor has a default (x5: the x4 model, then bicubic); a model for noisy frames
+    // ends at x4.
+    let o = ten(&["enhance", s(&input), "-o", s(&out), "--scale", "5", "--model", "noisy"]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("no --weights given and no model for x5 is shipped"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no model for noisy frames is shipped for x5"), "{}", stderr(&o));
     let w3 = weights(d.path(), 3);
     let o = ten(&["enhance", s(&input), "-o", s(&out), "--scale", "2", "--weights", s(&w3)]);
     assert!(!o.status.success());

@@ -213,14 +213,15 @@ fn pick_clean(need: Need) -> Option<Result<((String, Weights), Strategy)>> {
 /// `--method bicubic` (`--model multi` runs it at the factor).
 pub const CLEAN_FROM: f64 = 2.0;
 
-/// The strategy of the model for noisy frames at factor `f`: [`strategy_for`]'s, but run at
-/// the factor itself from x3 to x4, where the multi-scale model for noisy frames loses 0.06-0.13
-/// dB when run at x4 and area-downscaled (at x1.5 and x2.5 running at the factor above gains
-/// 0.2-3.3 dB; docs/results.md).
+/// The strategy of the model for noisy frames at factor `f`: [`strategy_for`]'s below x3, but
+/// run at the factor itself from x3 to x4, where the multi-scale model for noisy frames loses
+/// 0.06-0.13 dB when run at x4 and area-downscaled (at x1.5 and x2.5 running at the factor above
+/// gains 0.2-3.3 dB; docs/results.md). Past x4 it is not measured: no model for noisy frames
+/// serves those factors (their noisy frames go to the clean model, with a warning).
 pub fn noisy_strategy_for(f: Factor) -> Strategy {
     match strategy_for(f) {
-        Strategy::Native(n) if n > 3 => Strategy::Direct,
-        st => st,
+        Strategy::Native(n) if n <= 3 => Strategy::Native(n),
+        _ => Strategy::Direct,
     }
 }
 
