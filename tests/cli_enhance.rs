@@ -692,6 +692,33 @@ fn a_factor_below_two_runs_the_x2_model_then_the_area_downscale() {
     assert_eq!((f["model"].as_str().unwrap_or(""), f["strategy"].as_str().unwrap_or("")), (expected, "native x2 + area"), "{doc}");
 }
 
+/// `--size` over frames of different sizes: the model's factor is chosen by the first frame
+/// (40x30 to 76x50: x1.9 and x1.67, so the x2 model, then the area downscale), and each file's
+/// record says how its own size was served (20x12 to 76x50 is past x2 on both sides: x2, then
+/// bicubic); the summary keeps the run's rule.
+#[test]
+fn each_file_reports_how_its_own_size_was_served() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("in");
+    std::fs::create_dir(&dir).unwrap();
+    gray_png(&dir.join("a.png"), 40, 30);
+    gray_png(&dir.join("b.png"), 20, 12);
+    let out = d.path().join("out");
+    let o = ten(&["enhance", s(&dir), "-o", s(&out), "--size", "76x50", "--json", "--model", "clean"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let files = doc["files"].as_array().unwrap();
+    let by: Vec<(&str, &str)> = files.iter().map(|f| (f["input"].as_str().unwrap_or(""), f["strategy"].as_str().unwrap_or(""))).collect();
+    assert_eq!(by.len(), 2, "{doc}");
+    assert!(by[0].0.ends_with("a.png") && by[1].0.ends_with("b.png"), "{doc}");
+    assert_eq!((by[0].1, by[1].1), ("native x2 + area", "native x2 + bicubic"), "{doc}");
+    assert_eq!(doc["summary"]["strategy"], "native x2 + area", "{doc}");
+    assert!(doc["summary"]["noisy_strategy"].is_null(), "--model clean has no model for noisy frames: {doc}");
+    for f in ["a.png", "b.png"] {
+        assert_eq!(image::image_dimensions(out.join(f)).unwrap(), (76, 50), "{f}");
+    }
+}
+
 /// `-q` on success prints nothing at all: no adapter line, no tuning line, no summary.
 #[test]
 fn quiet_prints_nothing_on_success() {

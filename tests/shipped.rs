@@ -278,6 +278,33 @@ fn past_x4_the_x4_model_runs_then_bicubic() {
     common::assert_close("x5 GPU runner vs CPU runner", &oc.data, &og.data, 1e-4, 0.0);
 }
 
+/// An output size whose x factor is past the model's own and whose y factor is short of it
+/// (here 5 and 3 with the x4 model): the x4 output grows to the wider side by bicubic, then the
+/// area downscale takes it to the height (CPU exactly that on the reference's x4 output; GPU
+/// within 1e-4 of it), and the runner says so ([`Runner::strategy_of`]).
+#[test]
+fn an_aspect_change_across_the_native_factor_grows_then_area_downscales() {
+    use ten::net::select::Strategy;
+    use ten::runner::Runner;
+    let w = Weights::shipped(4).unwrap().unwrap();
+    let low = camera().crop(48, 64, 40, 30);
+    let target = ten::Target::Size(200, 90);
+    let cpu = Runner::cpu(w.clone(), None).with_target(target).with_strategy(Strategy::NativeUp(4));
+    let engine = ten::engine::Engine::new(&Default::default(), ten::kernels::all()).unwrap();
+    let gpu = Runner::on(Box::new(engine), w.clone(), 64 << 20).unwrap().with_target(target).with_strategy(Strategy::NativeUp(4));
+    let out = target.checked_resize(40, 30).unwrap();
+    assert_eq!(cpu.strategy_of((40, 30), out, false), Strategy::NativeUpArea(4));
+    assert_eq!(cpu.strategy_of((40, 30), target.checked_resize(40, 30).unwrap(), true), Strategy::NativeUpArea(4), "no model for noisy frames: the main one's");
+    let (oc, og) = (cpu.enhance(&low).unwrap(), gpu.enhance(&low).unwrap());
+    assert_eq!((oc.w, oc.h, og.w, og.h), (200, 90, 200, 90), "output sizes");
+    let twin = ten::network::enhance_cpu_to(&w, &low, (160, 120)).resize(200, 120).area_to(200, 90);
+    common::assert_close("200x90 CPU runner vs bicubic then area of the x4 reference", &twin.data, &oc.data, 0.0, 0.0);
+    common::assert_close("200x90 GPU runner vs CPU runner", &oc.data, &og.data, 1e-4, 0.0);
+    // The other ways a native factor meets a frame's size.
+    let at = |ow, oh| cpu.strategy_of((40, 30), ten::Target::Size(ow, oh).checked_resize(40, 30).unwrap(), false);
+    assert_eq!((at(160, 120), at(150, 100), at(170, 130)), (Strategy::Direct, Strategy::Native(4), Strategy::NativeUp(4)));
+}
+
 /// The clean multi-scale model, asked for by name, still beats bicubic at x2.5 and x3.5 on the
 /// photo by the margin, GPU and CPU reference.
 #[test]

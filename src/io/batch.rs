@@ -17,6 +17,7 @@ use crate::error::{Error, Result};
 use crate::image::imageio::{self, Frame, LoadLimits, Range};
 use crate::image::plane::Plane;
 use crate::image::render::{compare, Colormap};
+use crate::net::select::Strategy;
 
 pub use crate::io::outputs::Job;
 
@@ -83,6 +84,8 @@ pub enum Status {
         measured_noisy: bool,
         /// The noise the enhancer measured in the frame ([`Enhanced::noise`]).
         noise: Option<f64>,
+        /// How the model served the frame's size ([`Enhanced::strategy`]).
+        strategy: Option<Strategy>,
     },
     /// `--skip-existing` and the output was there.
     Skipped,
@@ -102,11 +105,14 @@ pub struct Enhanced {
     /// The noise sigma measured in the low-resolution frame (8-bit levels), where the enhancer
     /// measured it (`--model auto` decides by it).
     pub noise: Option<f64>,
+    /// How the model served the frame's size (`Runner::strategy_of`), where the enhancer ran
+    /// one.
+    pub strategy: Option<Strategy>,
 }
 
 impl From<Plane> for Enhanced {
     fn from(plane: Plane) -> Self {
-        Enhanced { plane, model: None, measured_noisy: false, noise: None }
+        Enhanced { plane, model: None, measured_noisy: false, noise: None, strategy: None }
     }
 }
 
@@ -333,6 +339,7 @@ struct Computed {
     model: Option<&'static str>,
     measured_noisy: bool,
     noise: Option<f64>,
+    strategy: Option<Strategy>,
 }
 
 /// The frames the loaders hand on, and where the compute threads take the next one.
@@ -416,6 +423,7 @@ fn spawn_savers<'s, 'e>(
                                     model: c.model,
                                     measured_noisy: c.measured_noisy,
                                     noise: c.noise,
+                                    strategy: c.strategy,
                                 },
                                 Err(e) => Status::Failed(e),
                             }
@@ -507,6 +515,7 @@ fn compute<R: Into<Enhanced>>(
                     model: e.model,
                     measured_noisy: e.measured_noisy,
                     noise: e.noise,
+                    strategy: e.strategy,
                 }
             })
             .map_err(Status::Failed)

@@ -229,11 +229,16 @@ impl Runner {
 
     /// Whether [`Runner::enhance`] gives `lr` to the model for noisy frames.
     pub fn picks_noisy(&self, lr: &Plane) -> bool {
-        let from = match &self.backend {
+        self.noisy_from().is_some_and(|f| measures_noisy(lr, f))
+    }
+
+    /// The noise sigma (8-bit levels) from which a frame goes to the model for noisy frames,
+    /// where the runner holds one: a caller that measured the noise itself decides by it.
+    pub fn noisy_from(&self) -> Option<f64> {
+        match &self.backend {
             Backend::Gpu { noisy, .. } => noisy.as_ref().map(|n| n.1),
             Backend::Cpu { noisy, .. } => noisy.as_ref().map(|n| n.1),
-        };
-        from.is_some_and(|f| measures_noisy(lr, f))
+        }
     }
 
     /// The engine of a GPU runner.
@@ -333,26 +338,46 @@ impl Runner {
         self.enhance_by(lr, out, self.picks_noisy(lr))
     }
 
+    /// How [`Runner::upscale_by`] serves a `w` x `h` frame enhanced to `out` with the model for
+    /// noisy frames (when `noisy` and there is one) or the main one: that model's strategy as
+    /// this frame's sizes carry it out. A native factor n whose output is the asked size runs
+    /// as [`Strategy::Direct`]; its output larger on both sides is area-downscaled
+    /// ([`Strategy::Native`]), smaller on both grown by bicubic ([`Strategy::NativeUp`]),
+    /// larger on one side only both in turn ([`Strategy::NativeUpArea`]).
+    pub fn strategy_of(&self, (w, h): (usize, usize), out: Resize, noisy: bool) -> Strategy {
+        let st = if noisy && self.has_noisy() { self.noisy_strategy } else { self.strategy };
+        let Some(n) = st.native() else { return Strategy::Direct };
+        let (hw, hh) = (w * n, h * n);
+        if (hw, hh) == (out.w, out.h) {
+            Strategy::Direct
+        } else if out.w >= hw && out.h >= hh {
+            Strategy::NativeUp(n)
+        } else if out.w <= hw && out.h <= hh {
+            Strategy::Native(n)
+        } else {
+            Strategy::NativeUpArea(n)
+        }
+    }
+
     /// Enhances to `out` with the model for noisy frames (when `noisy` and there is one) or the
-    /// main one, by that model's strategy (its native factor, then the area downscale or
-    /// bicubic, where it has one).
+    /// main one, by [`Runner::strategy_of`] (its native factor, then the area downscale, bicubic
+    /// or both, where it has one).
     fn enhance_by(&self, lr: &Plane, out: Resize, noisy: bool) -> Result<Plane> {
         let noisy = noisy && self.has_noisy();
-        let n = match if noisy { self.noisy_strategy } else { self.strategy } {
-            Strategy::Native(n) | Strategy::NativeUp(n) => n,
-            Strategy::Direct => return self.enhance_model(lr, out, noisy),
-        };
-        let hr = self.enhance_model(lr, Resize::from((lr.w * n, lr.h * n)), noisy)?;
+        let st = self.strategy_of((lr.w, lr.h), out, noisy);
+        let Some(n) = st.native() else { return self.enhance_model(lr, out, noisy) };
+        let mut hr = self.enhance_model(lr, Resize::from((lr.w * n, lr.h * n)), noisy)?;
+        // Growing is bicubic's (through the tiles of `--method bicubic`), to the larger of the
+        // two sizes on each side; shrinking is the area downscale's.
+        let grow = (out.w.max(hr.w), out.h.max(hr.h));
+        if grow != (hr.w, hr.h) {
+            hr = match &self.backend {
+                Backend::Gpu { engine, net, ws, .. } => upscale_bicubic_to(engine, net, ws, &hr, grow)?,
+                Backend::Cpu { .. } => hr.resize(grow.0, grow.1),
+            };
+        }
         if (hr.w, hr.h) == (out.w, out.h) {
             return Ok(hr);
-        }
-        // Growing the rest of the way is bicubic's (through the tiles of `--method bicubic`),
-        // shrinking the area downscale's.
-        if out.w >= hr.w && out.h >= hr.h {
-            return match &self.backend {
-                Backend::Gpu { engine, net, ws, .. } => upscale_bicubic_to(engine, net, ws, &hr, (out.w, out.h)),
-                Backend::Cpu { .. } => Ok(hr.resize(out.w, out.h)),
-            };
         }
         if !crate::kernels::area::fits((hr.w, hr.h), (out.w, out.h)) {
             return Err(crate::error::Error::Usage(format!(

@@ -78,6 +78,11 @@ pub enum Strategy {
     /// The model runs at its own whole factor `n` (below the one asked for), then bicubic
     /// upscales its output the rest of the way.
     NativeUp(usize),
+    /// What a frame gets where the model's own factor `n` lies between its x and y factors (an
+    /// output size that changes the aspect): bicubic grows the side that is short, then the
+    /// area downscale shrinks the other. Never a run's policy, only a frame's record
+    /// (`Runner::strategy_of`).
+    NativeUpArea(usize),
 }
 
 impl Strategy {
@@ -87,6 +92,15 @@ impl Strategy {
             Strategy::Direct => "direct".into(),
             Strategy::Native(n) => format!("native x{n} + area"),
             Strategy::NativeUp(n) => format!("native x{n} + bicubic"),
+            Strategy::NativeUpArea(n) => format!("native x{n} + bicubic + area"),
+        }
+    }
+
+    /// The model's own factor, where the strategy runs it at one.
+    pub fn native(self) -> Option<usize> {
+        match self {
+            Strategy::Direct => None,
+            Strategy::Native(n) | Strategy::NativeUp(n) | Strategy::NativeUpArea(n) => Some(n),
         }
     }
 }
@@ -192,7 +206,7 @@ fn pick(need: Need, kind: &str, prefer_own: bool) -> Option<Result<(String, Weig
 fn pick_clean(need: Need) -> Option<Result<((String, Weights), Strategy)>> {
     if let Need::Factor(f) = need {
         let st = strategy_for(f);
-        if let Strategy::Native(n) | Strategy::NativeUp(n) = st {
+        if let Some(n) = st.native() {
             match shipped(&format!("x{n}")) {
                 Some(Ok(m)) => return Some(Ok((m, st))),
                 Some(Err(e)) => return Some(Err(e)),
@@ -232,7 +246,7 @@ pub fn noisy_strategy_for(f: Factor) -> Strategy {
 fn pick_noisy(need: Need) -> Option<Result<((String, Weights), Strategy)>> {
     if let Need::Factor(f) = need {
         let st = noisy_strategy_for(f);
-        if let Strategy::Native(n) | Strategy::NativeUp(n) = st {
+        if let Some(n) = st.native() {
             for name in [format!("x{n}_noisy"), "multi_noisy".to_string()] {
                 match shipped(&name) {
                     Some(Ok(m)) if Need::Factor(Factor::int(n)).served_by(&m.1) => return Some(Ok((m, st))),

@@ -46,12 +46,18 @@ pub(super) fn run(a: &Args, weights: Models, unserved: bool) -> Result<ExitCode>
         .iter()
         .map(|r| {
             move |p: &ten::Plane| {
-                let noisy = r.chooses_noisy(p, method);
-                let plane = r.upscale_by(p, method, noisy)?;
-                // What the choice went by, for the report (a few ms against the network's time).
+                // Measured once: what the choice goes by and the report says (a few ms against
+                // the network's time).
                 let sigma = (auto || unserved).then(|| ten::degrade::noise_sigma(p));
-                let measured_noisy = unserved && ten::runner::measures_noisy(p, ten::runner::NOISY_FROM);
-                Ok(batch::Enhanced { plane, model: auto.then_some(if noisy { "noisy" } else { "clean" }), measured_noisy, noise: sigma })
+                let noisy = auto && sigma.zip(r.noisy_from()).is_some_and(|(s, from)| s >= from);
+                let plane = r.upscale_by(p, method, noisy)?;
+                let strategy = method
+                    .uses_network()
+                    .then(|| r.target().checked_resize(p.w, p.h).ok().map(|out| r.strategy_of((p.w, p.h), out, noisy)))
+                    .flatten();
+                let measured_noisy = unserved && sigma.is_some_and(|s| s >= ten::runner::NOISY_FROM);
+                let model = auto.then_some(if noisy { "noisy" } else { "clean" });
+                Ok(batch::Enhanced { plane, model, measured_noisy, noise: sigma, strategy })
             }
         })
         .collect();
@@ -200,10 +206,11 @@ struct Report {
     target: ten::Target,
     manifest: Option<ten::io::manifest::Manifest>,
     model_names: ModelNames,
-    /// How the main model and the one for noisy frames serve the factor (`direct`, `native x3
-    /// + area`).
+    /// How the main model and the one for noisy frames serve the factor (`direct`,
+    /// `native x3 + area`); each file's record says how its own size was served. No model for
+    /// noisy frames: null.
     strategy: String,
-    noisy_strategy: String,
+    noisy_strategy: Option<String>,
     describe: Vec<String>,
     records: Vec<serde_json::Value>,
     failed: Vec<PathBuf>,
@@ -234,7 +241,7 @@ impl Report {
             jobs,
             model_names: ModelNames::new(weights),
             strategy: weights.strategy.name(),
-            noisy_strategy: weights.noisy_strategy.name(),
+            noisy_strategy: weights.noisy.is_some().then(|| weights.noisy_strategy.name()),
             describe: runners.iter().map(|r| r.describe()).collect(),
             records: Vec::new(),
             failed: Vec::new(),
@@ -254,7 +261,7 @@ impl Report {
     fn record(&mut self, o: &Outcome) {
         let (input, output) = (o.job.input.display().to_string(), o.job.output.display().to_string());
         let record = match &o.status {
-            Status::Done { width, height, compute_seconds, device, model, measured_noisy, noise } => {
+            Status::Done { width, height, compute_seconds, device, model, measured_noisy, noise, strategy } => {
                 self.noisy_frames += usize::from(*model == Some("noisy"));
                 self.without_model += usize::from(*measured_noisy);
                 if let Some(m) = &self.manifest {
@@ -274,7 +281,9 @@ impl Report {
                 if let Some(m) = model {
                     r["model"] = (*m).into();
                 }
-                r["strategy"] = if *model == Some("noisy") { &self.noisy_strategy } else { &self.strategy }.clone().into();
+                if let Some(st) = strategy {
+                    r["strategy"] = st.name().into();
+                }
                 if let Some(n) = noise {
                     r["noise_sigma_levels"] = (*n).into();
                 }
@@ -338,7 +347,7 @@ impl Report {
             "images_per_second": stats.frames_per_second(), "gpu_idle_share": stats.gpu_idle_share(),
             "compute_seconds": stats.compute.as_secs_f64(), "load_seconds": stats.load.as_secs_f64(),
             "save_seconds": stats.save.as_secs_f64(),
-            "noisy_model_frames": self.noisy_frames, "strategy": self.strategy,
+            "noisy_model_frames": self.noisy_frames, "strategy": self.strategy, "noisy_strategy": self.noisy_strategy,
             "shard": share.map(|s| serde_json::json!({"index": s.shard.index, "count": s.shard.count,
                      "source": s.shard.source.name(), "inputs": s.inputs, "of": s.of})),
             "noisy_frames_without_model": self.without_model,
