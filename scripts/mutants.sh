@@ -188,9 +188,12 @@ launchers() {
     elif TEN_TUNE=off timeout 300 cargo test --release --quiet --test kernels -- "$filter" >"$work/log" 2>&1; then
       survived "$id" "$note"
     else
+      # The first failed test that is one of the file's own `*_matches_cpu*` (failures are
+      # listed as they end, so another of its tests may come first).
       local how
-      how=$(grep -m1 -oE '^---- [A-Za-z0-9_:]+ stdout ----' "$work/log" | sed 's/^---- //; s/ stdout ----$//' || true)
-      if [[ "$how" == *"$filter"* && "$how" == *_matches_cpu* ]]; then
+      how=$(grep -oE '^---- [A-Za-z0-9_:]+ stdout ----' "$work/log" | sed 's/^---- //; s/ stdout ----$//' \
+        | grep -F -- "$filter" | grep -m1 -F _matches_cpu || true)
+      if [[ -n "$how" ]]; then
         killed=$((killed + 1))
         echo "killed      $id  <- $how"
       else

@@ -12,6 +12,8 @@ fn bench_prints_the_per_layer_table() {
     for row in [
         "fma_peak (ceiling)",
         "bicubic",
+        "lanczos-2 48x40 -> 36x30",
+        "lanczos-2 48x40 -> 36x30 (+io)",
         "area 48x40 -> 36x30",
         "area 48x40 -> 36x30 (+io)",
         "conv2d c1 1->64 7x7",
@@ -39,8 +41,8 @@ fn bench_json_has_every_row() {
     let winograd = 3 * ten::kernels::winograd::TILES.len();
     assert_eq!(
         rows.len(),
-        1 + 1 + 2 + 3 * (variants - 3) + variants + winograd + 1,
-        "ceiling, bicubic, area (kernel, +io), c1..c3 without the 3 ROWS variants, c4 with all {variants}, {winograd} Winograd rows, whole"
+        1 + 1 + 4 + 3 * (variants - 3) + variants + winograd + 1,
+        "ceiling, bicubic, lanczos and area (kernel, +io each), c1..c3 without the 3 ROWS variants, c4 with all {variants}, {winograd} Winograd rows, whole"
     );
     assert!(v["ceiling_gflops"].as_f64().unwrap() > 0.0 && v["frames_per_second"].as_f64().unwrap() > 0.0);
     assert!(v["peak_rss_mib"].as_f64().unwrap() > 0.0);

@@ -654,31 +654,41 @@ fn colour_recombines_as_opencvs_ycrcb_round_trip() {
 }
 
 /// `--scale 1.5` (once refused: below x2 every model run at the factor loses to bicubic) runs
-/// the shipped x2 model and area-downscales its output: within one count of the area downscale
-/// of `--scale 2`'s own output (16-bit frames spanning 7000-12760 counts, so that the network's
-/// overshoot is kept, not clipped, in both), and `--json` says which model and strategy ran.
+/// the shipped x2 model and downscales its output: by default within one count of the Lanczos-2
+/// downscale of `--scale 2`'s own output, with `--downscale area` of its area downscale (16-bit
+/// frames spanning 7000-12760 counts, so that the network's overshoot is kept, not clipped, in
+/// all), and `--json` says which model and strategy ran.
 #[test]
-fn a_factor_below_two_runs_the_x2_model_then_the_area_downscale() {
+fn a_factor_below_two_runs_the_x2_model_then_the_downscale() {
     let d = tempfile::tempdir().unwrap();
     let input = d.path().join("in.png");
     image::ImageBuffer::<image::Luma<u16>, _>::from_fn(41, 30, |x, y| image::Luma([7000 + ((x * 37 + y * 101) % 97) as u16 * 60]))
         .save(&input)
         .unwrap();
-    let (x15, x2) = (d.path().join("x15.png"), d.path().join("x2.png"));
-    let o = ten(&["enhance", s(&input), "-o", s(&x15), "--scale", "1.5", "--json", "--model", "clean"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(doc["files"][0]["strategy"], "native x2 + area", "{doc}");
-    assert_eq!(doc["summary"]["strategy"], "native x2 + area", "{doc}");
+    let x2 = d.path().join("x2.png");
     let o = ten(&["enhance", s(&input), "-o", s(&x2), "--scale", "2", "--model", "clean"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let (a, b) = (image::open(&x15).unwrap().to_luma16(), image::open(&x2).unwrap().to_luma16());
-    assert_eq!((a.width(), a.height(), b.width(), b.height()), (62, 45, 82, 60));
+    let b = image::open(&x2).unwrap().to_luma16();
     let hr: Vec<f32> = b.as_raw().iter().map(|&v| v as f32).collect();
-    let expected = ten::cpu::area(&hr, (82, 60), (62, 45));
-    for (i, (&e, &v)) in expected.iter().zip(a.as_raw()).enumerate() {
-        // Each side rounds to whole counts once: half a count each.
-        assert!((e - v as f32).abs() <= 1.0 + 1e-2, "pixel {i}: expected {e:.2} (area of the x2 output), actual {v}");
+    for (flag, name) in [(None, "lanczos-2"), (Some("area"), "area")] {
+        let x15 = d.path().join(format!("x15-{name}.png"));
+        let mut args = vec!["enhance", s(&input), "-o", s(&x15), "--scale", "1.5", "--json", "--model", "clean"];
+        args.extend(flag.map(|f| ["--downscale", f]).into_iter().flatten());
+        let o = ten(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let want = format!("native x2 + {name}");
+        assert_eq!((doc["files"][0]["strategy"].as_str(), doc["summary"]["strategy"].as_str()), (Some(&*want), Some(&*want)), "{doc}");
+        let a = image::open(&x15).unwrap().to_luma16();
+        assert_eq!((a.width(), a.height(), b.width(), b.height()), (62, 45, 82, 60));
+        let expected = match flag {
+            None => ten::cpu::lanczos(&hr, (82, 60), (62, 45), ten::kernels::lanczos::LOBES),
+            Some(_) => ten::cpu::area(&hr, (82, 60), (62, 45)),
+        };
+        for (i, (&e, &v)) in expected.iter().zip(a.as_raw()).enumerate() {
+            // Each side rounds to whole counts once: half a count each.
+            assert!((e - v as f32).abs() <= 1.0 + 1e-2, "pixel {i}: expected {e:.2} ({name} of the x2 output), actual {v}");
+        }
     }
     // --model auto: each file also says the noise it measured and the model it went to, which
     // (x2's own for noisy frames too) runs at x2 before the area downscale.
@@ -689,11 +699,11 @@ fn a_factor_below_two_runs_the_x2_model_then_the_area_downscale() {
     let sigma = f["noise_sigma_levels"].as_f64().unwrap_or(-1.0);
     let expected = if sigma >= ten::runner::NOISY_FROM { "noisy" } else { "clean" };
     assert!(sigma >= 0.0, "{doc}");
-    assert_eq!((f["model"].as_str().unwrap_or(""), f["strategy"].as_str().unwrap_or("")), (expected, "native x2 + area"), "{doc}");
+    assert_eq!((f["model"].as_str().unwrap_or(""), f["strategy"].as_str().unwrap_or("")), (expected, "native x2 + lanczos-2"), "{doc}");
 }
 
 /// `--size` over frames of different sizes: the model's factor is chosen by the first frame
-/// (40x30 to 76x50: x1.9 and x1.67, so the x2 model, then the area downscale), and each file's
+/// (40x30 to 76x50: x1.9 and x1.67, so the x2 model, then the Lanczos downscale), and each file's
 /// record says how its own size was served (20x12 to 76x50 is past x2 on both sides: x2, then
 /// bicubic); the summary keeps the run's rule.
 #[test]
@@ -711,8 +721,8 @@ fn each_file_reports_how_its_own_size_was_served() {
     let by: Vec<(&str, &str)> = files.iter().map(|f| (f["input"].as_str().unwrap_or(""), f["strategy"].as_str().unwrap_or(""))).collect();
     assert_eq!(by.len(), 2, "{doc}");
     assert!(by[0].0.ends_with("a.png") && by[1].0.ends_with("b.png"), "{doc}");
-    assert_eq!((by[0].1, by[1].1), ("native x2 + area", "native x2 + bicubic"), "{doc}");
-    assert_eq!(doc["summary"]["strategy"], "native x2 + area", "{doc}");
+    assert_eq!((by[0].1, by[1].1), ("native x2 + lanczos-2", "native x2 + bicubic"), "{doc}");
+    assert_eq!(doc["summary"]["strategy"], "native x2 + lanczos-2", "{doc}");
     assert!(doc["summary"]["noisy_strategy"].is_null(), "--model clean has no model for noisy frames: {doc}");
     for f in ["a.png", "b.png"] {
         assert_eq!(image::image_dimensions(out.join(f)).unwrap(), (76, 50), "{f}");

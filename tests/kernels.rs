@@ -23,6 +23,7 @@ use ten::kernels::conv2d_backward_input::{conv2d_backward_input, scratch_len};
 use ten::kernels::conv2d_backward_weight::{conv2d_backward_weight_with, partial_len, Mapping};
 use ten::kernels::conv2d_pack::conv2d_pack;
 use ten::kernels::flat_correct::{flat_correct, TableShape};
+use ten::kernels::lanczos::{lanczos, LOBES};
 use ten::kernels::{adam, flat_correct as flat_kernel, fma_peak, mse, relu_backward, sgd};
 use ten::model::LayerSlot;
 use ten::op::{AdamStep, BicubicShape, Conv2dShape, Filter, LossOp, SgdStep};
@@ -284,6 +285,64 @@ fn area_refuses_an_upscale_and_an_empty_side() {
         let r = engine().run("test", |rec| area(rec, &buf, src, &out, dst));
         // 8x8 from a 64-float source fits; the others are refused by shape.
         assert_eq!(r.is_ok(), src == (8, 8), "area {src:?} -> {dst:?}: {r:?}");
+    }
+}
+
+fn gpu_lanczos(src: &[f32], (w, h): (usize, usize), (ow, oh): (usize, usize), lobes: u32) -> Vec<f32> {
+    let (buf, out) = (upload("src", src), upload("dst", &vec![POISON; ow * oh]));
+    engine().run("test", |rec| lanczos(rec, &buf, (w, h), &out, (ow, oh), lobes)).unwrap();
+    read_flat(&out, ow * oh)
+}
+
+#[test]
+fn lanczos_matches_cpu_on_odd_shapes() {
+    // x2 -> 1.5, x3 -> 2.5, x4 -> 3.5 at odd sides, wider than a workgroup, x2 -> 1.1 (the widest
+    // taps a native model needs), one row, one column, the same size, a large ratio (7.3) whose
+    // taps span many pixels; the shipped lobe count, one lobe and three.
+    for (i, &(w, h, ow, oh)) in [
+        (26, 14, 19, 10),
+        (39, 21, 32, 17),
+        (52, 28, 45, 24),
+        (40, 22, 22, 12),
+        (13, 1, 7, 1),
+        (1, 13, 1, 9),
+        (9, 7, 9, 7),
+        (73, 22, 10, 3),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let src = rand_vec(500 + i as u64, w * h, 0.0, 1.0);
+        for lobes in [LOBES, 1, 3] {
+            let what = format!("lanczos-{lobes} {w}x{h} -> {ow}x{oh}");
+            assert_close(&what, &cpu::lanczos(&src, (w, h), (ow, oh), lobes), &gpu_lanczos(&src, (w, h), (ow, oh), lobes), 1e-5, 1e-5);
+        }
+    }
+}
+
+#[test]
+fn lanczos_matches_pillow_golden_values() {
+    let v: serde_json::Value = serde_json::from_str(include_str!("data/lanczos_golden.json")).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!((cases.len(), v["lobes"].as_u64()), (9, Some(3)));
+    for c in cases {
+        let n = |k: &str| c[k].as_u64().unwrap() as usize;
+        let (w, h, ow, oh) = (n("w"), n("h"), n("out_w"), n("out_h"));
+        let f = |k: &str| c[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<f32>>();
+        let (src, dst) = (f("src"), f("dst"));
+        // Pillow keeps its first pass in f32: 1e-5 on [0, 1] data (its overshoot included).
+        assert_close(&format!("cpu::lanczos vs Pillow {w}x{h} -> {ow}x{oh}"), &dst, &cpu::lanczos(&src, (w, h), (ow, oh), 3), 1e-5, 0.0);
+        assert_close(&format!("lanczos GPU vs Pillow {w}x{h} -> {ow}x{oh}"), &dst, &gpu_lanczos(&src, (w, h), (ow, oh), 3), 1e-5, 0.0);
+    }
+}
+
+#[test]
+fn lanczos_refuses_an_upscale_an_empty_side_and_no_lobes() {
+    let (buf, out) = (upload("src", &[0.5; 64]), upload("dst", &[0.0; 64]));
+    for (src, dst, lobes) in [((4, 4), (5, 4), 2), ((4, 4), (4, 5), 2), ((4, 4), (0, 2), 2), ((8, 8), (4, 4), 0), ((8, 8), (4, 4), 2)] {
+        let r = engine().run("test", |rec| lanczos(rec, &buf, src, &out, dst, lobes));
+        // 8x8 from a 64-float source with lobes fits; the others are refused by shape.
+        assert_eq!(r.is_ok(), src == (8, 8) && lobes > 0, "lanczos {src:?} -> {dst:?}, {lobes} lobes: {r:?}");
     }
 }
 

@@ -224,36 +224,42 @@ fn the_clean_default_between_and_below_the_shipped_factors_is_the_model_above_th
     assert_eq!((named.main_name.as_str(), named.strategy), ("shipped multi", Strategy::Direct), "by name it runs at the factor");
 }
 
-/// The strategy runs what it says on both backends: the runner's x1.5 and x2.5 outputs are the
-/// native model's x2 and x3 outputs area-downscaled (GPU within 1e-4 of the CPU reference,
-/// which is exactly its twin's area of the reference x2 output), and they beat bicubic on a
-/// crop of the photo by the margin.
+/// The strategy runs what it says on both backends and with both downscales: the runner's x1.5
+/// and x2.5 outputs are the native model's x2 and x3 outputs downscaled (GPU within 1e-4 of the
+/// CPU reference, which is exactly its twin's Lanczos-2 or area downscale of the reference
+/// output), and they beat bicubic on a crop of the photo by the margin.
 #[test]
-fn the_native_strategy_is_the_model_above_then_the_area_downscale() {
-    use ten::net::select::Strategy;
+fn the_native_strategy_is_the_model_above_then_the_downscale() {
+    use ten::net::select::{Downscale, Strategy};
     use ten::runner::Runner;
-    for (f, n) in [("1.5", 2usize), ("2.5", 3)] {
+    for (f, n, down) in [("1.5", 2usize, Downscale::Lanczos), ("2.5", 3, Downscale::Lanczos), ("1.5", 2, Downscale::Area)] {
         let factor: ten::Factor = f.parse().unwrap();
         let w = Weights::shipped(n as u32).unwrap().unwrap();
         // A 160x120 crop keeps the CPU reference's x3 pass short.
         let (gt, low) = ten::degrade::degrade_by(&camera().crop(48, 64, 160, 120), factor, Degrade::Bicubic);
         let target = ten::Target::Factor(factor);
-        let cpu = Runner::cpu(w.clone(), None).with_target(target).with_strategy(Strategy::Native(n));
+        let cpu = Runner::cpu(w.clone(), None).with_target(target).with_strategy(Strategy::Native(n)).with_downscale(down);
         let gpu = Runner::on(Box::new(ten::engine::Engine::new(&Default::default(), ten::kernels::all()).unwrap()), w.clone(), 64 << 20)
             .unwrap()
             .with_target(target)
-            .with_strategy(Strategy::Native(n));
+            .with_strategy(Strategy::Native(n))
+            .with_downscale(down);
         let (oc, og) = (cpu.enhance(&low).unwrap(), gpu.enhance(&low).unwrap());
         assert_eq!((oc.w, oc.h), (gt.w, gt.h), "x{f}: output size");
-        let twin = ten::network::enhance_cpu_to(&w, &low, (low.w * n, low.h * n)).area_to(gt.w, gt.h);
-        common::assert_close(&format!("x{f} CPU runner vs area of the x{n} reference"), &twin.data, &oc.data, 0.0, 0.0);
-        common::assert_close(&format!("x{f} GPU runner vs CPU runner"), &oc.data, &og.data, 1e-4, 0.0);
+        let native = ten::network::enhance_cpu_to(&w, &low, (low.w * n, low.h * n));
+        let twin = match down {
+            Downscale::Lanczos => native.lanczos_to(gt.w, gt.h, ten::kernels::lanczos::LOBES),
+            Downscale::Area => native.area_to(gt.w, gt.h),
+        };
+        let what = format!("x{f}, {}", down.name());
+        common::assert_close(&format!("{what}: CPU runner vs downscale of the x{n} reference"), &twin.data, &oc.data, 0.0, 0.0);
+        common::assert_close(&format!("{what}: GPU runner vs CPU runner"), &oc.data, &og.data, 1e-4, 0.0);
         let border = factor.value().ceil() as usize;
         let pb = psnr(&low.resize(gt.w, gt.h), &gt, border);
         for (dev, out) in [("GPU", &og), ("CPU reference", &oc)] {
             let pt = psnr(out, &gt, border);
-            eprintln!("x{f} {dev}: bicubic {pb:.2} dB, x{n} + area {pt:.2}");
-            assert!(pt - pb >= MARGIN_DB, "x{f} on {dev}: {pt:.2} dB vs bicubic {pb:.2}");
+            eprintln!("{what} {dev}: bicubic {pb:.2} dB, x{n} + downscale {pt:.2}");
+            assert!(pt - pb >= MARGIN_DB, "{what} on {dev}: {pt:.2} dB vs bicubic {pb:.2}");
         }
     }
 }
@@ -280,10 +286,10 @@ fn past_x4_the_x4_model_runs_then_bicubic() {
 
 /// An output size whose x factor is past the model's own and whose y factor is short of it
 /// (here 5 and 3 with the x4 model): the x4 output grows to the wider side by bicubic, then the
-/// area downscale takes it to the height (CPU exactly that on the reference's x4 output; GPU
+/// Lanczos downscale takes it to the height (CPU exactly that on the reference's x4 output; GPU
 /// within 1e-4 of it), and the runner says so ([`Runner::strategy_of`]).
 #[test]
-fn an_aspect_change_across_the_native_factor_grows_then_area_downscales() {
+fn an_aspect_change_across_the_native_factor_grows_then_downscales() {
     use ten::net::select::Strategy;
     use ten::runner::Runner;
     let w = Weights::shipped(4).unwrap().unwrap();
@@ -294,11 +300,15 @@ fn an_aspect_change_across_the_native_factor_grows_then_area_downscales() {
     let gpu = Runner::on(Box::new(engine), w.clone(), 64 << 20).unwrap().with_target(target).with_strategy(Strategy::NativeUp(4));
     let out = target.checked_resize(40, 30).unwrap();
     assert_eq!(cpu.strategy_of((40, 30), out, false), Strategy::NativeUpArea(4));
-    assert_eq!(cpu.strategy_of((40, 30), target.checked_resize(40, 30).unwrap(), true), Strategy::NativeUpArea(4), "no model for noisy frames: the main one's");
+    assert_eq!(
+        cpu.strategy_of((40, 30), target.checked_resize(40, 30).unwrap(), true),
+        Strategy::NativeUpArea(4),
+        "no model for noisy frames: the main one's"
+    );
     let (oc, og) = (cpu.enhance(&low).unwrap(), gpu.enhance(&low).unwrap());
     assert_eq!((oc.w, oc.h, og.w, og.h), (200, 90, 200, 90), "output sizes");
-    let twin = ten::network::enhance_cpu_to(&w, &low, (160, 120)).resize(200, 120).area_to(200, 90);
-    common::assert_close("200x90 CPU runner vs bicubic then area of the x4 reference", &twin.data, &oc.data, 0.0, 0.0);
+    let twin = ten::network::enhance_cpu_to(&w, &low, (160, 120)).resize(200, 120).lanczos_to(200, 90, ten::kernels::lanczos::LOBES);
+    common::assert_close("200x90 CPU runner vs bicubic then Lanczos of the x4 reference", &twin.data, &oc.data, 0.0, 0.0);
     common::assert_close("200x90 GPU runner vs CPU runner", &oc.data, &og.data, 1e-4, 0.0);
     // The other ways a native factor meets a frame's size.
     let at = |ow, oh| cpu.strategy_of((40, 30), ten::Target::Size(ow, oh).checked_resize(40, 30).unwrap(), false);

@@ -11,6 +11,7 @@ use ten::kernels::conv2d::{conv2d_variant, Variant};
 use ten::kernels::fma_peak::fma_peak;
 use ten::model::TEN;
 use ten::net::conv::Algo;
+use ten::net::select::Downscale;
 use ten::network::{GpuNet, Workspace};
 use ten::op::{BicubicShape, Conv2dShape, SgdStep};
 use ten::tensor::Rect;
@@ -154,20 +155,15 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let lr = Plane::new(lw, lh, (0..lw * lh).map(|i| ((i * 7919) % 256) as f32 / 255.0).collect());
     engine.write(ws.lowres(), 0, &lr.data)?;
     let t = ws.tensors(w, h);
-    let out = engine.storage("fma", 512 * 256 * 4)?;
-    let mut peak_flops = 0.0;
-    let peak_t = median(&engine, a.runs, |rec| {
-        peak_flops = fma_peak(rec, 512, 2048, &out)?;
-        Ok(())
-    })?;
-    let ceiling = peak_flops / peak_t / 1e9;
     rep.line(format!("output {w}x{h} (input {lw}x{lh}, x{s}), median of {} runs", a.runs))?;
     rep.line(format!("{:<34} {:>10} {:>10} {:>10} {:>10}", "kernel", "ms", "GFLOP", "GFLOP/s", "% ceiling"))?;
-    rep.row("fma_peak (ceiling)", peak_t, Some(peak_flops), Some(ceiling))?;
+    let ceiling = bench_ceiling(&engine, a.runs, &mut rep)?;
     let shape = BicubicShape { crop: source_crop(Rect { x: 0, y: 0, w, h }, s, lw, lh), ..BicubicShape::whole(lw, lh, s) };
     let tb = median(&engine, a.runs, |rec| bicubic(rec, ws.lowres(), &shape, &t[0]))?;
     rep.row("bicubic", tb, None, None)?;
-    bench_area(&engine, &a, &mut rep, &t[0].buffer, (w, h), s)?;
+    [Downscale::Lanczos, Downscale::Area]
+        .into_iter()
+        .try_for_each(|d| bench_downscale(&engine, &a, &mut rep, d, &t[0].buffer, (w, h), s))?;
     let mut total = 0.0;
     let mut picks = serde_json::Map::new();
     for (i, l) in TEN.iter().enumerate() {
@@ -214,19 +210,49 @@ pub fn run(a: Args) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The area downscale that serves x(s - 0.5) from the x s model's `w` x `h` output
-/// (`Strategy::Native`): the kernel alone on `src` (any buffer of w x h floats), then as the
-/// runner runs it (upload, kernel, read back).
-fn bench_area(engine: &Engine, a: &Args, rep: &mut Report, src: &wgpu::Buffer, (w, h): (usize, usize), s: usize) -> Result<()> {
+/// The adapter's FMA ceiling (`fma_peak`), GFLOP/s, timed and reported as the table's first row.
+fn bench_ceiling(engine: &Engine, runs: usize, rep: &mut Report) -> Result<f64> {
+    let out = engine.storage("fma", 512 * 256 * 4)?;
+    let mut peak_flops = 0.0;
+    let peak_t = median(engine, runs, |rec| {
+        peak_flops = fma_peak(rec, 512, 2048, &out)?;
+        Ok(())
+    })?;
+    let ceiling = peak_flops / peak_t / 1e9;
+    rep.row("fma_peak (ceiling)", peak_t, Some(peak_flops), Some(ceiling))?;
+    Ok(ceiling)
+}
+
+/// The downscale `down` that serves x(s - 0.5) from the x s model's `w` x `h` output
+/// (`Strategy::Native`): the kernel alone on `src` (any buffer of at least w x h floats), then as
+/// the runner runs it (upload, kernel, read back).
+fn bench_downscale(
+    engine: &Engine,
+    a: &Args,
+    rep: &mut Report,
+    down: Downscale,
+    src: &wgpu::Buffer,
+    (w, h): (usize, usize),
+    s: usize,
+) -> Result<()> {
     let shrink = |side: usize| (side as f64 * (s as f64 - 0.5) / s as f64).round() as usize;
     let (ow, oh) = (shrink(w), shrink(h));
-    let out = engine.storage("area output", (ow * oh * 4) as u64)?;
-    let ta = median(engine, a.runs, |rec| ten::kernels::area::area(rec, src, (w, h), &out, (ow, oh)))?;
-    rep.row(&format!("area {w}x{h} -> {ow}x{oh}"), ta, None, None)?;
+    let lobes = ten::kernels::lanczos::LOBES;
+    let out = engine.storage("downscale output", (ow * oh * 4) as u64)?;
+    let tk = median(engine, a.runs, |rec| match down {
+        Downscale::Lanczos => ten::kernels::lanczos::lanczos(rec, src, (w, h), &out, (ow, oh), lobes),
+        Downscale::Area => ten::kernels::area::area(rec, src, (w, h), &out, (ow, oh)),
+    })?;
+    let name = format!("{} {w}x{h} -> {ow}x{oh}", down.name());
+    rep.row(&name, tk, None, None)?;
     let hr = Plane::new(w, h, vec![0.5; w * h]);
-    ten::network::downscale_area(engine, &hr, (ow, oh))?;
-    let tio = median_seconds(a.runs, || ten::network::downscale_area(engine, &hr, (ow, oh)).map(|_| ()))?;
-    rep.row(&format!("area {w}x{h} -> {ow}x{oh} (+io)"), tio, None, None)
+    let run = || match down {
+        Downscale::Lanczos => ten::network::downscale_lanczos(engine, &hr, (ow, oh), lobes),
+        Downscale::Area => ten::network::downscale_area(engine, &hr, (ow, oh)),
+    };
+    run()?;
+    let tio = median_seconds(a.runs, || run().map(|_| ()))?;
+    rep.row(&format!("{name} (+io)"), tio, None, None)
 }
 
 fn bench_train(engine: &Engine, a: &Args, mut rep: Report) -> Result<ExitCode> {

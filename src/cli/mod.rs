@@ -100,10 +100,16 @@ fn runner(device: ten::Device, adapter: &Option<String>, models: &ten::net::sele
     Ok(r)
 }
 
-/// A runner as a run wants it: enhancing to `target`, its convolutions by `conv`, and with
-/// `paper_exact` the network as the paper states it.
-fn finish_runner(r: ten::Runner, target: ten::Target, paper_exact: bool, conv: ten::ConvChoice) -> ten::Result<ten::Runner> {
-    let r = r.with_target(target).with_conv(conv);
+/// A runner as a run wants it: enhancing to `target`, its convolutions by `conv`, a native
+/// model's output shrunk by `down`, and with `paper_exact` the network as the paper states it.
+fn finish_runner(
+    r: ten::Runner,
+    target: ten::Target,
+    paper_exact: bool,
+    conv: ten::ConvChoice,
+    down: ten::net::select::Downscale,
+) -> ten::Result<ten::Runner> {
+    let r = r.with_target(target).with_conv(conv).with_downscale(down);
     if paper_exact {
         r.paper_exact()
     } else {

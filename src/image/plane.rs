@@ -57,4 +57,9 @@ impl Plane {
     pub fn area_to(&self, w: usize, h: usize) -> Plane {
         Plane::new(w, h, crate::cpu::area(&self.data, (self.w, self.h), (w, h)))
     }
+    /// The antialiased Lanczos downscale of the plane to `w` x `h` with `lobes` lobes
+    /// (`cpu::lanczos`, Pillow's way of shrinking); each side at most the plane's.
+    pub fn lanczos_to(&self, w: usize, h: usize, lobes: u32) -> Plane {
+        Plane::new(w, h, crate::cpu::lanczos(&self.data, (self.w, self.h), (w, h), lobes))
+    }
 }

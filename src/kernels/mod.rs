@@ -70,6 +70,7 @@ pub mod conv2d_pack;
 pub mod cook_toom;
 pub mod flat_correct;
 pub mod fma_peak;
+pub mod lanczos;
 pub mod mse;
 pub mod op;
 pub mod relu_backward;
@@ -87,6 +88,7 @@ pub fn all() -> &'static [&'static KernelSpec] {
             conv2d_pack::SPECS,
             bicubic::SPECS,
             area::SPECS,
+            lanczos::SPECS,
             fma_peak::SPECS,
             conv2d_backward_weight::SPECS,
             relu_backward::SPECS,

@@ -342,6 +342,16 @@ pub fn downscale_area(engine: &Engine, hr: &Plane, (w, h): (usize, usize)) -> Re
     Ok(Plane::new(w, h, engine.read(&dst, 0, w * h)?))
 }
 
+/// The antialiased Lanczos downscale (`kernels::lanczos`, `lobes` lobes) of `hr` to `out` =
+/// (w, h) pixels on the GPU: what follows a native model's output by default where a run asks
+/// for a smaller factor. The CPU twin is [`Plane::lanczos_to`].
+pub fn downscale_lanczos(engine: &Engine, hr: &Plane, (w, h): (usize, usize), lobes: u32) -> Result<Plane> {
+    let src = engine.upload("lanczos source", &hr.data)?;
+    let dst = engine.storage("lanczos output", (w * h * 4) as u64)?;
+    engine.run("lanczos downscale", |rec| crate::kernels::lanczos::lanczos(rec, &src, (hr.w, hr.h), &dst, (w, h), lobes))?;
+    Ok(Plane::new(w, h, engine.read(&dst, 0, w * h)?))
+}
+
 /// Runs the `out`-sized resize of `lr` with a border of `q` pixels each side in tiles shaped by
 /// [`crate::net::tiling::shaped`]; returns the image without the border.
 fn tiled(engine: &Engine, net: &GpuNet, ws: &Workspace, lr: &Plane, out: Resize, q: usize, convs: bool) -> Result<Plane> {

@@ -9,9 +9,10 @@ use crate::image::plane::Plane;
 use crate::kernels::op::Resize;
 use crate::net::model::Weights;
 use crate::net::network::{
-    downscale_area, enhance_cpu_exact_to, enhance_cpu_to, enhance_exact_to, enhance_to, upscale_bicubic_to, GpuNet, Workspace,
+    downscale_area, downscale_lanczos, enhance_cpu_exact_to, enhance_cpu_to, enhance_exact_to, enhance_to, upscale_bicubic_to, GpuNet,
+    Workspace,
 };
-use crate::net::select::Strategy;
+use crate::net::select::{Downscale, Strategy};
 
 type GpuEnhance = fn(&Engine, &GpuNet, &Workspace, &Plane, Resize) -> Result<Plane>;
 type CpuEnhance = fn(&Weights, &Plane, Resize) -> Plane;
@@ -90,6 +91,8 @@ pub struct Runner {
     /// noisy frames ([`Runner::with_noisy_strategy`]).
     strategy: Strategy,
     noisy_strategy: Strategy,
+    /// What shrinks a native model's output ([`Runner::with_downscale`]).
+    downscale: Downscale,
 }
 
 // One per runner, never in bulk: the GPU variant's size (two models' buffers inline) costs nothing.
@@ -129,6 +132,7 @@ impl Runner {
             conv: Default::default(),
             strategy: Strategy::Direct,
             noisy_strategy: Strategy::Direct,
+            downscale: Downscale::default(),
         }
     }
 
@@ -142,6 +146,7 @@ impl Runner {
             conv: Default::default(),
             strategy: Strategy::Direct,
             noisy_strategy: Strategy::Direct,
+            downscale: Downscale::default(),
         })
     }
 
@@ -190,6 +195,17 @@ impl Runner {
     /// How the main model serves the target.
     pub fn strategy(&self) -> Strategy {
         self.strategy
+    }
+
+    /// The runner shrinking a native model's output by `downscale` (default
+    /// [`Downscale::Lanczos`]).
+    pub fn with_downscale(self, downscale: Downscale) -> Runner {
+        Runner { downscale, ..self }
+    }
+
+    /// What shrinks a native model's output.
+    pub fn downscale(&self) -> Downscale {
+        self.downscale
     }
 
     /// The runner enhancing to `target` instead of by its model's scale.
@@ -379,15 +395,27 @@ impl Runner {
         if (hr.w, hr.h) == (out.w, out.h) {
             return Ok(hr);
         }
-        if !crate::kernels::area::fits((hr.w, hr.h), (out.w, out.h)) {
+        let to = (out.w, out.h);
+        let fits = match self.downscale {
+            Downscale::Lanczos => crate::kernels::lanczos::fits((hr.w, hr.h), to),
+            Downscale::Area => crate::kernels::area::fits((hr.w, hr.h), to),
+        };
+        if !fits {
             return Err(crate::error::Error::Usage(format!(
-                "the native x{n} output {}x{} cannot be area-downscaled to {}x{}",
-                hr.w, hr.h, out.w, out.h
+                "the native x{n} output {}x{} cannot be downscaled ({}) to {}x{}",
+                hr.w,
+                hr.h,
+                self.downscale.name(),
+                out.w,
+                out.h
             )));
         }
-        match &self.backend {
-            Backend::Gpu { engine, .. } => downscale_area(engine, &hr, (out.w, out.h)),
-            Backend::Cpu { .. } => Ok(hr.area_to(out.w, out.h)),
+        let lobes = crate::kernels::lanczos::LOBES;
+        match (&self.backend, self.downscale) {
+            (Backend::Gpu { engine, .. }, Downscale::Lanczos) => downscale_lanczos(engine, &hr, to, lobes),
+            (Backend::Gpu { engine, .. }, Downscale::Area) => downscale_area(engine, &hr, to),
+            (Backend::Cpu { .. }, Downscale::Lanczos) => Ok(hr.lanczos_to(to.0, to.1, lobes)),
+            (Backend::Cpu { .. }, Downscale::Area) => Ok(hr.area_to(to.0, to.1)),
         }
     }
 

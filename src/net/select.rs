@@ -4,7 +4,7 @@
 //!
 //! The clean model for a factor f (`pick_clean`): at a whole factor s of [`PER_SCALE_DEFAULT`]
 //! its own per-scale model `x<s>`; at any other factor f in (1, 4) the per-scale model of the
-//! whole factor above, ceil(f) (at least 2), run at its own factor and then area-downscaled to
+//! whole factor above, ceil(f) (at least 2), run at its own factor and then downscaled (`Downscale`) to
 //! the asked size ([`Strategy::Native`]: on `val/` and `thermal-val/` it beats the multi-scale
 //! model run at f, and it gains over bicubic below x2 where every model run at f loses;
 //! docs/results.md); else the multi-scale model `multi` where f lies in its trained range; else
@@ -72,27 +72,27 @@ pub enum Strategy {
     /// The model runs at the factor itself: bicubic to the output size, then the network.
     #[default]
     Direct,
-    /// The model runs at its own whole factor `n` (at least the one asked for), then an area
-    /// downscale (`kernels::area`, OpenCV's INTER_AREA) brings its output to the asked size.
+    /// The model runs at its own whole factor `n` (at least the one asked for), then the runner's
+    /// [`Downscale`] brings its output to the asked size.
     Native(usize),
     /// The model runs at its own whole factor `n` (below the one asked for), then bicubic
     /// upscales its output the rest of the way.
     NativeUp(usize),
     /// What a frame gets where the model's own factor `n` lies between its x and y factors (an
     /// output size that changes the aspect): bicubic grows the side that is short, then the
-    /// area downscale shrinks the other. Never a run's policy, only a frame's record
+    /// [`Downscale`] shrinks the other. Never a run's policy, only a frame's record
     /// (`Runner::strategy_of`).
     NativeUpArea(usize),
 }
 
 impl Strategy {
-    /// The name `--json` reports: `direct`, `native x3 + area`.
-    pub fn name(self) -> String {
+    /// The name `--json` reports, where `down` shrinks: `direct`, `native x3 + lanczos-2`.
+    pub fn name(self, down: Downscale) -> String {
         match self {
             Strategy::Direct => "direct".into(),
-            Strategy::Native(n) => format!("native x{n} + area"),
+            Strategy::Native(n) => format!("native x{n} + {}", down.name()),
             Strategy::NativeUp(n) => format!("native x{n} + bicubic"),
-            Strategy::NativeUpArea(n) => format!("native x{n} + bicubic + area"),
+            Strategy::NativeUpArea(n) => format!("native x{n} + bicubic + {}", down.name()),
         }
     }
 
@@ -101,6 +101,31 @@ impl Strategy {
         match self {
             Strategy::Direct => None,
             Strategy::Native(n) | Strategy::NativeUp(n) | Strategy::NativeUpArea(n) => Some(n),
+        }
+    }
+}
+
+/// `--downscale`: what shrinks a native model's output to the asked size
+/// ([`Strategy::Native`]). Measured on `val/` and `thermal-val/` after the x2, x3 and x4 models
+/// (`examples/probes/resample_probe.rs`, docs/results.md): the antialiased Lanczos-2 gains
+/// 0.03-0.79 dB over the area downscale at x1.25 to x3.5.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum Downscale {
+    /// The antialiased Lanczos filter of `kernels::lanczos::LOBES` lobes (Pillow's way of
+    /// shrinking).
+    #[default]
+    Lanczos,
+    /// Area averaging (`kernels::area`, OpenCV's INTER_AREA).
+    Area,
+}
+
+impl Downscale {
+    /// The name runs report: `lanczos-2`, `area`.
+    pub fn name(self) -> String {
+        match self {
+            Downscale::Lanczos => format!("lanczos-{}", crate::kernels::lanczos::LOBES),
+            Downscale::Area => "area".into(),
         }
     }
 }
@@ -222,7 +247,7 @@ fn pick_clean(need: Need) -> Option<Result<((String, Weights), Strategy)>> {
 
 /// The smallest factor a shipped clean model serves run at the factor itself: below it every
 /// one of them loses to bicubic on `val/` (at x1.5 the multi-scale model -1.17 dB, the x2 model
-/// -2.60, docs/results.md). Below it the default is the x2 model then the area downscale
+/// -2.60, docs/results.md). Below it the default is the x2 model then the downscale
 /// ([`strategy_for`]); were no x2 model shipped, `--model auto|clean` would refuse and point at
 /// `--method bicubic` (`--model multi` runs it at the factor).
 pub const CLEAN_FROM: f64 = 2.0;

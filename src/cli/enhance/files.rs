@@ -23,7 +23,7 @@ pub(super) fn run(a: &Args, weights: Models, unserved: bool) -> Result<ExitCode>
     // One runner per adapter of --adapter (`0,1`, `all`): frames go to whichever is free.
     let runners = crate::cli::runners(a.device, &a.adapter, &weights, a.memory_budget << 20, a.quiet)?
         .into_iter()
-        .map(|r| crate::cli::finish_runner(r, target, a.paper_exact, a.conv))
+        .map(|r| crate::cli::finish_runner(r, target, a.paper_exact, a.conv, a.downscale))
         .collect::<Result<Vec<_>>>()?;
     if a.method.uses_network() {
         // Tuned for the first input's size (the nearest tuned size serves the others).
@@ -211,6 +211,7 @@ struct Report {
     /// noisy frames: null.
     strategy: String,
     noisy_strategy: Option<String>,
+    downscale: ten::net::select::Downscale,
     describe: Vec<String>,
     records: Vec<serde_json::Value>,
     failed: Vec<PathBuf>,
@@ -240,8 +241,9 @@ impl Report {
             manifest,
             jobs,
             model_names: ModelNames::new(weights),
-            strategy: weights.strategy.name(),
-            noisy_strategy: weights.noisy.is_some().then(|| weights.noisy_strategy.name()),
+            strategy: weights.strategy.name(a.downscale),
+            noisy_strategy: weights.noisy.is_some().then(|| weights.noisy_strategy.name(a.downscale)),
+            downscale: a.downscale,
             describe: runners.iter().map(|r| r.describe()).collect(),
             records: Vec::new(),
             failed: Vec::new(),
@@ -282,7 +284,7 @@ impl Report {
                     r["model"] = (*m).into();
                 }
                 if let Some(st) = strategy {
-                    r["strategy"] = st.name().into();
+                    r["strategy"] = st.name(self.downscale).into();
                 }
                 if let Some(n) = noise {
                     r["noise_sigma_levels"] = (*n).into();

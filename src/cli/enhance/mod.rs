@@ -129,6 +129,11 @@ pub struct Args {
     /// Outputs agree to within one 8-bit level (docs/kernels.md).
     #[arg(long, value_enum, env = "TEN_CONV", default_value_t = ten::ConvChoice::Auto)]
     conv: ten::ConvChoice,
+    /// What shrinks the output of the model of the whole factor above to the asked size
+    /// (`--scale 1.5` runs the x2 model, then this): lanczos (antialiased Lanczos-2, 0.03-0.8 dB
+    /// above area on the validation sets) or area (OpenCV's INTER_AREA).
+    #[arg(long, value_enum, default_value_t = ten::net::select::Downscale::Lanczos)]
+    downscale: ten::net::select::Downscale,
 }
 
 /// Expands directories (sorted, image extensions only) and keeps files as given; with each

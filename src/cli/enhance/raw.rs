@@ -32,6 +32,7 @@ pub(super) fn run(a: &Args, spec: RawSpec, weights: Models, unserved: bool) -> R
         a.geometry.target(),
         a.paper_exact,
         a.conv,
+        a.downscale,
     )?;
     if !a.quiet {
         errln!("ten: {}", runner.describe());

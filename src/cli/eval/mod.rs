@@ -103,6 +103,11 @@ pub struct Args {
     /// Outputs agree to within one 8-bit level (docs/kernels.md).
     #[arg(long, value_enum, env = "TEN_CONV", default_value_t = ten::ConvChoice::Auto)]
     pub(super) conv: ten::ConvChoice,
+    /// What shrinks the output of the model of the whole factor above to the asked size
+    /// (`--scale 1.5` runs the x2 model, then this): lanczos (antialiased Lanczos-2, 0.03-0.8 dB
+    /// above area on the validation sets) or area (OpenCV's INTER_AREA).
+    #[arg(long, value_enum, default_value_t = ten::net::select::Downscale::Lanczos)]
+    pub(super) downscale: ten::net::select::Downscale,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -127,8 +132,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     for &f in &a.scale {
         let weights = super::enhance::load_models(&a.weights, Need::Factor(f), &a.model)?;
         let runner = super::runner(a.device, &a.adapter, &weights, ten::runner::DEFAULT_BUDGET_MIB << 20)?;
-        let runner = super::finish_runner(runner, Target::Factor(f), a.paper_exact, a.conv)?;
-        errln!("ten: {} ({}, x{f}, {})", runner.describe(), weights.main_name, weights.strategy.name());
+        let runner = super::finish_runner(runner, Target::Factor(f), a.paper_exact, a.conv, a.downscale)?;
+        errln!("ten: {} ({}, x{f}, {})", runner.describe(), weights.main_name, weights.strategy.name(a.downscale));
         let (w, h) = files.iter().find_map(|p| image::image_dimensions(p).ok()).map_or((256, 256), |(w, h)| (w as usize, h as usize));
         super::report_tune(runner.tune(a.tune.mode, w, h)?, a.quiet);
         let bar = (!a.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
@@ -164,7 +169,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             docs.push(serde_json::json!({
                 "data": a.data.display().to_string(), "scale": factor_json(f), "degrade": format!("{:?}", a.degrade).to_lowercase(),
                 "noise_sigma_levels": a.noise, "noise_seed": a.noise_seed, "method": a.method.name(),
-                "model": model_json(&a.model), "model_name": weights.main_name, "strategy": weights.strategy.name(), "paper_exact": a.paper_exact,
+                "model": model_json(&a.model), "model_name": weights.main_name, "strategy": weights.strategy.name(a.downscale), "paper_exact": a.paper_exact,
                 "noisy_model_images": rows.iter().filter(|r| r.noisy_model).count(),
                 "images": rows.iter().map(|r| r.json()).collect::<Vec<_>>(), "mean": m.json(),
             }));
