@@ -18,7 +18,7 @@ fuzz_target!(|data: &[u8]| {
             assert!(w > 0 && h > 0 && (w * h) as u64 <= MAX_PIXELS, "{w}x{h} passed the limit");
             assert!(f.luma.data.iter().all(|v| v.is_finite()), "non-finite luma");
             // The encoder must accept whatever the decoder produced (the output path).
-            ten::imageio::encode_png(&f).expect("re-encoding a decoded frame");
+            ten::imageio::encode_png(&f, ten::imageio::PngLevel::default()).expect("re-encoding a decoded frame");
         }
     }
 });
