@@ -121,11 +121,14 @@ fn conv2d_matches_cpu_tiled_with_partial_band_tiles_over_several_images() {
 #[test]
 fn engine_builds_the_subgroup_variant_on_lavapipe() {
     // lavapipe has subgroups of 8 (or 16): the Sg variant must be built and chosen there, or the
-    // conv2d tests above would not cover it.
+    // conv2d tests above would not cover it; with TEN_NO_SUBGROUPS=1 (CI's second kernel run)
+    // it must not be, or the fallback variants would go untested. CI sets TEN_EXPECT_ADAPTER, so
+    // that this runs on lavapipe there (`common::engine` fails on any other adapter).
     let e = engine();
-    if e.info().driver.to_lowercase().contains("llvmpipe") || e.info().name.contains("llvmpipe") {
-        assert!(e.subgroups(), "no subgroup kernels on {} (subgroup_min_size {})", e.describe(), e.info().subgroup_min_size);
-        assert_eq!(Variant::auto(e, 32), Variant::Sg);
+    if common::is_lavapipe(e) {
+        let want = !common::no_subgroups();
+        assert_eq!(e.subgroups(), want, "subgroup kernels on {} (subgroup_min_size {})", e.describe(), e.info().subgroup_min_size);
+        assert_eq!(Variant::auto(e, 32), if want { Variant::Sg } else { Variant::C8 });
     }
     assert_eq!(Variant::auto(e, 1), Variant::Rows);
     assert_eq!(Variant::auto(e, 2), if e.subgroups() { Variant::Sg } else { Variant::C4 });
@@ -433,10 +436,11 @@ fn check_winograd(s: Conv2dShape, m: usize, relu: bool, chunk_tiles: usize, seed
     // the f32 error grows with the transforms' norms, not with an indexing error's O(1).
     let scale = expected.iter().fold(1.0f32, |a, v| a.max(v.abs()));
     let atol = WINOGRAD_TOL[if m == 4 && s.f.k == 5 { 1 } else { 0 }] * scale;
-    // Both products' kernels: the broadcast one (lavapipe has subgroups; CI checks it does) and
-    // the plain one engines without subgroups run.
+    // Both products' kernels: the broadcast one (lavapipe has subgroups; CI checks it does,
+    // `engine_builds_the_subgroup_variant_on_lavapipe`) and the plain one engines without
+    // subgroups run (the only one with TEN_NO_SUBGROUPS=1).
     let mut worst = 0.0f32;
-    for sg in [true, false] {
+    for sg in [true, false].into_iter().filter(|&sg| !sg || e.subgroups()) {
         let yt = dirty(s.output());
         e.run("test", |rec| winograd_variant(rec, (&xt, &yt), &wf, (&params, Some(5 + s.f.weights())), relu, &scratch, sg)).unwrap();
         let got = read(&yt);

@@ -134,10 +134,13 @@ fn tune_off_is_the_rule_and_a_stored_pick_is_run() {
     assert_eq!(Variant::choose(&e, &Conv2dShape::new(1, 512, 640, TEN[1].f)), Variant::C4);
     set("BOGUS");
     assert_eq!(Variant::choose(&e, &c2), Variant::auto(&e, 32));
-    if !e.subgroups() {
-        set("SG");
-        assert_eq!(Variant::choose(&e, &c2), Variant::auto(&e, 32));
-    }
+    // A stored SG pick on an engine without subgroup kernels (one built so here, whatever the
+    // adapter has): the rule, C8.
+    let opts = ten::engine::EngineOptions { no_subgroups: true, ..ten::engine::EngineOptions::from_env() };
+    let nsg = Engine::with_options(&AdapterChoice::default(), ten::kernels::all(), &opts).unwrap();
+    assert!(!nsg.subgroups());
+    nsg.set_choices(vec![Choice { kernel: Tuned::Conv2d, shape: tune_key(&c2), size: 64 * 80, pick: "SG".into() }]);
+    assert_eq!(Variant::choose(&nsg, &c2), Variant::C8);
 }
 
 /// (variant, ms) of the `conv2d c2` rows of `ten bench --json`.

@@ -116,14 +116,18 @@ pub struct EngineOptions {
     /// 65,535): the kernels that fold a long 1-D grid into two dimensions then fold at this
     /// limit, so tests reach that path on small buffers.
     pub max_workgroups_per_dimension: Option<u32>,
+    /// Build no subgroup kernels even where the adapter has them: the fallback variants, as on
+    /// an adapter without subgroups (`TEN_NO_SUBGROUPS=1` sets it).
+    pub no_subgroups: bool,
 }
 
 impl EngineOptions {
     /// The options [`Engine::new`] uses: the shader directory from `TEN_SHADER_DIR` (unset or
-    /// empty: the shaders compiled in), nothing else changed.
+    /// empty: the shaders compiled in) and `no_subgroups` from `TEN_NO_SUBGROUPS`, nothing else
+    /// changed.
     pub fn from_env() -> EngineOptions {
         let shader_dir = std::env::var_os(SHADER_DIR_ENV).filter(|d| !d.is_empty()).map(std::path::PathBuf::from);
-        EngineOptions { shader_dir, ..EngineOptions::default() }
+        EngineOptions { shader_dir, no_subgroups: no_subgroups_env(), ..EngineOptions::default() }
     }
 }
 
@@ -165,7 +169,7 @@ impl Engine {
         let info = adapter.get_info();
         let limits = limits(&adapter, options);
         // Subgroup kernels broadcast from lanes 0..7: only where every subgroup has 8 lanes or more.
-        let subgroups = adapter.features().contains(wgpu::Features::SUBGROUP) && info.subgroup_min_size >= 8 && !no_subgroups_env();
+        let subgroups = adapter.features().contains(wgpu::Features::SUBGROUP) && info.subgroup_min_size >= 8 && !options.no_subgroups;
         let features = if subgroups { wgpu::Features::SUBGROUP } else { wgpu::Features::empty() };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("ten"),

@@ -15,9 +15,31 @@ use ten::tensor::{GpuTensor, Layout};
 pub fn engine() -> &'static Engine {
     static E: OnceLock<Engine> = OnceLock::new();
     E.get_or_init(|| match Engine::new(&Default::default(), ten::kernels::all()) {
-        Ok(e) => e,
+        Ok(e) => expect_adapter(e),
         Err(e) => panic!("GPU tests need an adapter (CI installs lavapipe: apt-get install mesa-vulkan-drivers): {e}"),
     })
+}
+
+/// `e`, where it is the adapter the run declares: `TEN_EXPECT_ADAPTER` (CI sets `llvmpipe`), when
+/// set, must be part of the adapter's name or driver, or the test fails. A CI whose driver went
+/// missing or changed then fails by name, instead of testing another adapter's branch.
+pub fn expect_adapter(e: Engine) -> Engine {
+    if let Some(want) = std::env::var("TEN_EXPECT_ADAPTER").ok().filter(|v| !v.is_empty()) {
+        let info = e.info();
+        let seen = format!("{} {} {}", info.name, info.driver, info.driver_info).to_lowercase();
+        assert!(seen.contains(&want.to_lowercase()), "TEN_EXPECT_ADAPTER={want}, but the tests run on {}", e.describe());
+    }
+    e
+}
+
+/// Whether the engine runs on lavapipe (Mesa's llvmpipe Vulkan driver).
+pub fn is_lavapipe(e: &Engine) -> bool {
+    e.info().driver.to_lowercase().contains("llvmpipe") || e.info().name.contains("llvmpipe")
+}
+
+/// Whether this run asks for engines without subgroup kernels (`TEN_NO_SUBGROUPS=1`).
+pub fn no_subgroups() -> bool {
+    ten::engine::EngineOptions::from_env().no_subgroups
 }
 
 pub fn rand_vec(seed: u64, n: usize, lo: f32, hi: f32) -> Vec<f32> {
