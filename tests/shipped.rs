@@ -133,6 +133,50 @@ fn shipped_models_beat_bicubic_on_gpu_and_cpu() {
     }
 }
 
+/// What each shipped model scores on `tests/data/camera_256.png` (bicubic degradation at the
+/// factor, border of ceil(factor) px), by the CPU reference: PSNR in dB. A retrained, blended or
+/// damaged model moves its figure; whoever ships a new model updates its pin here (with the
+/// gain its model card claims).
+const PINS: &[(&str, &str, f64)] = &[
+    ("x2", "2", PIN_X2),
+    ("x3", "3", PIN_X3),
+    ("x4", "4", PIN_X4),
+    ("x2-noisy", "2", PIN_X2_NOISY),
+    ("multi", "2.5", PIN_MULTI),
+    ("multi-noisy", "2.5", PIN_MULTI_NOISY),
+];
+const PIN_X2: f64 = 31.4267;
+const PIN_X3: f64 = 27.4239;
+const PIN_X4: f64 = 25.5394;
+const PIN_X2_NOISY: f64 = 30.8758;
+const PIN_MULTI: f64 = 28.4291;
+const PIN_MULTI_NOISY: f64 = 28.0177;
+
+/// Every shipped model, run by the CPU reference at its factor (the multi-scale ones at x2.5),
+/// scores its pin within 0.05 dB: losing part of a model's gain fails here, where the floors
+/// above (bicubic + 0.5 dB) would still pass. Every shipped name has a pin.
+#[test]
+fn each_shipped_model_scores_its_pinned_psnr() {
+    let names = Weights::shipped_names();
+    let pinned: Vec<&str> = PINS.iter().map(|p| p.0).collect();
+    assert!(names.iter().all(|n| pinned.contains(&n.as_str())), "shipped {names:?}, pinned {pinned:?}: pin every shipped model");
+    let hr = camera();
+    let (mut report, mut off) = (Vec::new(), Vec::new());
+    for &(name, f, pin) in PINS {
+        let w = Weights::shipped_named(name).unwrap_or_else(|| panic!("{name} is pinned but not shipped")).unwrap();
+        let factor: ten::Factor = f.parse().unwrap();
+        let (gt, low) = ten::degrade::degrade_by(&hr, factor, Degrade::Bicubic);
+        let out = ten::network::enhance_cpu_to(&w, &low, (gt.w, gt.h));
+        let p = psnr(&out, &gt, factor.value().ceil() as usize);
+        report.push(format!("{name} x{f}: {p:.4} dB (pinned {pin:.4})"));
+        if (p - pin).abs() > 0.05 {
+            off.push(format!("{name} at x{f} scores {p:.4} dB on camera_256, pinned {pin:.4}"));
+        }
+    }
+    eprintln!("{report:#?}");
+    assert!(off.is_empty(), "off their pins by more than 0.05 dB: {off:#?}");
+}
+
 /// A flat frame stays flat up to its border: every output pixel equals the frame's interior
 /// value within 0.05 gray levels (the border no longer sees the convolutions' zero padding), for
 /// every shipped model (the one for noisy frames too), for black, mid-gray and white, on the GPU and the CPU, and the interior
@@ -199,7 +243,7 @@ fn the_multi_scale_noisy_model_serves_noisy_frames_at_every_factor() {
 /// keep their own models; past x4 the x4 model runs, then bicubic the rest of the way; a model
 /// asked for by name runs at the factor (direct), as before.
 #[test]
-fn the_clean_default_between_and_below_the_shipped_factors_is_the_model_above_then_area() {
+fn the_clean_default_between_and_below_the_shipped_factors_is_the_model_above_then_the_downscale() {
     use ten::net::select::{clean_name, select, ModelChoice, Need, Strategy};
     let need = |f: &str| Need::Factor(f.parse().unwrap());
     for (f, n) in [("1.1", 2), ("1.5", 2), ("1.75", 2), ("2.25", 3), ("2.5", 3), ("8/3", 3), ("3.5", 4), ("3.75", 4)] {
