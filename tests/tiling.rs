@@ -136,7 +136,11 @@ proptest! {
         // Direct kernels: exact whatever a tile's origin (Winograd's rounding depends on it:
         // tests/conv.rs).
         let net = GpuNet::new(e, &weights).unwrap().with_conv(ten::ConvChoice::Direct);
-        let big = Workspace::new(e, w.max(h) * s as usize).unwrap();
+        // The reference holds the whole output and its border in one tile, or it is tiled too.
+        let (ow, oh) = (w * s as usize, h * s as usize);
+        let q = ten::network::BORDER;
+        let big = Workspace::new(e, ow.max(oh) + 2 * q).unwrap();
+        prop_assert!(big.fits(ow + 2 * q, oh + 2 * q), "the untiled reference is one tile");
         let small = Workspace::new(e, region).unwrap();
         let a = enhance(e, &net, &big, &lr).unwrap();
         let b = enhance(e, &net, &small, &lr).unwrap();
@@ -150,7 +154,9 @@ proptest! {
         let lr = Plane::new(w, h, common::rand_vec(seed + 1, w * h, 0.0, 1.0));
         let out = (((w as f64) * fx).round() as usize, ((h as f64) * fy).round() as usize);
         let net = GpuNet::new(e, &weights).unwrap().with_conv(ten::ConvChoice::Direct);
-        let big = Workspace::new(e, out.0.max(out.1) + 16).unwrap();
+        let q = ten::network::BORDER;
+        let big = Workspace::new(e, out.0.max(out.1) + 2 * q).unwrap();
+        prop_assert!(big.fits(out.0 + 2 * q, out.1 + 2 * q), "the untiled reference is one tile");
         let small = Workspace::new(e, region).unwrap();
         let a = ten::network::enhance_to(e, &net, &big, &lr, out).unwrap();
         let b = ten::network::enhance_to(e, &net, &small, &lr, out).unwrap();
