@@ -73,6 +73,88 @@ fn n_frames_through_a_pipe_equal_n_single_file_runs_byte_for_byte() {
     }
 }
 
+/// Frame k of a 16-bit stream whose span (over 1,100 counts) and level change from frame to
+/// frame, so that each range mode maps it differently.
+fn wide16(k: usize) -> Vec<u16> {
+    (0..W * H).map(|i| (5000 + ((i % W) * 37 + (i / W) * 101 + k * 13) % 97 * (12 + 3 * k) + 40 * k) as u16).collect()
+}
+
+/// What the stream must write for one frame, computed here from the definitions: counts to
+/// (c - lo) / (hi - lo), the shipped x2 model by the CPU reference, back to lo + y (hi - lo),
+/// rounded and clamped to the format.
+fn expected_frame(counts: &[f32], (lo, hi): (f32, f32), max: f32) -> Vec<f32> {
+    let w = ten::Weights::shipped(2).unwrap().unwrap();
+    let plane = ten::Plane::new(W, H, counts.iter().map(|&c| (c - lo) / (hi - lo)).collect());
+    let y = ten::network::enhance_cpu_to(&w, &plane, (2 * W, 2 * H));
+    y.data.iter().map(|&v| (lo + v * (hi - lo)).round().clamp(0.0, max)).collect()
+}
+
+/// Every range mode end to end by value, on the CPU reference (`--device cpu`, `--model clean`):
+/// `full` (v / 65535), `fixed:LO:HI` (a band inside the frames' span, so values outside it
+/// extrapolate), `auto` (the running range: frame 1 its own min..max, then widening at once and
+/// narrowing by RUNNING_DECAY, computed here by hand), and gray8 (v / 255). Each frame within one
+/// count of its expectation; the modes differ from each other by more, so a stream that ignored
+/// its range would fail.
+#[test]
+fn every_range_mode_maps_the_stream_by_value() {
+    let n = 3;
+    let frames: Vec<Vec<u16>> = (0..n).map(wide16).collect();
+    let input: Vec<u8> = frames.iter().flat_map(|f| bytes16(f)).collect();
+    let spec = format!("{W}x{H}:gray16le");
+    // The running range by its definition.
+    let mut running = Vec::new();
+    for f in &frames {
+        let (fmin, fmax) = (*f.iter().min().unwrap() as f32, *f.iter().max().unwrap() as f32);
+        let next = match running.last() {
+            None => (fmin, fmax),
+            Some(&(lo, hi)) => (
+                if fmin < lo { fmin } else { lo + RUNNING_DECAY * (fmin - lo) },
+                if fmax > hi { fmax } else { hi + RUNNING_DECAY * (fmax - hi) },
+            ),
+        };
+        running.push(next);
+    }
+    assert!(running[1] != running[0] && running[2] != running[1], "the running range moves: {running:?}");
+    let modes: [(&str, Vec<(f32, f32)>); 3] =
+        [("full", vec![(0.0, 65535.0); n]), ("fixed:5100:6000", vec![(5100.0, 6000.0); n]), ("auto", running)];
+    let mut outs = Vec::new();
+    for (mode, ranges) in &modes {
+        let args = ["enhance", "--raw", &spec, "-", "-o", "-", "--range", mode, "--device", "cpu", "--model", "clean", "--quiet"];
+        let (code, out, err) = piped(&args, input.clone());
+        assert_eq!(code, Some(0), "--range {mode}: {err}");
+        let per = 4 * W * H;
+        assert_eq!(out.len(), n * per * 2, "--range {mode}: {n} frames of {}x{} x 2 bytes", 2 * W, 2 * H);
+        let got: Vec<f32> = out.chunks(2).map(|b| u16::from_le_bytes([b[0], b[1]]) as f32).collect();
+        for (k, f) in frames.iter().enumerate() {
+            let counts: Vec<f32> = f.iter().map(|&c| c as f32).collect();
+            let want = expected_frame(&counts, ranges[k], 65535.0);
+            let frame = &got[k * per..(k + 1) * per];
+            if let Some(i) = (0..per).find(|&i| (frame[i] - want[i]).abs() > 1.0) {
+                panic!("--range {mode} frame {}: first mismatch at pixel {i}: expected {}, actual {}", k + 1, want[i], frame[i]);
+            }
+        }
+        outs.push(got);
+    }
+    for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+        let most = outs[a].iter().zip(&outs[b]).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
+        assert!(most > 2.0, "--range {} and {} write the same frames (at most {most} counts apart)", modes[a].0, modes[b].0);
+    }
+    // gray8: v / 255 and back.
+    let g8: Vec<u8> = (0..2 * W * H).map(|i| (20 + (i * 37 % 211)) as u8).collect();
+    let args = ["enhance", "--raw", &format!("{W}x{H}:gray8"), "-", "-o", "-", "--device", "cpu", "--model", "clean", "--quiet"];
+    let (code, out, err) = piped(&args, g8.clone());
+    assert_eq!(code, Some(0), "gray8: {err}");
+    let per = 4 * W * H;
+    assert_eq!(out.len(), 2 * per);
+    for k in 0..2 {
+        let counts: Vec<f32> = g8[k * W * H..(k + 1) * W * H].iter().map(|&c| c as f32).collect();
+        let want = expected_frame(&counts, (0.0, 255.0), 255.0);
+        if let Some(i) = (0..per).find(|&i| (out[k * per + i] as f32 - want[i]).abs() > 1.0) {
+            panic!("gray8 frame {}: first mismatch at pixel {i}: expected {}, actual {}", k + 1, want[i], out[k * per + i]);
+        }
+    }
+}
+
 #[test]
 fn gray8_stream_writes_gray8_frames_of_s_times_the_size() {
     let input: Vec<u8> = (0..3 * W * H).map(|i| (i * 7 % 251) as u8).collect();
