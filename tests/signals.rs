@@ -106,7 +106,10 @@ fn a_second_signal_stops_at_once_and_kill_9_leaves_whole_outputs() {
     std::thread::sleep(Duration::from_millis(5));
     signal(&child, "TERM");
     let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(143), "{err}");
+    // The second signal ended it, not the first's orderly stop (which prints the summary).
+    assert!(err.contains("second signal: stopped at once") && !err.contains("not started"), "{err}");
     assert!(names(&out).iter().all(|f| !f.starts_with('.')), "a temporary file is left: {:?}", names(&out));
     assert!(enhance(&input, &out, &["--skip-existing"]).status().unwrap().success());
     same_as(&reference, &out);
@@ -117,6 +120,7 @@ fn a_second_signal_stops_at_once_and_kill_9_leaves_whole_outputs() {
         let mut child = enhance(&input, &out, &[]).spawn().unwrap();
         wait_for_outputs(&out, 1);
         std::thread::sleep(Duration::from_millis(*ms));
+        assert!(child.try_wait().unwrap().is_none(), "the batch ended before SIGKILL at {ms} ms: nothing interrupted");
         child.kill().unwrap();
         child.wait().unwrap();
         for f in names(&out) {
@@ -139,30 +143,34 @@ fn sigterm_checkpoints_training_and_resume_matches_an_uninterrupted_run() {
     for i in 0..3 {
         gray_png(&data.join(format!("t{i}.png")), 48 + 8 * i, 40);
     }
+    // One epoch of 300 steps and no periodic checkpoint: before the end, only the stop itself
+    // can write a checkpoint, so one that exists proves the signal was handled mid-run.
     let train = |out: &Path, extra: &[&str]| {
         let mut c = bin();
         c.args(["train", "--data", s(&data), "--val", s(&data), "-o", s(out), "--scale", "2", "--preset", "fast"])
-            .args(["--epochs", "1000", "--max-steps", "300", "--batch", "2", "--patches-per-epoch", "8", "--patch", "16", "--quiet"])
+            .args(["--epochs", "1", "--max-steps", "300", "--batch", "2", "--patches-per-epoch", "600", "--patch", "16", "--quiet"])
+            .args(["--checkpoint-every", "0"])
             .args(extra)
             .stdout(Stdio::null())
             .stderr(Stdio::piped());
         c
     };
     let whole = d.path().join("whole");
+    let t = Instant::now();
     let o = train(&whole, &[]).output().unwrap();
+    let took = t.elapsed();
     assert!(o.status.success(), "{}", stderr(&o));
     let run = d.path().join("run");
-    let child = train(&run, &[]).spawn().unwrap();
-    // Once the first checkpoint exists the loop is running: stop it mid-way.
-    let t = Instant::now();
-    while !run.join("last.safetensors").exists() {
-        assert!(t.elapsed() < Duration::from_secs(120), "training never checkpointed");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let mut child = train(&run, &[]).spawn().unwrap();
+    // A third of an uninterrupted run on this machine: mid-way (a signal during set-up stops
+    // after the first step, still a checkpoint of the stop's own).
+    std::thread::sleep(took / 3);
+    assert!(child.try_wait().unwrap().is_none(), "training ended within a third of its own time ({took:?})");
+    assert!(!run.join("last.safetensors").exists(), "a checkpoint before the stop: the test proves nothing");
     signal(&child, "TERM");
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
-    let stopped = ten::Weights::load(&run.join("last.safetensors")).unwrap();
+    let stopped = ten::Weights::load(&run.join("last.safetensors")).expect("the stop writes a checkpoint");
     let step: u64 = stopped.meta["step"].parse().unwrap();
     assert!(step < 300, "the stop came after the last step ({step})");
     assert!(names(&run).iter().all(|f| !f.starts_with('.')), "a temporary file is left: {:?}", names(&run));
