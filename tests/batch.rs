@@ -167,10 +167,23 @@ fn several_devices_keep_the_order_and_a_failing_one_fails_its_frames_only() {
             inputs.iter().enumerate().map(|(i, f)| Job { input: f.clone(), output: out.join(format!("{i:02}.png")) }).collect();
         let mut order = Vec::new();
         // Device 0 upscales; device 1 upscales too, or fails every frame it takes (a lost GPU).
+        // Each takes 30 ms a frame, far longer than a load, so that while one works the other
+        // takes the next frame: both are used (asserted below), as real GPUs would be.
         let fault = || ten::Error::Gpu { what: "conv2d".into(), message: "simulated device fault".into() };
+        let slow = || std::thread::sleep(std::time::Duration::from_millis(30));
         let enhancers: Vec<Enhancer> = vec![
-            Box::new(|p: &ten::Plane| Ok(p.upscale(2))),
-            Box::new(move |p: &ten::Plane| if healthy { Ok(p.upscale(2)) } else { Err(fault()) }),
+            Box::new(move |p: &ten::Plane| {
+                slow();
+                Ok(p.upscale(2))
+            }),
+            Box::new(move |p: &ten::Plane| {
+                slow();
+                if healthy {
+                    Ok(p.upscale(2))
+                } else {
+                    Err(fault())
+                }
+            }),
         ];
         let stats = batch::run_on(enhancers, &jobs, &Options { loaders: 2, savers: 2, ..opts(2, false) }, |o| {
             order.push((o.index, matches!(o.status, Status::Done { .. })));
@@ -187,9 +200,12 @@ fn several_devices_keep_the_order_and_a_failing_one_fails_its_frames_only() {
     assert_eq!((stats.done, stats.failed), (16, 4), "the 4 copies of the bad file fail, the rest are done");
     assert_eq!(stats.devices.len(), 2);
     assert_eq!(stats.devices.iter().map(|d| d.frames).sum::<usize>(), 16);
+    assert!(stats.devices.iter().all(|d| d.frames > 0), "both devices computed frames: {:?}", stats.devices);
     let (fjobs, forder, fstats) = run("one_faulty", false);
     assert_eq!(forder.iter().map(|o| o.0).collect::<Vec<_>>(), (0..fjobs.len()).collect::<Vec<_>>());
     assert_eq!(fstats.done + fstats.failed, 20);
+    // The faulty device took frames and failed them: more fail than the 4 bad files.
+    assert!(fstats.failed > 4, "the faulty device never took a frame: {} failed", fstats.failed);
     assert_eq!(fstats.done, fstats.devices[0].frames, "only device 0's frames are done");
     assert_eq!(fstats.devices[1].frames, 0);
     for ((j, o), (fj, fo)) in jobs.iter().zip(&order).zip(fjobs.iter().zip(&forder)) {
