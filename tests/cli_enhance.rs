@@ -412,16 +412,21 @@ fn tiny_huge_palette_and_16_bit_rgb_inputs() {
 fn subgroup_and_fallback_kernels_enhance_alike() {
     // The shipped x2 model through the default kernels (SG where the adapter has subgroups) and
     // through TEN_NO_SUBGROUPS=1 (C8/C4 and the packed/uniform weight-gradient kernels): the
-    // same image within one 8-bit step (f32 sums in another order can round either way).
+    // same image within one 8-bit step (f32 sums in another order can round either way). The
+    // adapter line says which kernels ran: lavapipe has subgroups, so there the two runs differ.
     let d = tempfile::tempdir().unwrap();
     let (a, b) = (d.path().join("a.png"), d.path().join("b.png"));
     let src = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/camera_256.png");
     let run = |out: &Path, no_sg: &str| {
         let o = common::cli::bin().args(["enhance", src, "-o", s(out), "--scale", "2"]).env("TEN_NO_SUBGROUPS", no_sg).output().unwrap();
         assert!(o.status.success(), "{}", stderr(&o));
+        stderr(&o)
     };
-    run(&a, "0");
-    run(&b, "1");
+    let (ea, eb) = (run(&a, "0"), run(&b, "1"));
+    assert!(eb.contains("no subgroup kernels"), "TEN_NO_SUBGROUPS=1 ran subgroup kernels: {eb}");
+    if ea.contains("llvmpipe") {
+        assert!(ea.contains(", subgroup kernels)"), "lavapipe without its subgroup kernels: {ea}");
+    }
     let (ia, ib) = (image::open(&a).unwrap().into_luma8(), image::open(&b).unwrap().into_luma8());
     assert_eq!(ia.dimensions(), (512, 512));
     let worst = ia.pixels().zip(ib.pixels()).map(|(p, q)| (p[0] as i32 - q[0] as i32).abs()).max().unwrap();

@@ -285,9 +285,14 @@ impl Runner {
         }
     }
 
+    /// The device, the tile size and whether the subgroup kernels run (`TEN_NO_SUBGROUPS=1` or
+    /// an adapter without subgroups: the fallback variants), as runs report it.
     pub fn describe(&self) -> String {
         match &self.backend {
-            Backend::Gpu { engine, ws, .. } => format!("{} (tiles up to {}x{})", engine.describe(), ws.region, ws.region),
+            Backend::Gpu { engine, ws, .. } => {
+                let sg = if engine.subgroups() { "subgroup kernels" } else { "no subgroup kernels" };
+                format!("{} (tiles up to {}x{}, {sg})", engine.describe(), ws.region, ws.region)
+            }
             Backend::Cpu { .. } => "CPU reference".into(),
         }
     }
