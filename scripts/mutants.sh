@@ -4,7 +4,8 @@
 # Shaders: applies each mutant of the catalogue (tests/mutants.tsv: shader, text to find,
 # replacement, the bug it stands for) to a copy of shaders/, runs `cargo test --release --test
 # kernels` with TEN_SHADER_DIR pointing at the copy (the engine then builds its pipelines from
-# there: a mutant costs a test run, not a rebuild).
+# there: a mutant costs a test run, not a rebuild); only a failed `*_matches_*` test counts as a
+# kill (a timeout or a pipeline error does not).
 #
 # Launchers: applies each mutant of tests/mutants_launchers.tsv (same format, a file under
 # src/kernels/) to the source in place (restored afterwards, whatever happens), rebuilds the
@@ -102,17 +103,25 @@ while IFS=$'\x1f' read -r file find replace bug note; do
     broken+=("$id: not valid WGSL ($(grep -m1 -E 'error|panicked' "$work/log" || true))")
     continue
   fi
-  if run_tests "$work/m" "$work/log"; then
+  rc=0
+  run_tests "$work/m" "$work/log" || rc=$?
+  # A kill is a failed comparison: a `*_matches_*` test (a kernel against its CPU twin or a
+  # golden) that failed. A timeout (124), a pipeline error or another test's failure alone is
+  # not one: the mutant is reported as a survivor with what happened.
+  how=$(grep -oE '^---- [A-Za-z0-9_:]+ stdout ----' "$work/log" | sed 's/^---- //; s/ stdout ----$//' | grep -m1 -F _matches_ || true)
+  if [[ "$rc" == 0 ]]; then
     survived "$id" "$note"
-  else
+  elif [[ "$rc" != 124 && -n "$how" ]]; then
     killed=$((killed + 1))
-    # The first failing test, as `---- NAME stdout ----` in the report (a timeout has none).
-    how=$(grep -m1 -oE '^---- [A-Za-z0-9_:]+ stdout ----' "$work/log" | sed 's/^---- //; s/ stdout ----$//' || true)
-    [[ -n "$how" ]] || how="$(tail -n 1 "$work/log")"
     if [[ "$note" == equivalent:* ]]; then
       broken+=("$id: marked equivalent, but killed by $how")
     fi
     echo "killed      $id  <- $how"
+  else
+    other=$(grep -m1 -oE '^---- [A-Za-z0-9_:]+ stdout ----' "$work/log" | sed 's/^---- //; s/ stdout ----$//' || true)
+    [[ "$rc" == 124 ]] && other="timed out"
+    survivors+=("$id (failed without a failing *_matches_* test: ${other:-$(tail -n 1 "$work/log")})")
+    echo "SURVIVED    $id (no failing *_matches_* test: ${other:-exit $rc})"
   fi
 done < <(tr '\t' '\037' <"$catalogue")
 
