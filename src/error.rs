@@ -35,6 +35,10 @@ pub enum Error {
         Setting("Device::Cpu")
     )]
     NoAdapter { detail: String },
+    /// An adapter asked for by index or name that is not there: never a reason to fall back to
+    /// the CPU, since the run named a device.
+    #[error("no adapter {wanted} ({}): found {found:?}; `ten devices` lists them", Setting("AdapterChoice.name"))]
+    AdapterNotFound { wanted: String, found: Vec<String> },
     #[error("adapter {adapter}: cannot create a device: {reason}")]
     Device { adapter: String, reason: String },
     #[error("GPU error during {what}: {message}")]
@@ -106,7 +110,7 @@ impl Error {
             Error::NoAdapter { .. } | Error::Device { .. } | Error::Gpu { .. } | Error::DeviceLost(_) => ErrorKind::Device,
             Error::Image { .. } | Error::Io { .. } => ErrorKind::Input,
             Error::Weights { .. } => ErrorKind::Weights,
-            Error::Usage(_) => ErrorKind::Usage,
+            Error::Usage(_) | Error::AdapterNotFound { .. } => ErrorKind::Usage,
             Error::Memory(_) => ErrorKind::OutOfMemory,
             Error::Diverged { .. } => ErrorKind::Diverged,
             Error::Shape(_) | Error::Internal(_) => ErrorKind::Internal,

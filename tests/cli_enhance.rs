@@ -744,3 +744,60 @@ fn quiet_prints_nothing_on_success() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!((stderr(&o).as_str(), o.stdout.len()), ("", 0), "-q printed something");
 }
+
+/// An adapter named on the command line that is not there is a usage error naming it (exit 2,
+/// nothing written), never a silent fall back to the CPU reference (which `--device auto` keeps
+/// for a machine with no adapter at all); alone, in a list, by name; `--adapter all` runs on
+/// every adapter `ten devices` lists.
+#[test]
+fn a_missing_adapter_is_an_error_and_all_is_every_adapter() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("in.png");
+    gray_png(&input, 24, 16);
+    for bad in ["7", "0,7", "no-such-gpu"] {
+        let out = d.path().join(format!("out-{}.png", bad.replace(',', "_")));
+        let o = ten(&["enhance", s(&input), "-o", s(&out), "--adapter", bad]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "--adapter {bad}: {err}");
+        assert!(err.contains("no adapter") && err.contains("--adapter") && !err.contains("CPU reference"), "--adapter {bad}: {err}");
+        assert!(!out.exists(), "--adapter {bad} wrote {}", out.display());
+    }
+    let listed = String::from_utf8_lossy(&ten(&["devices"]).stdout).lines().filter(|l| !l.trim().is_empty()).count();
+    let dir = gray_pngs(d.path(), "many", &[("a.png", 24, 16), ("b.png", 24, 16)]);
+    let o = ten(&["enhance", s(&dir), "-o", s(&d.path().join("all")), "--adapter", "all", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(doc["summary"]["devices"].as_array().map(Vec::len), Some(listed), "one device per listed adapter: {doc}");
+    assert!(doc["summary"]["devices"][0]["device"].as_str().is_some_and(|d| !d.contains("CPU reference")), "{doc}");
+}
+
+/// `--paper-exact` reaches the network through the binary: on the CPU reference its output is
+/// `enhance_cpu_exact_to` of the shipped x2 model rounded to 8 bits, the default's is
+/// `enhance_cpu_to`'s, and the two differ (the border and the flat-input correction).
+#[test]
+fn paper_exact_and_the_default_are_their_library_functions_through_the_binary() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("in.png");
+    gray_png(&input, 21, 14);
+    let lr = ten::imageio::load(&input, Default::default(), ten::imageio::Range::Full).unwrap().luma;
+    let w = ten::Weights::shipped(2).unwrap().unwrap();
+    let to8 = |p: &ten::Plane| p.data.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect::<Vec<u8>>();
+    let mut got = Vec::new();
+    for (flag, want) in [
+        (None, to8(&ten::network::enhance_cpu_to(&w, &lr, (42, 28)))),
+        (Some("--paper-exact"), to8(&ten::network::enhance_cpu_exact_to(&w, &lr, (42, 28)))),
+    ] {
+        let out = d.path().join(format!("{}.png", flag.unwrap_or("default")));
+        let mut args = vec!["enhance", s(&input), "-o", s(&out), "--device", "cpu", "--model", "x2", "--quiet"];
+        args.extend(flag);
+        let o = ten(&args);
+        assert!(o.status.success(), "{flag:?}: {}", stderr(&o));
+        let img = image::open(&out).unwrap().into_luma8();
+        assert_eq!(img.dimensions(), (42, 28));
+        if let Some((i, (a, b))) = img.as_raw().iter().zip(&want).enumerate().find(|(_, (a, b))| (**a as i32 - **b as i32).abs() > 1) {
+            panic!("{flag:?}: first mismatch at pixel {i}: expected {b}, actual {a}");
+        }
+        got.push(img.into_raw());
+    }
+    assert_ne!(got[0], got[1], "--paper-exact changed nothing");
+}

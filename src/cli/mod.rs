@@ -78,6 +78,7 @@ fn flag(s: ten::error::Setting) -> String {
         "Shard::parse" => "--shard".into(),
         "Layout::KeepTree" => "--keep-tree".into(),
         "select's need" => "--scale".into(),
+        "AdapterChoice.name" => "--adapter or WGPU_ADAPTER_NAME".into(),
         "Config.wd" => "--weight-decay".into(),
         "Sampling::Grid.stride" => "--grid-stride".into(),
         "Sampling.per_epoch" => "--patches-per-epoch".into(),

@@ -480,13 +480,13 @@ fn pick_adapter(instance: &wgpu::Instance, choice: &AdapterChoice) -> Result<wgp
     if let Some(w) = wanted {
         let names: Vec<String> = all.iter().map(|a| a.get_info().name).collect();
         if let Ok(i) = w.parse::<usize>() {
-            return all.into_iter().nth(i).ok_or_else(|| Error::NoAdapter { detail: format!("no adapter number {i}; found {names:?}") });
+            return all.into_iter().nth(i).ok_or(Error::AdapterNotFound { wanted: format!("number {i}"), found: names });
         }
         let lw = w.to_lowercase();
         return all
             .into_iter()
             .find(|a| a.get_info().name.to_lowercase().contains(&lw))
-            .ok_or_else(|| Error::NoAdapter { detail: format!("none named like {w:?}; found {names:?}") });
+            .ok_or(Error::AdapterNotFound { wanted: format!("named like {w:?}"), found: names });
     }
     match pollster::block_on(
         instance.request_adapter(&wgpu::RequestAdapterOptions {

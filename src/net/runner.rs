@@ -117,6 +117,8 @@ impl Runner {
         }
         match Engine::new(choice, crate::kernels::all()) {
             Ok(engine) => Self::on(Box::new(engine), weights, budget),
+            // A device named but not there is the caller's mistake, not a reason to fall back.
+            Err(e @ crate::error::Error::AdapterNotFound { .. }) => Err(e),
             Err(e) if device == Device::Auto => Ok(Self::cpu(weights, Some(e.to_string()))),
             Err(e) => Err(e),
         }
