@@ -343,10 +343,10 @@ fn an_aspect_change_across_the_native_factor_grows_then_downscales() {
     let engine = ten::engine::Engine::new(&Default::default(), ten::kernels::all()).unwrap();
     let gpu = Runner::on(Box::new(engine), w.clone(), 64 << 20).unwrap().with_target(target).with_strategy(Strategy::NativeUp(4));
     let out = target.checked_resize(40, 30).unwrap();
-    assert_eq!(cpu.strategy_of((40, 30), out, false), Strategy::NativeUpArea(4));
+    assert_eq!(cpu.strategy_of((40, 30), out, false), Strategy::NativeUpDown(4));
     assert_eq!(
         cpu.strategy_of((40, 30), target.checked_resize(40, 30).unwrap(), true),
-        Strategy::NativeUpArea(4),
+        Strategy::NativeUpDown(4),
         "no model for noisy frames: the main one's"
     );
     let (oc, og) = (cpu.enhance(&low).unwrap(), gpu.enhance(&low).unwrap());

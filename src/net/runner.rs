@@ -182,7 +182,7 @@ impl Runner {
     }
 
     /// The runner serving its target by `strategy`: with [`Strategy::Native`] n the main model
-    /// runs at n (its own factor), then the area downscale brings each output to the target's
+    /// runs at n (its own factor), then the downscale ([`Runner::with_downscale`]) brings each output to the target's
     /// size (`net::select` says where that beats running the model at the target).
     pub fn with_strategy(self, strategy: Strategy) -> Runner {
         Runner { strategy, ..self }
@@ -364,9 +364,9 @@ impl Runner {
     /// How [`Runner::upscale_by`] serves a `w` x `h` frame enhanced to `out` with the model for
     /// noisy frames (when `noisy` and there is one) or the main one: that model's strategy as
     /// this frame's sizes carry it out. A native factor n whose output is the asked size runs
-    /// as [`Strategy::Direct`]; its output larger on both sides is area-downscaled
-    /// ([`Strategy::Native`]), smaller on both grown by bicubic ([`Strategy::NativeUp`]),
-    /// larger on one side only both in turn ([`Strategy::NativeUpArea`]).
+    /// as [`Strategy::Direct`]; its output larger on both sides is downscaled (the runner's
+    /// [`Downscale`], [`Strategy::Native`]), smaller on both grown by bicubic
+    /// ([`Strategy::NativeUp`]), larger on one side only both in turn ([`Strategy::NativeUpDown`]).
     pub fn strategy_of(&self, (w, h): (usize, usize), out: Resize, noisy: bool) -> Strategy {
         let st = if noisy && self.has_noisy() { self.noisy_strategy } else { self.strategy };
         let Some(n) = st.native() else { return Strategy::Direct };
@@ -378,20 +378,20 @@ impl Runner {
         } else if out.w <= hw && out.h <= hh {
             Strategy::Native(n)
         } else {
-            Strategy::NativeUpArea(n)
+            Strategy::NativeUpDown(n)
         }
     }
 
     /// Enhances to `out` with the model for noisy frames (when `noisy` and there is one) or the
-    /// main one, by [`Runner::strategy_of`] (its native factor, then the area downscale, bicubic
-    /// or both, where it has one).
+    /// main one, by [`Runner::strategy_of`] (its native factor, then the downscale, bicubic or
+    /// both, where it has one).
     fn enhance_by(&self, lr: &Plane, out: Resize, noisy: bool) -> Result<Plane> {
         let noisy = noisy && self.has_noisy();
         let st = self.strategy_of((lr.w, lr.h), out, noisy);
         let Some(n) = st.native() else { return self.enhance_model(lr, out, noisy) };
         let mut hr = self.enhance_model(lr, Resize::from((lr.w * n, lr.h * n)), noisy)?;
         // Growing is bicubic's (through the tiles of `--method bicubic`), to the larger of the
-        // two sizes on each side; shrinking is the area downscale's.
+        // two sizes on each side; shrinking is the runner's downscale's.
         let grow = (out.w.max(hr.w), out.h.max(hr.h));
         if grow != (hr.w, hr.h) {
             hr = match &self.backend {

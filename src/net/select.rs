@@ -82,7 +82,7 @@ pub enum Strategy {
     /// output size that changes the aspect): bicubic grows the side that is short, then the
     /// [`Downscale`] shrinks the other. Never a run's policy, only a frame's record
     /// (`Runner::strategy_of`).
-    NativeUpArea(usize),
+    NativeUpDown(usize),
 }
 
 impl Strategy {
@@ -92,7 +92,7 @@ impl Strategy {
             Strategy::Direct => "direct".into(),
             Strategy::Native(n) => format!("native x{n} + {}", down.name()),
             Strategy::NativeUp(n) => format!("native x{n} + bicubic"),
-            Strategy::NativeUpArea(n) => format!("native x{n} + bicubic + {}", down.name()),
+            Strategy::NativeUpDown(n) => format!("native x{n} + bicubic + {}", down.name()),
         }
     }
 
@@ -100,7 +100,7 @@ impl Strategy {
     pub fn native(self) -> Option<usize> {
         match self {
             Strategy::Direct => None,
-            Strategy::Native(n) | Strategy::NativeUp(n) | Strategy::NativeUpArea(n) => Some(n),
+            Strategy::Native(n) | Strategy::NativeUp(n) | Strategy::NativeUpDown(n) => Some(n),
         }
     }
 }
