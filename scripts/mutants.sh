@@ -103,15 +103,15 @@ while IFS=$'\x1f' read -r file find replace bug note; do
     broken+=("$id: not valid WGSL ($(grep -m1 -E 'error|panicked' "$work/log" || true))")
     continue
   fi
-  rc=0
-  run_tests "$work/m" "$work/log" || rc=$?
+  local test_rc=0
+  run_tests "$work/m" "$work/log" || test_rc=$?
   # A kill is a failed comparison: a `*_matches_*` test (a kernel against its CPU twin or a
   # golden) that failed. A timeout (124), a pipeline error or another test's failure alone is
   # not one: the mutant is reported as a survivor with what happened.
   how=$(grep -oE '^---- [A-Za-z0-9_:]+ stdout ----' "$work/log" | sed 's/^---- //; s/ stdout ----$//' | grep -m1 -F _matches_ || true)
-  if [[ "$rc" == 0 ]]; then
+  if [[ "$test_rc" == 0 ]]; then
     survived "$id" "$note"
-  elif [[ "$rc" != 124 && -n "$how" ]]; then
+  elif [[ "$test_rc" != 124 && -n "$how" ]]; then
     killed=$((killed + 1))
     if [[ "$note" == equivalent:* ]]; then
       broken+=("$id: marked equivalent, but killed by $how")
@@ -119,9 +119,9 @@ while IFS=$'\x1f' read -r file find replace bug note; do
     echo "killed      $id  <- $how"
   else
     other=$(grep -m1 -oE '^---- [A-Za-z0-9_:]+ stdout ----' "$work/log" | sed 's/^---- //; s/ stdout ----$//' || true)
-    [[ "$rc" == 124 ]] && other="timed out"
+    [[ "$test_rc" == 124 ]] && other="timed out"
     survivors+=("$id (failed without a failing *_matches_* test: ${other:-$(tail -n 1 "$work/log")})")
-    echo "SURVIVED    $id (no failing *_matches_* test: ${other:-exit $rc})"
+    echo "SURVIVED    $id (no failing *_matches_* test: ${other:-exit $test_rc})"
   fi
 done < <(tr '\t' '\037' <"$catalogue")
 
